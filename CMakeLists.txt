@@ -21,6 +21,7 @@ find_package(tomlplusplus REQUIRED)
 find_package(nlohmann_json 3 REQUIRED)
 find_package(fmt REQUIRED)
 find_package(OpenSSL REQUIRED COMPONENTS Crypto)
+find_package(OpenMP REQUIRED COMPONENTS CXX)
 
 # ---- warnings as an INTERFACE target -------------------------------------------------------
 add_library(ntsu_warnings INTERFACE)

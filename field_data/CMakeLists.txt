@@ -15,6 +15,7 @@ add_library(ntsu_field_data
   src/cards.cpp
   src/parameter_keys.cpp
   src/reference_data.cpp
+  src/dem_params.cpp
   ${CMAKE_CURRENT_BINARY_DIR}/embedded_cards.cpp
 )
 add_library(ntsu::field_data ALIAS ntsu_field_data)

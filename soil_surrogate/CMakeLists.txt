@@ -3,7 +3,13 @@ add_library(ntsu_soil_surrogate
   src/fft.cpp
   src/random_fields.cpp
   src/surrogate_soil.cpp
+  src/dem/params.cpp
+  src/dem/engine.cpp
+  src/dem/cone_test.cpp
+  src/dem/calibration.cpp
+  src/dem/vtk.cpp
 )
 add_library(ntsu::soil_surrogate ALIAS ntsu_soil_surrogate)
 target_include_directories(ntsu_soil_surrogate PUBLIC include)
-target_link_libraries(ntsu_soil_surrogate PUBLIC ntsu::model PRIVATE PkgConfig::FFTW3 ntsu_warnings)
+target_link_libraries(ntsu_soil_surrogate PUBLIC ntsu::model PRIVATE PkgConfig::FFTW3 OpenMP::OpenMP_CXX ntsu_warnings)
+set_source_files_properties(src/dem/engine.cpp PROPERTIES COMPILE_OPTIONS "-fno-math-errno;-fno-trapping-math")

@@ -18,6 +18,8 @@ add_library(ntsu_studies
   src/calibration.cpp
   src/field.cpp
   src/plot.cpp
+  src/interrupt.cpp
+  src/cone.cpp
 )
 add_library(ntsu::studies ALIAS ntsu_studies)
 target_include_directories(ntsu_studies PUBLIC include)

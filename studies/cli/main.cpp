@@ -11,6 +11,7 @@
 #include "ntsu/solvers/integrator.hpp"
 #include "ntsu/studies/calibration.hpp"
 #include "ntsu/studies/commands.hpp"
+#include "ntsu/studies/cone.hpp"
 #include "ntsu/studies/field.hpp"
 #include "ntsu/studies/outputs.hpp"
 #include "ntsu/studies/plot.hpp"
@@ -112,6 +113,73 @@ int main(int argc, char** argv) {
                       "Also time the paper design with 1 and 2 jobs and an LHS sweep (--lhs-samples)");
   bench_cmd->add_option("--lhs-samples", bench.lhs_samples, "Runs of the LHS sweep")->capture_default_str()
       ->check(CLI::Range(2, 100000));
+
+  studies::DemBenchOptions dem_bench;
+  bool bench_dem = false;
+  bench_cmd->add_flag("--dem", bench_dem,
+                      "Time the mini-DEM engine instead (unbonded study bed): settling and penetration, "
+                      "particle-steps per second per thread count");
+  bench_cmd->add_option("--particles", dem_bench.particles, "DEM: particles in the 300 x 300 x 600 mm bin")
+      ->capture_default_str()->check(CLI::Range(100, 10000000));
+  bench_cmd->add_option("--settle-steps", dem_bench.settle_steps, "DEM: timed settling steps")->capture_default_str();
+  bench_cmd->add_option("--pen-steps", dem_bench.penetration_steps, "DEM: timed penetration steps")->capture_default_str();
+  bench_cmd->add_option("--threads", dem_bench.threads, "DEM: thread counts, comma-separated")->delimiter(',');
+  bench_cmd->add_option("--json", dem_bench.json, "DEM: also write the figures to this JSON file")->type_name("FILE");
+
+  // options shared by cone and calibrate
+  const auto add_dem_inputs = [](CLI::App& cmd, studies::DemInputOptions& d) {
+    cmd.add_option("--set", d.set, "The study's parameter set: calibrated (Table 2), scaled_1, scaled_2 (Table 3)")
+        ->capture_default_str()
+        ->check(CLI::IsMember({"calibrated", "scaled_1", "scaled_2"}));
+    cmd.add_option("--params", d.params_file, "DEM parameter file (TOML; template field_data/dem/study_calibrated.toml)")
+        ->type_name("FILE.toml");
+    cmd.add_option("--bond-scale", d.bond_scale, "Multiply the four bond parameters by this")->type_name("S");
+    cmd.add_option("--particles", d.particles, "Particles (default 15523, the study's count)")->type_name("N");
+    cmd.add_option("--bed-height", d.bed_height_mm, "Particles for this settled bed height instead")->type_name("MM");
+    cmd.add_option("--bin", d.bin_mm, "Bin LENGTH,WIDTH,HEIGHT in mm (default 300,300,600)")->delimiter(',')->expected(3);
+    cmd.add_option("--max-depth", d.max_depth_mm, "Push the cone to this depth (default 100 mm)")->type_name("MM");
+    cmd.add_option("--threads", d.threads, "Threads (0: every core; results do not depend on it)")->capture_default_str();
+  };
+
+  studies::ConeOptions cone;
+  auto* cone_cmd = app.add_subcommand(
+      "cone", "Virtual cone-penetrometer test in the mini-DEM (MODEL.md section 7): packs and settles the "
+              "bed, bonds it, pushes the 60 deg, 12.83 mm cone at 30 mm/s to 100 mm; writes DIR/cone_index.csv "
+              "and DIR/summary.json; Ctrl-C leaves a checkpoint that --resume continues");
+  add_dem_inputs(*cone_cmd, cone.dem);
+  auto* cone_params = cone_cmd->get_option("--params");
+  cone_params->excludes(cone_cmd->get_option("--set"));
+  cone_cmd->get_option("--particles")->excludes(cone_cmd->get_option("--bed-height"));
+  cone_cmd->add_option("--seed", cone.seed, "Packing seed (radii and positions)")->capture_default_str();
+  cone_cmd->add_option("--vtk-every", cone.vtk_every, "Write VTK snapshots into DIR/vtk every N steps (0: none)")
+      ->capture_default_str();
+  cone_cmd->add_option("--out", cone.out_dir, "Output directory")->type_name("DIR")->capture_default_str();
+  cone_cmd->add_flag("--resume", cone.resume, "Continue the checkpoint saved in DIR");
+  cone_cmd->add_option("--stop-after-steps", cone.stop_after_steps, "Stop (as Ctrl-C would) after N steps")
+      ->group("");  // for tests
+
+  studies::CalibrateOptions cal;
+  std::optional<double> cal_fixed_scale;
+  auto* cal_cmd = app.add_subcommand(
+      "calibrate", "Finds the bond-parameter scale (stiffnesses and strengths together, Table 3) whose mean "
+                   "cone-index profile over N packings matches a target profile; reports the fit, the spread "
+                   "over seeds and the evaluations; writes a soil card for the surrogate");
+  add_dem_inputs(*cal_cmd, cal.dem);
+  cal_cmd->get_option("--params")->excludes(cal_cmd->get_option("--set"));
+  cal_cmd->get_option("--particles")->excludes(cal_cmd->get_option("--bed-height"));
+  cal_cmd->add_option("--target", cal.target, "Target profile (CSV with depth_mm and ci_MPa)")->type_name("PROFILE.csv")->required();
+  cal_cmd->add_option("--seeds", cal.seeds, "Packings (seeds 1..N) averaged per evaluation")->capture_default_str();
+  cal_cmd->add_option("--out", cal.out_card, "Soil card to write")->type_name("soil.toml");
+  cal_cmd->add_option("--name", cal.card_name, "Name of the soil in the card (default: the file's stem)");
+  cal_cmd->add_option("--base-card", cal.base_card, "Soil card whose force-law coefficients the new card keeps "
+                                                   "(default: the built-in 0.18 MPa card)")->type_name("FILE.toml");
+  cal_cmd->add_option("--report", cal.report_dir, "Also write DIR/calibration.json and DIR/profiles.csv")->type_name("DIR");
+  cal_cmd->add_option("--tolerance", cal.search.tolerance, "Converged when the level is within this of the target")
+      ->capture_default_str()->check(CLI::Range(1e-4, 0.5));
+  cal_cmd->add_option("--max-evaluations", cal.search.max_evaluations, "Most scales tried")->capture_default_str()
+      ->check(CLI::Range(1, 100));
+  cal_cmd->add_option("--scale", cal_fixed_scale, "Evaluate this scale only (no search): how far it lands from the target")
+      ->type_name("S");
 
   studies::FitOptions fit;
   auto* fit_cmd = app.add_subcommand(
@@ -247,9 +315,22 @@ int main(int argc, char** argv) {
     if (simulate->parsed()) {
       const studies::SimulateReport rep = studies::run_simulate(sim);
       std::cout << rep.summary_text;
+    } else if (bench_cmd->parsed() && bench_dem) {
+      std::cout << studies::run_dem_bench(dem_bench);
     } else if (bench_cmd->parsed()) {
       bench.run.write_files = false;
       std::cout << studies::run_bench(bench);
+    } else if (cone_cmd->parsed()) {
+      const studies::ConeReport rep = studies::run_cone(cone);
+      std::cout << rep.summary_text;
+      if (rep.interrupted) return 130;
+    } else if (cal_cmd->parsed()) {
+      if (cal_fixed_scale) {
+        if (!(*cal_fixed_scale > 0.0)) throw std::invalid_argument("--scale: must be > 0");
+        cal.dem.bond_scale = *cal_fixed_scale;
+        cal.search.max_evaluations = 1;
+      }
+      std::cout << studies::run_calibrate(cal);
     } else if (doe_cmd->parsed()) {
       const studies::DoeReport rep = studies::run_doe(doe);
       std::cout << rep.summary_text;

@@ -1,4 +1,5 @@
 #include "ntsu/studies/sweep.hpp"
+#include "ntsu/studies/interrupt.hpp"
 
 #include <fmt/format.h>
 #include <unistd.h>
@@ -23,44 +24,6 @@ namespace fs = std::filesystem;
 namespace {
 
 using Clock = std::chrono::steady_clock;
-
-// The one piece of process-wide mutable state: a signal handler can only reach a global. It is
-// armed and cleared by SignalGuard inside run_doe (never otherwise) and only ever set to true by
-// the handler; lock-free, so setting it is async-signal-safe.
-std::atomic<bool> g_stop_signal{false};
-static_assert(std::atomic<bool>::is_always_lock_free);
-
-void on_stop_signal(int /*signal*/) { g_stop_signal.store(true); }
-
-/// Installs SIGINT/SIGTERM handlers that request a stop, restores the previous ones on exit.
-/// SA_RESETHAND: a second signal takes the previous (default) action at once.
-class SignalGuard {
- public:
-  explicit SignalGuard(bool enabled) : enabled_(enabled) {
-    if (!enabled_) return;
-    g_stop_signal.store(false);
-    struct sigaction sa {};
-    sa.sa_handler = on_stop_signal;
-    sigemptyset(&sa.sa_mask);
-    sa.sa_flags = SA_RESETHAND;
-    ::sigaction(SIGINT, &sa, &old_int_);
-    ::sigaction(SIGTERM, &sa, &old_term_);
-  }
-  ~SignalGuard() {
-    if (!enabled_) return;
-    ::sigaction(SIGINT, &old_int_, nullptr);
-    ::sigaction(SIGTERM, &old_term_, nullptr);
-    g_stop_signal.store(false);
-  }
-  SignalGuard(const SignalGuard&) = delete;
-  SignalGuard& operator=(const SignalGuard&) = delete;
-  [[nodiscard]] bool triggered() const { return enabled_ && g_stop_signal.load(); }
-
- private:
-  bool enabled_;
-  struct sigaction old_int_ {};
-  struct sigaction old_term_ {};
-};
 
 /// What every run starts from (read-only while the sweep runs).
 struct Base {

@@ -1,0 +1,875 @@
+#include "ntsu/soil_surrogate/dem/engine.hpp"
+
+#include <algorithm>
+#include <cmath>
+#include <cstring>
+#include <istream>
+#include <numbers>
+#include <ostream>
+#include <stdexcept>
+
+#include <omp.h>
+
+namespace ntsu::soil_surrogate::dem {
+namespace {
+
+// ---- small vector algebra ------------------------------------------------------------------
+inline Vec3 operator+(Vec3 a, Vec3 b) { return {a.x + b.x, a.y + b.y, a.z + b.z}; }
+inline Vec3 operator-(Vec3 a, Vec3 b) { return {a.x - b.x, a.y - b.y, a.z - b.z}; }
+inline Vec3 operator-(Vec3 a) { return {-a.x, -a.y, -a.z}; }
+inline Vec3 operator*(double s, Vec3 a) { return {s * a.x, s * a.y, s * a.z}; }
+inline Vec3& operator+=(Vec3& a, Vec3 b) {
+  a.x += b.x;
+  a.y += b.y;
+  a.z += b.z;
+  return a;
+}
+inline Vec3& operator-=(Vec3& a, Vec3 b) {
+  a.x -= b.x;
+  a.y -= b.y;
+  a.z -= b.z;
+  return a;
+}
+inline double dot(Vec3 a, Vec3 b) { return a.x * b.x + a.y * b.y + a.z * b.z; }
+inline Vec3 cross(Vec3 a, Vec3 b) {
+  return {a.y * b.z - a.z * b.y, a.z * b.x - a.x * b.z, a.x * b.y - a.y * b.x};
+}
+inline double norm(Vec3 a) { return std::sqrt(dot(a, a)); }
+
+/// Removes the component of a along the unit normal n (the history vector turns with the contact
+/// plane; over one step the turn is tiny, so the length change is of second order).
+inline Vec3 turn_into_plane(Vec3 a, Vec3 n) { return a - dot(a, n) * n; }
+
+/// Material constants of one kind of contact.
+struct ContactConstants {
+  double e_star, g_star, gamma, mu, mu_r;
+  double st_per_sn, sqrt_st_per_sn;  ///< tangential over normal stiffness, and its root
+};
+
+/// Result of one Hertz-Mindlin contact on the first body.
+struct ContactForce {
+  Vec3 force;       ///< on the first body
+  Vec3 tangential;  ///< its tangential part
+  Vec3 rolling;     ///< rolling torque on the first body
+  double normal;
+};
+
+/// Hertz-Mindlin (no slip) with restitution damping, Coulomb limit and EPSD2 rolling friction.
+/// n points from the second body to the first, vc is the velocity of the first body's contact
+/// point relative to the second's, wrel the relative angular velocity; slip and roll are the
+/// contact's history, updated here.
+inline ContactForce hertz_mindlin(const ContactConstants& c, Vec3 n, double overlap, Vec3 vc, Vec3 wrel,
+                                  double r_eff, double m_eff, double dt, Vec3& slip, Vec3& roll) {
+  ContactForce out{};
+  const double sqrt_rd = std::sqrt(r_eff * overlap);
+  const double sn = 2.0 * c.e_star * sqrt_rd;
+  const double st = c.st_per_sn * sn;
+  const double damp_n = c.gamma * std::sqrt(m_eff * sn);
+  const double vn = dot(vc, n);
+  const Vec3 vt = vc - vn * n;
+  double fn = (2.0 / 3.0) * sn * overlap - damp_n * vn;
+  if (fn < 0.0) fn = 0.0;
+  out.normal = fn;
+
+  // tangential spring, turned with the contact plane, capped at mu F_n
+  slip = turn_into_plane(slip, n) + dt * vt;
+  const double limit = c.mu * fn;
+  Vec3 ft = -st * slip;
+  const double ft2 = dot(ft, ft);
+  if (ft2 > limit * limit) {
+    const double s = limit / std::sqrt(ft2);
+    slip = s * slip;
+    ft = s * ft;
+  } else {
+    ft -= (c.sqrt_st_per_sn * damp_n) * vt;
+    const double mag2 = dot(ft, ft);
+    if (mag2 > limit * limit) ft = (limit / std::sqrt(mag2)) * ft;
+  }
+  out.tangential = ft;
+  out.force = fn * n + ft;
+
+  // rolling resistance: elastic-plastic spring on the relative rolling (twist removed)
+  if (c.mu_r > 0.0) {
+    const Vec3 wr = wrel - dot(wrel, n) * n;
+    const double kr = 2.25 * sn * c.mu_r * c.mu_r * r_eff * r_eff;
+    roll = turn_into_plane(roll, n) - (kr * dt) * wr;
+    const double rlimit = c.mu_r * r_eff * fn;
+    const double rm2 = dot(roll, roll);
+    if (rm2 > rlimit * rlimit) roll = (rlimit / std::sqrt(rm2)) * roll;
+    out.rolling = roll;
+  }
+  return out;
+}
+
+ContactConstants make_constants(double e_star, double g_star, double gamma, const Interaction& i) {
+  const double st_per_sn = 4.0 * g_star / e_star;  // 8 G* sqrt(R d) / (2 E* sqrt(R d))
+  return {e_star, g_star, gamma, i.static_friction, i.rolling_friction, st_per_sn, std::sqrt(st_per_sn)};
+}
+
+double effective_modulus(const Material& a, const Material& b) {
+  return 1.0 / ((1.0 - a.poisson_ratio * a.poisson_ratio) / a.youngs_modulus_Pa() +
+                (1.0 - b.poisson_ratio * b.poisson_ratio) / b.youngs_modulus_Pa());
+}
+double effective_shear_modulus(const Material& a, const Material& b) {
+  return 1.0 / ((2.0 - a.poisson_ratio) / a.shear_modulus_Pa + (2.0 - b.poisson_ratio) / b.shear_modulus_Pa);
+}
+
+template <class T>
+void write_pod(std::ostream& out, const T& v) {
+  out.write(reinterpret_cast<const char*>(&v), sizeof(T));
+}
+template <class T>
+void read_pod(std::istream& in, T& v) {
+  in.read(reinterpret_cast<char*>(&v), sizeof(T));
+  if (!in) throw std::runtime_error("checkpoint: truncated engine state");
+}
+template <class T>
+void write_vec(std::ostream& out, const std::vector<T>& v) {
+  const std::uint64_t n = v.size();
+  write_pod(out, n);
+  if (n) out.write(reinterpret_cast<const char*>(v.data()), static_cast<std::streamsize>(n * sizeof(T)));
+}
+template <class T>
+void read_vec(std::istream& in, std::vector<T>& v) {
+  std::uint64_t n = 0;
+  read_pod(in, n);
+  if (n > (std::uint64_t{1} << 34) / sizeof(T)) throw std::runtime_error("checkpoint: corrupt engine state");
+  v.resize(n);
+  if (n) in.read(reinterpret_cast<char*>(v.data()), static_cast<std::streamsize>(n * sizeof(T)));
+  if (!in) throw std::runtime_error("checkpoint: truncated engine state");
+}
+
+constexpr std::uint64_t kStateMagic = 0x6e7473752d64656dULL;  // "ntsu-dem"
+constexpr std::uint32_t kStateVersion = 1;
+constexpr int kWalls = 5;
+
+}  // namespace
+
+double Penetrometer::cone_height_m() const {
+  return base_radius_m / std::tan(0.5 * included_angle_deg * std::numbers::pi / 180.0);
+}
+double Penetrometer::base_area_m2() const { return std::numbers::pi * base_radius_m * base_radius_m; }
+
+Engine::Engine(const DemParams& params, const Box& box, int threads) : params_(params), box_(box) {
+  const auto problems = params.validate();
+  if (!problems.empty()) {
+    std::string msg = "invalid DEM parameters:";
+    for (const auto& p : problems) msg += "\n  " + p;
+    throw std::invalid_argument(msg);
+  }
+  if (!(box.x_max_m > box.x_min_m && box.y_max_m > box.y_min_m && box.z_max_m > box.z_min_m))
+    throw std::invalid_argument("DEM box: every max must exceed its min");
+  set_threads(threads);
+  e_ss_ = effective_modulus(params.soil, params.soil);
+  g_ss_ = effective_shear_modulus(params.soil, params.soil);
+  e_sw_ = effective_modulus(params.soil, params.steel);
+  g_sw_ = effective_shear_modulus(params.soil, params.steel);
+  gamma_ss_ = hertz_damping_ratio(params.soil_soil.restitution);
+  gamma_sw_ = hertz_damping_ratio(params.soil_steel.restitution);
+  skin_m_ = 0.2 * params.particle_radius_m;
+  // a cell holds every partner within the largest contact (bond) range plus the skin
+  const double reach = 2.0 * params.contact_radius_m * params.radius_spread_max_factor;
+  cell_m_ = reach + skin_m_;
+  nx_ = std::max(1, static_cast<int>((box.x_max_m - box.x_min_m) / cell_m_));
+  ny_ = std::max(1, static_cast<int>((box.y_max_m - box.y_min_m) / cell_m_));
+  nz_ = std::max(1, static_cast<int>((box.z_max_m - box.z_min_m) / cell_m_));
+}
+
+void Engine::set_threads(int threads) {
+  if (threads < 1) throw std::invalid_argument("threads must be >= 1");
+  threads_ = threads;
+}
+
+std::uint32_t Engine::add_particle(const Vec3& position_m, double radius_m) {
+  if (!(radius_m > 0.0)) throw std::invalid_argument("particle radius must be > 0");
+  const double m = params_.soil.density_kg_per_m3 * 4.0 / 3.0 * std::numbers::pi * radius_m * radius_m * radius_m;
+  x_.push_back(position_m);
+  v_.emplace_back();
+  w_.emplace_back();
+  f_.emplace_back();
+  t_.emplace_back();
+  radius_.push_back(radius_m);
+  mass_.push_back(m);
+  inv_mass_.push_back(1.0 / m);
+  inv_inertia_.push_back(1.0 / (0.4 * m * radius_m * radius_m));
+  kinematic_.push_back(0);
+  for (int k = 0; k < kWalls; ++k) {
+    wall_slip_.emplace_back();
+    wall_roll_.emplace_back();
+  }
+  cone_slip_.emplace_back();
+  cone_roll_.emplace_back();
+  cone_f_.emplace_back();
+  cone_part_.push_back(0);
+  lists_valid_ = false;
+  if (!bonds_.empty()) {  // the bond CSR covers every particle
+    bond_begin_.push_back(bond_begin_.back());
+  }
+  return static_cast<std::uint32_t>(radius_.size() - 1);
+}
+
+void Engine::set_kinematic(std::uint32_t i, const Vec3& velocity) {
+  kinematic_.at(i) = 1;
+  v_[i] = velocity;
+  w_[i] = Vec3{};  // kinematic particles keep their mass for the contact laws
+}
+void Engine::set_velocity(std::uint32_t i, const Vec3& velocity) { v_.at(i) = velocity; }
+void Engine::set_angular_velocity(std::uint32_t i, const Vec3& omega) { w_.at(i) = omega; }
+
+void Engine::set_penetrometer(const std::optional<Penetrometer>& p) {
+  cone_ = p;
+  std::fill(cone_slip_.begin(), cone_slip_.end(), Vec3{});
+  std::fill(cone_roll_.begin(), cone_roll_.end(), Vec3{});
+}
+
+void Engine::set_bond_params(const BondParams& bond) {
+  if (!bonds_.empty()) throw std::logic_error("Engine: bond parameters cannot change once bonds exist");
+  DemParams p = params_;
+  p.bond = bond;
+  const auto problems = p.validate();
+  if (!problems.empty()) {
+    std::string msg = "invalid DEM parameters:";
+    for (const auto& q : problems) msg += "\n  " + q;
+    throw std::invalid_argument(msg);
+  }
+  params_ = p;
+}
+
+std::size_t Engine::active_bonds() const {
+  return static_cast<std::size_t>(
+      std::count_if(bonds_.begin(), bonds_.end(), [](const Bond& b) { return !b.broken; }));
+}
+
+// ---- neighbour lists -----------------------------------------------------------------------
+
+void Engine::rebuild_neighbours() {
+  const std::size_t n = radius_.size();
+  const int ncell = nx_ * ny_ * nz_;
+  const auto cell_of = [&](const Vec3& p) {
+    const auto clampi = [](double v, int hi) { return std::clamp(static_cast<int>(std::floor(v)), 0, hi - 1); };
+    const int cx = clampi((p.x - box_.x_min_m) / cell_m_, nx_);
+    const int cy = clampi((p.y - box_.y_min_m) / cell_m_, ny_);
+    const int cz = clampi((p.z - box_.z_min_m) / cell_m_, nz_);
+    return (cz * ny_ + cy) * nx_ + cx;
+  };
+
+  // counting sort of the particles into cells (in index order within a cell)
+  std::vector<int> cell(n);
+  cell_begin_.assign(static_cast<std::size_t>(ncell) + 1, 0);
+  for (std::size_t i = 0; i < n; ++i) {
+    cell[i] = cell_of(x_[i]);
+    ++cell_begin_[static_cast<std::size_t>(cell[i]) + 1];
+  }
+  for (int c = 0; c < ncell; ++c) cell_begin_[c + 1] += cell_begin_[c];
+  cell_items_.resize(n);
+  {
+    std::vector<std::uint32_t> fill(cell_begin_.begin(), cell_begin_.end() - 1);
+    for (std::size_t i = 0; i < n; ++i) cell_items_[fill[cell[i]]++] = static_cast<std::uint32_t>(i);
+  }
+
+  // candidate partners j > i within r_i + r_j (or the contact radii, for bonding) + skin
+  const auto for_partners = [&](std::size_t i, auto&& visit) {
+    const Vec3 p = x_[i];
+    const int c = cell[i];
+    const int cx = c % nx_, cy = (c / nx_) % ny_, cz = c / (nx_ * ny_);
+    for (int dz = -1; dz <= 1; ++dz) {
+      const int z = cz + dz;
+      if (z < 0 || z >= nz_) continue;
+      for (int dy = -1; dy <= 1; ++dy) {
+        const int y = cy + dy;
+        if (y < 0 || y >= ny_) continue;
+        for (int dx = -1; dx <= 1; ++dx) {
+          const int x = cx + dx;
+          if (x < 0 || x >= nx_) continue;
+          const int cc = (z * ny_ + y) * nx_ + x;
+          for (std::uint32_t k = cell_begin_[cc]; k < cell_begin_[cc + 1]; ++k) {
+            const std::uint32_t j = cell_items_[k];
+            if (j <= i) continue;
+            const Vec3 d = p - x_[j];
+            const double reach = radius_[i] + radius_[j] + skin_m_;
+            if (dot(d, d) < reach * reach) visit(j);
+          }
+        }
+      }
+    }
+  };
+
+  std::vector<std::uint32_t> count(n + 1, 0);
+  const int nt = threads_;
+#pragma omp parallel for num_threads(nt) schedule(static)
+  for (std::size_t i = 0; i < n; ++i) {
+    std::uint32_t c = 0;
+    for_partners(i, [&](std::uint32_t) { ++c; });
+    count[i + 1] = c;
+  }
+  for (std::size_t i = 0; i < n; ++i) count[i + 1] += count[i];
+
+  std::vector<std::uint32_t> new_j(count[n]);
+  std::vector<Vec3> new_slip(count[n]), new_roll(count[n]);
+  const bool have_old = !pair_begin_.empty() && pair_begin_.size() == n + 1;
+#pragma omp parallel for num_threads(nt) schedule(static)
+  for (std::size_t i = 0; i < n; ++i) {
+    std::uint32_t k = count[i];
+    for_partners(i, [&](std::uint32_t j) { new_j[k++] = j; });
+    std::sort(new_j.begin() + count[i], new_j.begin() + count[i + 1]);
+    if (!have_old) continue;
+    // carry the history of pairs that were already listed (both lists sorted by j)
+    std::uint32_t o = pair_begin_[i];
+    const std::uint32_t o_end = pair_begin_[i + 1];
+    for (std::uint32_t q = count[i]; q < count[i + 1]; ++q) {
+      while (o < o_end && pair_j_[o] < new_j[q]) ++o;
+      if (o < o_end && pair_j_[o] == new_j[q]) {
+        new_slip[q] = pair_slip_[o];
+        new_roll[q] = pair_roll_[o];
+      }
+    }
+  }
+  pair_begin_ = std::move(count);
+  pair_j_ = std::move(new_j);
+  pair_slip_ = std::move(new_slip);
+  pair_roll_ = std::move(new_roll);
+  pair_out_.assign(pair_j_.size(), PairOut{});
+  pair_touch_.assign(pair_j_.size(), 1);  // every output is recomputed in the next pass
+
+  // reverse index: for each particle, the pairs in which it is second, in pair order
+  rev_begin_.assign(n + 1, 0);
+  for (std::uint32_t j : pair_j_) ++rev_begin_[j + 1];
+  for (std::size_t i = 0; i < n; ++i) rev_begin_[i + 1] += rev_begin_[i];
+  rev_pair_.resize(pair_j_.size());
+  {
+    std::vector<std::uint32_t> fill(rev_begin_.begin(), rev_begin_.end() - 1);
+    for (std::uint32_t k = 0; k < pair_j_.size(); ++k) rev_pair_[fill[pair_j_[k]]++] = k;
+  }
+  x_at_rebuild_ = x_;
+  lists_valid_ = true;
+  ++counters_.neighbour_rebuilds;
+}
+
+std::size_t Engine::form_bonds() {
+  const std::size_t n = radius_.size();
+  // pairs already bonded (intact or broken) never bond again
+  std::vector<std::pair<std::uint32_t, std::uint32_t>> existing;
+  existing.reserve(bonds_.size());
+  for (const auto& b : bonds_) existing.emplace_back(b.i, b.j);
+  std::sort(existing.begin(), existing.end());
+
+  // a fresh grid with the bond range: centre distance below the sum of the contact radii
+  const double factor = params_.contact_radius_m / params_.particle_radius_m;
+  std::size_t formed = 0;
+  rebuild_neighbours();  // the grid; the pair list covers r_i + r_j + skin only
+  for (std::size_t i = 0; i < n; ++i) {
+    const Vec3 p = x_[i];
+    const int cx = std::clamp(static_cast<int>(std::floor((p.x - box_.x_min_m) / cell_m_)), 0, nx_ - 1);
+    const int cy = std::clamp(static_cast<int>(std::floor((p.y - box_.y_min_m) / cell_m_)), 0, ny_ - 1);
+    const int cz = std::clamp(static_cast<int>(std::floor((p.z - box_.z_min_m) / cell_m_)), 0, nz_ - 1);
+    std::vector<std::uint32_t> partners;
+    for (int dz = -1; dz <= 1; ++dz)
+      for (int dy = -1; dy <= 1; ++dy)
+        for (int dx = -1; dx <= 1; ++dx) {
+          const int x = cx + dx, y = cy + dy, z = cz + dz;
+          if (x < 0 || y < 0 || z < 0 || x >= nx_ || y >= ny_ || z >= nz_) continue;
+          const int cc = (z * ny_ + y) * nx_ + x;
+          for (std::uint32_t k = cell_begin_[cc]; k < cell_begin_[cc + 1]; ++k) {
+            const std::uint32_t j = cell_items_[k];
+            if (j <= i) continue;
+            const double reach = factor * (radius_[i] + radius_[j]);
+            const Vec3 d = p - x_[j];
+            if (dot(d, d) < reach * reach) partners.push_back(j);
+          }
+        }
+    std::sort(partners.begin(), partners.end());
+    for (std::uint32_t j : partners) {
+      if (std::binary_search(existing.begin(), existing.end(), std::make_pair(static_cast<std::uint32_t>(i), j)))
+        continue;
+      Bond b;
+      b.i = static_cast<std::uint32_t>(i);
+      b.j = j;
+      b.radius_m = params_.bond.disc_radius_factor * std::min(radius_[i], radius_[j]);
+      bonds_.push_back(b);
+      ++formed;
+    }
+  }
+  std::sort(bonds_.begin(), bonds_.end(), [](const Bond& a, const Bond& b) {
+    return a.i != b.i ? a.i < b.i : a.j < b.j;
+  });
+  // per-particle index of its bonds, in bond order
+  bond_begin_.assign(n + 1, 0);
+  for (const auto& b : bonds_) {
+    ++bond_begin_[b.i + 1];
+    ++bond_begin_[b.j + 1];
+  }
+  for (std::size_t i = 0; i < n; ++i) bond_begin_[i + 1] += bond_begin_[i];
+  bond_ref_.resize(2 * bonds_.size());
+  std::vector<std::uint32_t> fill(bond_begin_.begin(), bond_begin_.end() - 1);
+  for (std::uint32_t k = 0; k < bonds_.size(); ++k) {
+    bond_ref_[fill[bonds_[k].i]++] = 2 * k;
+    bond_ref_[fill[bonds_[k].j]++] = 2 * k + 1;
+  }
+  bond_out_.assign(bonds_.size(), PairOut{});
+  counters_.bonds_formed += formed;
+  return formed;
+}
+
+// ---- forces --------------------------------------------------------------------------------
+
+void Engine::pair_forces() {
+  const std::size_t n = radius_.size();
+  const ContactConstants c = make_constants(e_ss_, g_ss_, gamma_ss_, params_.soil_soil);
+  const double dt = params_.time_step_s;
+  const int nt = threads_;
+#pragma omp parallel for num_threads(nt) schedule(dynamic, 256)
+  for (std::size_t i = 0; i < n; ++i) {
+    const Vec3 xi = x_[i], vi = v_[i], wi = w_[i];
+    const double ri = radius_[i], inv_mi = inv_mass_[i];
+    for (std::uint32_t k = pair_begin_[i]; k < pair_begin_[i + 1]; ++k) {
+      const std::uint32_t j = pair_j_[k];
+      const Vec3 d = xi - x_[j];
+      const double rsum = ri + radius_[j];
+      const double dist2 = dot(d, d);
+      if (dist2 >= rsum * rsum) {
+        if (pair_touch_[k]) {  // the contact just ended: forget its history
+          pair_touch_[k] = 0;
+          pair_slip_[k] = Vec3{};
+          pair_roll_[k] = Vec3{};
+          pair_out_[k] = PairOut{};
+        }
+        continue;
+      }
+      pair_touch_[k] = 1;
+      const double dist = std::sqrt(dist2);
+      const Vec3 nrm = (1.0 / dist) * d;
+      const double overlap = rsum - dist;
+      const double ai = ri - 0.5 * overlap, aj = radius_[j] - 0.5 * overlap;
+      const Vec3 vc = vi - v_[j] - cross(ai * wi + aj * w_[j], nrm);
+      const double r_eff = ri * radius_[j] / rsum;
+      const double m_eff = 1.0 / (inv_mi + inv_mass_[j]);
+      const ContactForce cf =
+          hertz_mindlin(c, nrm, overlap, vc, wi - w_[j], r_eff, m_eff, dt, pair_slip_[k], pair_roll_[k]);
+      const Vec3 nxt = cross(nrm, cf.tangential);
+      pair_out_[k] = PairOut{cf.force, -ai * nxt + cf.rolling, -aj * nxt - cf.rolling};
+    }
+  }
+}
+
+void Engine::bond_forces() {
+  if (bonds_.empty()) return;
+  const double dt = params_.time_step_s;
+  const double s = params_.bond.scale;
+  const double kn = s * params_.bond.normal_stiffness_per_area_N_per_m3;
+  const double kt = s * params_.bond.shear_stiffness_per_area_N_per_m3;
+  const double sig_c = s * params_.bond.critical_normal_stress_Pa;
+  const double tau_c = s * params_.bond.critical_shear_stress_Pa;
+  const int nt = threads_;
+  const std::size_t nb = bonds_.size();
+  std::uint64_t broken_now = 0;
+#pragma omp parallel for num_threads(nt) schedule(static) reduction(+ : broken_now)
+  for (std::size_t k = 0; k < nb; ++k) {
+    Bond& b = bonds_[k];
+    if (b.broken) continue;
+    const Vec3 d = x_[b.i] - x_[b.j];
+    const double dist = norm(d);
+    const Vec3 nrm = (1.0 / dist) * d;
+    const double ai = radius_[b.i], aj = radius_[b.j];
+    const Vec3 vc = v_[b.i] - v_[b.j] - cross(ai * w_[b.i] + aj * w_[b.j], nrm);
+    const double vn = dot(vc, nrm);
+    const Vec3 vt = vc - vn * nrm;
+    const Vec3 wrel = w_[b.i] - w_[b.j];
+    const double wn = dot(wrel, nrm);
+    const Vec3 wt = wrel - wn * nrm;
+    const double area = std::numbers::pi * b.radius_m * b.radius_m;
+    const double j_polar = 0.5 * std::numbers::pi * b.radius_m * b.radius_m * b.radius_m * b.radius_m;
+    // incremental forces and moments, the stored vectors turned with the bond axis
+    b.fn -= kn * area * vn * dt;
+    b.ft = turn_into_plane(b.ft, nrm) - (kt * area * dt) * vt;
+    b.mn -= kt * j_polar * wn * dt;
+    b.mt = turn_into_plane(b.mt, nrm) - (kn * 0.5 * j_polar * dt) * wt;
+    // the largest normal and shear stresses on the bond disc; the lengths are bounded above by
+    // their L1 norms first, so that the square roots are only taken near failure
+    const double inv_a = 1.0 / area, lever = b.radius_m / j_polar;
+    const auto l1 = [](Vec3 a) { return std::abs(a.x) + std::abs(a.y) + std::abs(a.z); };
+    bool fails = false;
+    if (-b.fn * inv_a + 2.0 * l1(b.mt) * lever > sig_c)
+      fails = -b.fn * inv_a + 2.0 * norm(b.mt) * lever > sig_c;
+    if (!fails && l1(b.ft) * inv_a + std::abs(b.mn) * lever > tau_c)
+      fails = norm(b.ft) * inv_a + std::abs(b.mn) * lever > tau_c;
+    if (fails) {
+      b.broken = true;
+      b.fn = b.mn = 0.0;
+      b.ft = b.mt = Vec3{};
+      bond_out_[k] = PairOut{};
+      ++broken_now;
+      continue;
+    }
+    const Vec3 nxt = cross(nrm, b.ft);
+    const Vec3 moment = b.mt + b.mn * nrm;
+    bond_out_[k] = PairOut{b.fn * nrm + b.ft, -ai * nxt + moment, -aj * nxt - moment};
+  }
+  counters_.bonds_broken += broken_now;
+}
+
+void Engine::particle_forces_and_kick() {
+  const std::size_t n = radius_.size();
+  const double dt = params_.time_step_s;
+  const double g = params_.gravity_m_per_s2;
+  const ContactConstants cw = make_constants(e_sw_, g_sw_, gamma_sw_, params_.soil_steel);
+  // walls: a point on the plane and the normal into the bin
+  const Vec3 wall_point[kWalls] = {{box_.x_min_m, 0, 0}, {box_.x_max_m, 0, 0}, {0, box_.y_min_m, 0},
+                                   {0, box_.y_max_m, 0}, {0, 0, box_.z_min_m}};
+  const Vec3 wall_normal[kWalls] = {{1, 0, 0}, {-1, 0, 0}, {0, 1, 0}, {0, -1, 0}, {0, 0, 1}};
+  const bool walls = box_.walls;
+  const bool have_cone = cone_.has_value();
+  Penetrometer cone = have_cone ? *cone_ : Penetrometer{};
+  const double cone_h = cone.cone_height_m();
+  const double tan_a = std::tan(0.5 * cone.included_angle_deg * std::numbers::pi / 180.0);
+  const double seg_len = std::hypot(cone.base_radius_m, cone_h);
+  const double ux = cone.base_radius_m / seg_len, uz = cone_h / seg_len;  // cone face direction (rho, zeta)
+  const Vec3 cone_vel{0.0, 0.0, cone.velocity_z_m_per_s};
+  const bool bonded = !bonds_.empty();
+  const int nt = threads_;
+
+#pragma omp parallel for num_threads(nt) schedule(static)
+  for (std::size_t i = 0; i < n; ++i) {
+    // gather the pair and bond forces in a fixed order
+    Vec3 f{}, t{};
+    for (std::uint32_t k = pair_begin_[i]; k < pair_begin_[i + 1]; ++k) {
+      f += pair_out_[k].f;
+      t += pair_out_[k].ti;
+    }
+    for (std::uint32_t q = rev_begin_[i]; q < rev_begin_[i + 1]; ++q) {
+      const PairOut& o = pair_out_[rev_pair_[q]];
+      f -= o.f;
+      t += o.tj;
+    }
+    if (bonded) {
+      for (std::uint32_t q = bond_begin_[i]; q < bond_begin_[i + 1]; ++q) {
+        const std::uint32_t ref = bond_ref_[q];
+        const PairOut& o = bond_out_[ref >> 1];
+        if (ref & 1u) {
+          f -= o.f;
+          t += o.tj;
+        } else {
+          f += o.f;
+          t += o.ti;
+        }
+      }
+    }
+    const Vec3 xi = x_[i], vi = v_[i], wi = w_[i];
+    const double ri = radius_[i], mi = mass_[i];
+
+    // planar walls
+    if (walls) {
+      for (int k = 0; k < kWalls; ++k) {
+        const double gap = dot(xi - wall_point[k], wall_normal[k]);
+        Vec3& slip = wall_slip_[kWalls * i + k];
+        Vec3& roll = wall_roll_[kWalls * i + k];
+        if (gap >= ri) {
+          slip = roll = Vec3{};
+          continue;
+        }
+        const Vec3 nrm = wall_normal[k];
+        const double overlap = ri - gap;
+        const double a = ri - overlap;
+        const Vec3 vc = vi - cross(a * wi, nrm);
+        const ContactForce cf = hertz_mindlin(cw, nrm, overlap, vc, wi, ri, mi, dt, slip, roll);
+        f += cf.force;
+        t += -a * cross(nrm, cf.tangential) + cf.rolling;
+      }
+    }
+
+    // the penetrometer: nearest point of the (rho, zeta) profile apex -> base edge -> shaft top
+    cone_part_[i] = 0;
+    cone_f_[i] = Vec3{};
+    if (have_cone) {
+      const double dx = xi.x - cone.axis_x_m, dy = xi.y - cone.axis_y_m;
+      const double rho = std::sqrt(dx * dx + dy * dy);
+      const double zeta = xi.z - cone.apex_z_m;
+      const double top = cone_h + cone.shaft_length_m;
+      Vec3& slip = cone_slip_[i];
+      Vec3& roll = cone_roll_[i];
+      bool touching = false;
+      if (rho < cone.base_radius_m + ri && zeta > -ri && zeta < top + ri) {
+        // nearest point on the cone face segment
+        const double s_face = std::clamp(rho * ux + zeta * uz, 0.0, seg_len);
+        const double pr1 = s_face * ux, pz1 = s_face * uz;
+        const double d1 = std::hypot(rho - pr1, zeta - pz1);
+        // nearest point on the shaft
+        const double pz2 = std::clamp(zeta, cone_h, top);
+        const double d2 = std::hypot(rho - cone.base_radius_m, zeta - pz2);
+        const bool tip = d1 <= d2;
+        const double pr = tip ? pr1 : cone.base_radius_m, pz = tip ? pz1 : pz2;
+        const double dist = tip ? d1 : d2;
+        const bool inside = zeta >= 0.0 && zeta <= top && rho < (zeta < cone_h ? zeta * tan_a : cone.base_radius_m);
+        const double overlap = inside ? ri + dist : ri - dist;
+        if (overlap > 0.0) {
+          touching = true;
+          // the normal in the (rho, zeta) plane, then in space
+          double nr, nz;
+          if (dist > 1e-12) {
+            nr = (rho - pr) / dist;
+            nz = (zeta - pz) / dist;
+            if (inside) {
+              nr = -nr;
+              nz = -nz;
+            }
+          } else {  // on the surface: its outward normal
+            nr = tip ? uz : 1.0;
+            nz = tip ? -ux : 0.0;
+          }
+          const double ex = rho > 1e-12 ? dx / rho : 1.0, ey = rho > 1e-12 ? dy / rho : 0.0;
+          const Vec3 nrm{nr * ex, nr * ey, nz};
+          const double a = ri - overlap;
+          const Vec3 vc = vi - cross(a * wi, nrm) - cone_vel;
+          const ContactForce cf = hertz_mindlin(cw, nrm, overlap, vc, wi, ri, mi, dt, slip, roll);
+          f += cf.force;
+          t += -a * cross(nrm, cf.tangential) + cf.rolling;
+          cone_f_[i] = cf.force;
+          cone_part_[i] = tip ? 1 : 2;
+        }
+      }
+      if (!touching) slip = roll = Vec3{};
+    }
+
+    f.z -= mi * g;
+    f_[i] = f;
+    t_[i] = t;
+    // second half kick
+    if (!kinematic_[i]) {
+      v_[i] += (0.5 * dt * inv_mass_[i]) * f;
+      w_[i] += (0.5 * dt * inv_inertia_[i]) * t;
+    }
+  }
+
+  // the penetrometer's force, summed in particle order
+  PenetrometerForce total{};
+  if (have_cone) {
+    for (std::size_t i = 0; i < n; ++i) {
+      if (cone_part_[i] == 1) {
+        total.tip_N -= cone_f_[i];
+        ++total.tip_contacts;
+      } else if (cone_part_[i] == 2) {
+        total.shaft_N -= cone_f_[i];
+        ++total.shaft_contacts;
+      }
+    }
+  }
+  cone_force_ = total;
+}
+
+void Engine::compute_forces() {
+  const std::size_t n = radius_.size();
+  if (!lists_valid_ || x_at_rebuild_.size() != n) {
+    rebuild_neighbours();
+  } else {
+    double max_d2 = 0.0;
+    const int nt = threads_;
+#pragma omp parallel for num_threads(nt) schedule(static) reduction(max : max_d2)
+    for (std::size_t i = 0; i < n; ++i) {
+      const Vec3 d = x_[i] - x_at_rebuild_[i];
+      max_d2 = std::max(max_d2, dot(d, d));
+    }
+    if (4.0 * max_d2 > skin_m_ * skin_m_) rebuild_neighbours();
+  }
+  pair_forces();
+  bond_forces();
+  particle_forces_and_kick();
+}
+
+void Engine::step(std::uint64_t nsteps) {
+  const std::size_t n = radius_.size();
+  const double dt = params_.time_step_s;
+  if (!lists_valid_) {
+    // forces of the current state, so the first half kick uses them (no kick applied)
+    std::vector<Vec3> v0 = v_, w0 = w_;
+    compute_forces();
+    v_ = std::move(v0);
+    w_ = std::move(w0);
+  }
+  const int nt = threads_;
+  for (std::uint64_t s = 0; s < nsteps; ++s) {
+#pragma omp parallel for num_threads(nt) schedule(static)
+    for (std::size_t i = 0; i < n; ++i) {
+      if (!kinematic_[i]) {
+        v_[i] += (0.5 * dt * inv_mass_[i]) * f_[i];
+        w_[i] += (0.5 * dt * inv_inertia_[i]) * t_[i];
+      }
+      x_[i] += dt * v_[i];
+    }
+    if (cone_) cone_->apex_z_m += dt * cone_->velocity_z_m_per_s;
+    time_s_ += dt;
+    compute_forces();
+    ++counters_.steps;
+  }
+}
+
+// ---- diagnostics ---------------------------------------------------------------------------
+
+double Engine::kinetic_energy_J() const {
+  double e = 0.0;
+  for (std::size_t i = 0; i < radius_.size(); ++i) {
+    if (kinematic_[i]) continue;
+    e += 0.5 * mass_[i] * dot(v_[i], v_[i]) + 0.5 * 0.4 * mass_[i] * radius_[i] * radius_[i] * dot(w_[i], w_[i]);
+  }
+  return e;
+}
+
+double Engine::top_m() const {
+  double top = -std::numeric_limits<double>::infinity();
+  for (std::size_t i = 0; i < radius_.size(); ++i) top = std::max(top, x_[i].z + radius_[i]);
+  return top;
+}
+
+std::vector<ContactReport> Engine::contacts() const {
+  std::vector<ContactReport> out;
+  for (std::size_t i = 0; i + 1 < pair_begin_.size(); ++i)
+    for (std::uint32_t k = pair_begin_[i]; k < pair_begin_[i + 1]; ++k) {
+      const std::uint32_t j = pair_j_[k];
+      const Vec3 d = x_[i] - x_[j];
+      const double overlap = radius_[i] + radius_[j] - norm(d);
+      if (overlap <= 0.0) continue;
+      const Vec3 nrm = (1.0 / norm(d)) * d;
+      const Vec3 f = pair_out_[k].f;
+      const double fn = dot(f, nrm);
+      ContactReport r;
+      r.i = static_cast<std::uint32_t>(i);
+      r.j = j;
+      r.overlap_m = overlap;
+      r.normal_force_N = fn;
+      r.tangential_force_N = norm(f - fn * nrm);
+      r.rolling_torque_N_m = norm(pair_roll_[k]);
+      out.push_back(r);
+    }
+  return out;
+}
+
+std::vector<BondReport> Engine::bonds() const {
+  std::vector<BondReport> out;
+  out.reserve(bonds_.size());
+  for (const auto& b : bonds_)
+    out.push_back({b.i, b.j, b.broken, b.fn, norm(b.ft), std::numbers::pi * b.radius_m * b.radius_m});
+  return out;
+}
+
+// ---- checkpoint ----------------------------------------------------------------------------
+
+void Engine::save(std::ostream& out) const {
+  write_pod(out, kStateMagic);
+  write_pod(out, kStateVersion);
+  write_pod(out, params_);
+  write_pod(out, box_);
+  write_pod(out, time_s_);
+  write_pod(out, counters_);
+  const std::uint8_t has_cone = cone_.has_value();
+  write_pod(out, has_cone);
+  if (cone_) write_pod(out, *cone_);
+  write_vec(out, x_);
+  write_vec(out, v_);
+  write_vec(out, w_);
+  write_vec(out, f_);
+  write_vec(out, t_);
+  write_vec(out, radius_);
+  write_vec(out, kinematic_);
+  write_vec(out, inv_mass_);
+  write_vec(out, inv_inertia_);
+  write_vec(out, x_at_rebuild_);
+  write_vec(out, pair_begin_);
+  write_vec(out, pair_j_);
+  write_vec(out, pair_slip_);
+  write_vec(out, pair_roll_);
+  write_vec(out, wall_slip_);
+  write_vec(out, wall_roll_);
+  write_vec(out, cone_slip_);
+  write_vec(out, cone_roll_);
+  write_vec(out, bonds_);
+  const std::uint8_t valid = lists_valid_;
+  write_pod(out, valid);
+  write_pod(out, cone_force_);
+  if (!out) throw std::runtime_error("checkpoint: write failed");
+}
+
+Engine Engine::load(std::istream& in, int threads) {
+  std::uint64_t magic = 0;
+  std::uint32_t version = 0;
+  read_pod(in, magic);
+  read_pod(in, version);
+  if (magic != kStateMagic || version != kStateVersion)
+    throw std::runtime_error("checkpoint: not an ntsu DEM state (or another version)");
+  DemParams params;
+  Box box;
+  read_pod(in, params);
+  read_pod(in, box);
+  Engine e(params, box, threads);
+  read_pod(in, e.time_s_);
+  read_pod(in, e.counters_);
+  std::uint8_t has_cone = 0;
+  read_pod(in, has_cone);
+  if (has_cone) {
+    Penetrometer p;
+    read_pod(in, p);
+    e.cone_ = p;
+  }
+  read_vec(in, e.x_);
+  read_vec(in, e.v_);
+  read_vec(in, e.w_);
+  read_vec(in, e.f_);
+  read_vec(in, e.t_);
+  read_vec(in, e.radius_);
+  read_vec(in, e.kinematic_);
+  read_vec(in, e.inv_mass_);
+  read_vec(in, e.inv_inertia_);
+  read_vec(in, e.x_at_rebuild_);
+  read_vec(in, e.pair_begin_);
+  read_vec(in, e.pair_j_);
+  read_vec(in, e.pair_slip_);
+  read_vec(in, e.pair_roll_);
+  read_vec(in, e.wall_slip_);
+  read_vec(in, e.wall_roll_);
+  read_vec(in, e.cone_slip_);
+  read_vec(in, e.cone_roll_);
+  std::vector<Bond> bonds;
+  read_vec(in, bonds);
+  std::uint8_t valid = 0;
+  read_pod(in, valid);
+  read_pod(in, e.cone_force_);
+  const std::size_t n = e.radius_.size();
+  if (e.x_.size() != n || e.v_.size() != n || e.wall_slip_.size() != kWalls * n || e.cone_slip_.size() != n)
+    throw std::runtime_error("checkpoint: inconsistent engine state");
+  e.mass_.resize(n);
+  for (std::size_t i = 0; i < n; ++i)
+    e.mass_[i] = params.soil.density_kg_per_m3 * 4.0 / 3.0 * std::numbers::pi * e.radius_[i] * e.radius_[i] * e.radius_[i];
+  e.cone_f_.assign(n, Vec3{});
+  e.cone_part_.assign(n, 0);
+  // rebuild the derived indices (reverse pair index, bond index, grid) exactly as before
+  if (!bonds.empty()) {
+    const auto formed = e.counters_.bonds_formed;
+    e.bonds_ = std::move(bonds);
+    // form_bonds would add pairs; rebuild the CSR only
+    e.bond_begin_.assign(n + 1, 0);
+    for (const auto& b : e.bonds_) {
+      ++e.bond_begin_[b.i + 1];
+      ++e.bond_begin_[b.j + 1];
+    }
+    for (std::size_t i = 0; i < n; ++i) e.bond_begin_[i + 1] += e.bond_begin_[i];
+    e.bond_ref_.resize(2 * e.bonds_.size());
+    std::vector<std::uint32_t> fill(e.bond_begin_.begin(), e.bond_begin_.end() - 1);
+    for (std::uint32_t k = 0; k < e.bonds_.size(); ++k) {
+      e.bond_ref_[fill[e.bonds_[k].i]++] = 2 * k;
+      e.bond_ref_[fill[e.bonds_[k].j]++] = 2 * k + 1;
+    }
+    e.bond_out_.assign(e.bonds_.size(), PairOut{});
+    e.counters_.bonds_formed = formed;
+  }
+  e.pair_out_.assign(e.pair_j_.size(), PairOut{});
+  e.pair_touch_.assign(e.pair_j_.size(), 1);
+  e.rev_begin_.assign(n + 1, 0);
+  for (std::uint32_t j : e.pair_j_) ++e.rev_begin_[j + 1];
+  for (std::size_t i = 0; i < n; ++i) e.rev_begin_[i + 1] += e.rev_begin_[i];
+  e.rev_pair_.resize(e.pair_j_.size());
+  {
+    std::vector<std::uint32_t> fill(e.rev_begin_.begin(), e.rev_begin_.end() - 1);
+    for (std::uint32_t k = 0; k < e.pair_j_.size(); ++k) e.rev_pair_[fill[e.pair_j_[k]]++] = k;
+  }
+  e.lists_valid_ = valid != 0;
+  return e;
+}
+
+}  // namespace ntsu::soil_surrogate::dem
