@@ -18,6 +18,7 @@ ntsu_test(test_run test_metrics.cpp test_simulate.cpp test_cards.cpp test_calibr
 ntsu_test(test_doe test_design.cpp test_sweep.cpp)
 ntsu_test(test_field test_field.cpp)
 ntsu_test(test_plot test_plot.cpp)
+ntsu_test(test_dem test_dem.cpp)
 
 # Tables, response surfaces and ANOVA (no simulation)
 add_executable(test_rsm test_table.cpp test_rsm.cpp)

@@ -217,6 +217,7 @@ std::uint64_t ConeTest::advance(std::uint64_t max_steps) {
         settled_ke_J_ = ke;
         bed_surface_m_ = bed_surface_height_m(engine_);
         finish_settling();
+        return done;  // the bed is ready: a caller may reuse it before any penetration
       }
       continue;
     }

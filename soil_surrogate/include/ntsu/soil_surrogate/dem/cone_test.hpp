@@ -62,7 +62,7 @@ class ConeTest {
   /// one packing for many bond parameters): bonds them with `bond` and places the cone afresh.
   ConeTest(const ConeTest& settled, const BondParams& bond);
 
-  /// Runs at most max_steps steps (fewer when the test ends). Returns the steps run.
+  /// Runs at most max_steps steps (fewer when settling or the test ends). Returns the steps run.
   std::uint64_t advance(std::uint64_t max_steps);
   /// Runs settling to the end (the bed is then ready to be bonded and penetrated).
   void settle();

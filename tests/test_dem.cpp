@@ -1,0 +1,463 @@
+// Mini-DEM engine: contact laws against analytic results, bonds, walls and penetrometer, packing,
+// determinism and checkpoints, parameter checks, and the calibration loop on a known answer.
+
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <numbers>
+#include <sstream>
+
+#include "ntsu/field_data/cards.hpp"
+#include "ntsu/field_data/dem_params.hpp"
+#include "ntsu/soil_surrogate/dem/calibration.hpp"
+#include "ntsu/soil_surrogate/dem/cone_test.hpp"
+
+namespace dem = ntsu::soil_surrogate::dem;
+using dem::Vec3;
+
+namespace {
+
+constexpr double kR = 0.005;
+
+/// Free space, no gravity, the study's soil.
+dem::DemParams free_params() {
+  dem::DemParams p;
+  p.gravity_m_per_s2 = 0.0;
+  p.bond.normal_stiffness_per_area_N_per_m3 = p.bond.shear_stiffness_per_area_N_per_m3 = 0.0;
+  return p;
+}
+dem::Box free_box() {
+  dem::Box b;
+  b.walls = false;
+  b.x_min_m = b.y_min_m = b.z_min_m = -0.05;
+  b.x_max_m = b.y_max_m = b.z_max_m = 0.05;
+  return b;
+}
+
+double hertz_e_star(const dem::Material& a, const dem::Material& b) {
+  return 1.0 / ((1 - a.poisson_ratio * a.poisson_ratio) / a.youngs_modulus_Pa() +
+                (1 - b.poisson_ratio * b.poisson_ratio) / b.youngs_modulus_Pa());
+}
+
+struct Collision {
+  double duration_s = 0.0;
+  double restitution = 0.0;
+};
+
+/// Two equal spheres approaching head-on at relative speed v; contact duration and restitution.
+Collision head_on(const dem::DemParams& p, double v) {
+  dem::Engine e(p, free_box(), 1);
+  const double gap = 1e-5;
+  e.add_particle({-(kR + gap), 0, 0}, kR);
+  e.add_particle({kR + gap, 0, 0}, kR);
+  e.set_velocity(0, {0.5 * v, 0, 0});
+  e.set_velocity(1, {-0.5 * v, 0, 0});
+  Collision c;
+  bool touched = false;
+  double t_on = 0.0;
+  double prev_overlap = -1.0, prev_t = 0.0;
+  for (int n = 0; n < 2000000; ++n) {
+    e.step();
+    const double overlap = 2 * kR - (e.positions()[1].x - e.positions()[0].x);
+    if (!touched && overlap > 0) {
+      touched = true;
+      t_on = prev_t + (e.time_s() - prev_t) * (-prev_overlap) / (overlap - prev_overlap);
+    } else if (touched && overlap <= 0) {
+      const double t_off = prev_t + (e.time_s() - prev_t) * prev_overlap / (prev_overlap - overlap);
+      c.duration_s = t_off - t_on;
+      c.restitution = (e.velocities()[1].x - e.velocities()[0].x) / v;
+      return c;
+    }
+    prev_overlap = overlap;
+    prev_t = e.time_s();
+  }
+  ADD_FAILURE() << "the spheres never separated";
+  return c;
+}
+
+/// A small settled bed (80 x 80 mm bin) for the tests that need one.
+dem::ConeTestSetup small_setup(std::uint64_t particles = 700, std::uint64_t seed = 1) {
+  dem::ConeTestSetup s;
+  s.box.x_min_m = s.box.y_min_m = -0.035;
+  s.box.x_max_m = s.box.y_max_m = 0.035;
+  s.box.z_max_m = 0.4;
+  s.particles = particles;
+  s.seed = seed;
+  s.max_depth_m = 0.02;
+  s.cone_speed_m_per_s = 0.3;  // ten times the study's, to keep the tests short
+  return s;
+}
+
+}  // namespace
+
+TEST(DemContact, HertzContactDurationMatchesAnalyticValue) {
+  dem::DemParams p = free_params();
+  p.soil_soil = {1.0, 0.0, 0.0};
+  p.time_step_s = 1e-6;
+  const double v = 1.0;
+  const Collision c = head_on(p, v);
+  // t_c = 2.9432 delta_max / v with delta_max = (15 m* v^2 / (16 E* sqrt(R*)))^(2/5)
+  const double m = p.soil.density_kg_per_m3 * 4.0 / 3.0 * std::numbers::pi * kR * kR * kR;
+  const double m_eff = 0.5 * m, r_eff = 0.5 * kR, e_star = hertz_e_star(p.soil, p.soil);
+  const double delta_max = std::pow(15.0 * m_eff * v * v / (16.0 * e_star * std::sqrt(r_eff)), 0.4);
+  const double t_c = 2.9432 * delta_max / v;
+  EXPECT_NEAR(c.duration_s / t_c, 1.0, 0.02) << "measured " << c.duration_s << " s, analytic " << t_c << " s";
+  EXPECT_NEAR(c.restitution, 1.0, 1e-3);  // undamped: elastic
+}
+
+TEST(DemContact, RestitutionMatchesInput) {
+  for (double e : {0.1, 0.5, 0.9}) {
+    dem::DemParams p = free_params();
+    p.soil_soil = {e, 0.0, 0.0};
+    p.time_step_s = 1e-6;
+    for (double v : {0.2, 2.0}) {  // velocity independent (Hertz-Tsuji damping)
+      const Collision c = head_on(p, v);
+      EXPECT_NEAR(c.restitution / e, 1.0, 0.02) << "e = " << e << ", v = " << v << ": got " << c.restitution;
+    }
+  }
+  // At the study's step of 5e-5 s a collision at 1 m/s lasts about 33 steps; the explicit
+  // half-step damping then restitutes about 6.5% less than e = 0.1 (measured 0.0934). Pinned here so
+  // that a change of the integrator shows.
+  dem::DemParams p = free_params();
+  p.soil_soil = {0.1, 0.0, 0.0};
+  EXPECT_NEAR(head_on(p, 1.0).restitution / 0.1, 0.935, 0.01);
+}
+
+TEST(DemContact, DampingRatioInvertsTheRestitution) {
+  for (double e : {0.05, 0.1, 0.3, 0.5, 0.8, 0.99}) {
+    EXPECT_NEAR(dem::hertz_restitution(dem::hertz_damping_ratio(e)), e, 1e-6);
+  }
+  EXPECT_EQ(dem::hertz_damping_ratio(1.0), 0.0);
+  EXPECT_GT(dem::hertz_damping_ratio(0.1), dem::hertz_damping_ratio(0.5));
+}
+
+TEST(DemContact, WallRestitutionUsesTheSoilSteelValue) {
+  dem::DemParams p = free_params();
+  p.soil_steel = {0.5, 0.0, 0.0};
+  p.time_step_s = 1e-6;
+  dem::Box b;  // the floor at z = 0
+  dem::Engine e(p, b, 1);
+  e.add_particle({0, 0, kR + 1e-5}, kR);
+  e.set_velocity(0, {0, 0, -1.0});
+  for (int n = 0; n < 20000 && !(e.velocities()[0].z > 0 && e.positions()[0].z > kR); ++n) e.step();
+  EXPECT_NEAR(e.velocities()[0].z, 0.5, 0.01);
+}
+
+TEST(DemContact, TangentialForceIsCappedAtMuTimesNormal) {
+  dem::DemParams p = free_params();
+  p.soil_soil = {0.5, 0.268, 0.0};
+  dem::Engine e(p, free_box(), 1);
+  e.add_particle({0, 0, 2 * kR - 1e-6}, kR);
+  e.add_particle({0, 0, 0}, kR);
+  // pressed together with little sideways motion (sticking), then moved sideways fast (sliding)
+  e.set_kinematic(0, {0.0002, 0, -0.002});
+  e.set_kinematic(1, {0, 0, 0});
+  double max_ratio = 0.0, first_ratio = -1.0;
+  for (int n = 0; n < 400; ++n) {
+    if (n == 200) {
+      first_ratio = max_ratio;
+      e.set_kinematic(0, {0.02, 0, -0.0002});
+    }
+    e.step();
+    const auto c = e.contacts();
+    ASSERT_EQ(c.size(), 1u);
+    const double ratio = c[0].tangential_force_N / c[0].normal_force_N;
+    EXPECT_LE(c[0].tangential_force_N, 0.268 * c[0].normal_force_N * (1 + 1e-12));
+    max_ratio = std::max(max_ratio, ratio);
+  }
+  EXPECT_LT(first_ratio, 0.268 * 0.9);     // sticking at first
+  EXPECT_NEAR(max_ratio, 0.268, 1e-9);     // and then sliding at the Coulomb limit
+}
+
+TEST(DemContact, RollingTorqueIsCappedAtMuRTimesRTimesNormal) {
+  dem::DemParams p = free_params();
+  p.soil_soil = {0.5, 0.268, 0.2};
+  dem::Engine e(p, free_box(), 1);
+  e.add_particle({0, 0, 2 * kR - 2e-6}, kR);
+  e.add_particle({0, 0, 0}, kR);
+  e.set_kinematic(0, {0, 0, -0.001});
+  e.set_kinematic(1, {0, 0, 0});
+  e.set_angular_velocity(0, {0, 5.0, 0});
+  e.set_kinematic(0, {0, 0, -0.001});  // keeps the prescribed velocity; spin set by hand below
+  double max_ratio = 0.0;
+  for (int n = 0; n < 300; ++n) {
+    e.set_angular_velocity(0, {0, 5.0, 0});
+    e.step();
+    const auto c = e.contacts();
+    ASSERT_EQ(c.size(), 1u);
+    const double limit = 0.2 * (0.5 * kR) * c[0].normal_force_N;
+    EXPECT_LE(c[0].rolling_torque_N_m, limit * (1 + 1e-12));
+    max_ratio = std::max(max_ratio, c[0].rolling_torque_N_m / limit);
+  }
+  EXPECT_NEAR(max_ratio, 1.0, 1e-9);
+}
+
+namespace {
+dem::DemParams bond_params() {
+  dem::DemParams p = free_params();
+  p.soil_soil = {0.5, 0.268, 0.0};
+  p.bond = {1e9, 1e9, 1e5, 1e5, 1.0, 1.0};
+  p.time_step_s = 1e-5;  // the stiff test bond needs a smaller step than 5e-5 s
+  return p;
+}
+}  // namespace
+
+TEST(DemBond, StretchedBondHasStiffnessSnAAndBreaksAtCriticalStress) {
+  const dem::DemParams p = bond_params();
+  dem::Engine e(p, free_box(), 1);
+  const double d0 = 2 * kR + 5e-4;  // 0.5 mm apart: no contact, but within the contact radii (12 mm)
+  e.add_particle({0, 0, 0}, kR);
+  e.add_particle({d0, 0, 0}, kR);
+  ASSERT_EQ(e.form_bonds(), 1u);
+  const double v = 1e-3;
+  e.set_kinematic(0, {0, 0, 0});
+  e.set_kinematic(1, {v, 0, 0});
+  const double area = std::numbers::pi * kR * kR;
+  double break_stretch = -1.0, last_force = 0.0, last_stretch = 0.0;
+  for (int n = 0; n < 20000 && break_stretch < 0; ++n) {
+    e.step();
+    const auto b = e.bonds();
+    const double stretch = e.positions()[1].x - e.positions()[0].x - d0;
+    if (b[0].broken) {
+      break_stretch = stretch;
+    } else {
+      last_force = b[0].normal_force_N;
+      last_stretch = stretch;
+    }
+  }
+  ASSERT_GT(break_stretch, 0.0) << "the bond never broke";
+  // elastic stiffness: tension per stretch = S_n A
+  EXPECT_NEAR(-last_force / last_stretch / (p.bond.normal_stiffness_per_area_N_per_m3 * area), 1.0, 0.01);
+  // breaks when the normal stress reaches sigma_c: stretch = sigma_c / S_n
+  EXPECT_NEAR(break_stretch / (p.bond.critical_normal_stress_Pa / p.bond.normal_stiffness_per_area_N_per_m3), 1.0, 0.01);
+  EXPECT_EQ(e.counters().bonds_broken, 1u);
+
+  // pushed back to where it formed: the bond stays broken and never re-forms
+  e.set_kinematic(1, {-v, 0, 0});
+  for (int n = 0; n < 12000; ++n) e.step();
+  EXPECT_LT(e.positions()[1].x - e.positions()[0].x, d0);
+  EXPECT_EQ(e.active_bonds(), 0u);
+  EXPECT_EQ(e.form_bonds(), 0u);
+  EXPECT_TRUE(e.bonds()[0].broken);
+}
+
+TEST(DemBond, ShearedBondBreaksAtCriticalShearStress) {
+  const dem::DemParams p = bond_params();
+  dem::Engine e(p, free_box(), 1);
+  const double d0 = 2 * kR + 5e-4;
+  e.add_particle({0, 0, 0}, kR);
+  e.add_particle({d0, 0, 0}, kR);
+  ASSERT_EQ(e.form_bonds(), 1u);
+  const double v = 1e-4;
+  e.set_kinematic(0, {0, 0, 0});
+  e.set_kinematic(1, {0, v, 0});  // sideways: pure shear (no spin)
+  double break_slide = -1.0;
+  for (int n = 0; n < 200000 && break_slide < 0; ++n) {
+    e.step();
+    if (e.bonds()[0].broken) break_slide = e.positions()[1].y;
+  }
+  ASSERT_GT(break_slide, 0.0);
+  EXPECT_NEAR(break_slide / (p.bond.critical_shear_stress_Pa / p.bond.shear_stiffness_per_area_N_per_m3), 1.0, 0.01);
+}
+
+TEST(DemPenetrometer, ReadsZeroInAir) {
+  dem::DemParams p = free_params();
+  dem::Engine e(p, dem::Box{}, 1);
+  e.add_particle({0.1, 0.1, kR}, kR);  // far from the axis
+  dem::Penetrometer cone;
+  cone.apex_z_m = 0.05;
+  e.set_penetrometer(cone);
+  for (int n = 0; n < 2000; ++n) {
+    e.step();
+    const auto& f = e.penetrometer_force();
+    ASSERT_EQ(f.tip_N.z, 0.0);
+    ASSERT_EQ(f.shaft_N.x, 0.0);
+    ASSERT_EQ(f.tip_contacts + f.shaft_contacts, 0);
+  }
+}
+
+TEST(DemPenetrometer, TipAndShaftContactsFollowHertz) {
+  dem::DemParams p = free_params();
+  p.soil_steel = {1.0, 0.0, 0.0};  // no damping, no friction: the pure Hertz force
+  dem::Engine e(p, free_box(), 1);
+  const double overlap = 1e-4;
+  e.add_particle({0, 0, -kR + overlap}, kR);  // under the apex
+  e.add_particle({0.0065 + kR - overlap, 0, 0.03}, kR);  // beside the shaft (base radius 6.415 mm)
+  e.set_kinematic(0, {});
+  e.set_kinematic(1, {});
+  dem::Penetrometer cone;
+  cone.apex_z_m = 0.0;
+  cone.base_radius_m = 0.0065;
+  cone.velocity_z_m_per_s = 0.0;
+  e.set_penetrometer(cone);
+  e.step();
+  const double e_star = hertz_e_star(p.soil, p.steel);
+  const double f_hertz = 4.0 / 3.0 * e_star * std::sqrt(kR) * std::pow(overlap, 1.5);
+  const auto& f = e.penetrometer_force();
+  EXPECT_EQ(f.tip_contacts, 1);
+  EXPECT_EQ(f.shaft_contacts, 1);
+  EXPECT_NEAR(f.tip_N.z / f_hertz, 1.0, 1e-9);  // the apex pushed up
+  EXPECT_NEAR(f.shaft_N.x / -f_hertz, 1.0, 1e-9);  // the shaft pushed away from the particle
+  EXPECT_NEAR(f.shaft_N.z, 0.0, 1e-12);
+}
+
+TEST(DemPacking, SettledBedComesToRest) {
+  dem::DemParams p;
+  p.bond.normal_stiffness_per_area_N_per_m3 = p.bond.shear_stiffness_per_area_N_per_m3 = 0.0;
+  dem::ConeTest t(p, small_setup(), 2);
+  t.settle();
+  ASSERT_TRUE(t.settled_to_rest());
+  double weight = 0.0;
+  for (std::uint32_t i = 0; i < t.engine().particle_count(); ++i) weight += t.engine().mass_kg(i) * 9.81;
+  // at rest: kinetic energy below 1e-6 of the weight times the bed height
+  EXPECT_LT(t.settled_kinetic_energy_J(), 1e-6 * weight * t.bed_surface_m());
+  // a random packing of spheres: solid fraction between loose (0.5) and close (0.64)
+  const double solid = static_cast<double>(t.engine().particle_count()) * 4.0 / 3.0 * std::numbers::pi * std::pow(kR, 3) /
+                       (0.07 * 0.07 * t.bed_surface_m());
+  EXPECT_GT(solid, 0.5);
+  EXPECT_LT(solid, 0.64);
+  for (const auto& x : t.engine().positions()) ASSERT_GT(x.z, 0.0);
+}
+
+TEST(DemPacking, ConeTestBondsTheBedAndMeasuresAProfile) {
+  dem::DemParams p;
+  p.bond.scale = 3.0;
+  dem::ConeTest t(p, small_setup(), 2);
+  while (t.phase() != dem::ConePhase::done) t.advance(5000);
+  EXPECT_GT(t.bonds_formed(), 2 * t.engine().particle_count());
+  const auto c = dem::cone_index_curve(t.samples(), t.cone_base_area_m2(), 0.005, 0.02);
+  ASSERT_FALSE(c.depth_mm.empty());
+  EXPECT_EQ(c.ci_MPa.front(), 0.0);  // the cone starts in air above the bed
+  EXPECT_GT(c.depth_mm.back(), 20.0);
+  EXPECT_GT(c.mean_0_100mm_MPa, 0.0);
+  EXPECT_EQ(c.reading_depth_mm.size(), 1u);  // 0 mm only, for a 20 mm test
+}
+
+TEST(DemDeterminism, SameResultWhateverTheThreadCountAndAcrossACheckpoint) {
+  dem::DemParams p;
+  const auto run = [&](int threads, bool via_checkpoint) {
+    dem::ConeTest t(p, small_setup(400, 7), threads);
+    t.advance(3000);
+    if (via_checkpoint) {
+      std::stringstream buf;
+      t.save(buf);
+      dem::ConeTest r = dem::ConeTest::load(buf, threads);
+      r.advance(12000);
+      return r.engine().positions();
+    }
+    t.advance(12000);
+    return t.engine().positions();
+  };
+  const auto a = run(1, false);
+  const auto b = run(2, false);
+  const auto c = run(2, true);
+  ASSERT_EQ(a.size(), b.size());
+  for (std::size_t i = 0; i < a.size(); ++i) {
+    ASSERT_EQ(a[i].x, b[i].x);
+    ASSERT_EQ(a[i].z, b[i].z);
+    ASSERT_EQ(b[i].x, c[i].x);
+    ASSERT_EQ(b[i].z, c[i].z);
+  }
+}
+
+TEST(DemParams, InvalidValuesAreRefusedNamingTheKey) {
+  const auto first = [](dem::DemParams p) {
+    const auto v = p.validate();
+    return v.empty() ? std::string() : v.front();
+  };
+  dem::DemParams p;
+  EXPECT_TRUE(p.validate().empty());
+  p.soil.shear_modulus_Pa = -1.0;
+  EXPECT_EQ(first(p).rfind("soil.shear_modulus_Pa: must be > 0", 0), 0u) << first(p);
+  p = {};
+  p.soil.poisson_ratio = 0.5;
+  EXPECT_EQ(first(p).rfind("soil.poisson_ratio: must lie in (-1, 0.5)", 0), 0u);
+  p.soil.poisson_ratio = -1.0;
+  EXPECT_EQ(first(p).rfind("soil.poisson_ratio", 0), 0u);
+  p = {};
+  p.soil_soil.static_friction = -0.1;
+  EXPECT_EQ(first(p).rfind("soil_soil.static_friction: must be >= 0", 0), 0u);
+  p = {};
+  p.time_step_s = 1e-3;  // beyond 40% of the Rayleigh step (7.8e-4 s)
+  EXPECT_NE(first(p).find("simulation.time_step_s: unstable"), std::string::npos) << first(p);
+  p = {};
+  p.bond.scale = 1e6;  // bonds so stiff that 5e-5 s is unstable
+  EXPECT_NE(first(p).find("unstable with these bonds"), std::string::npos) << first(p);
+  EXPECT_THROW(dem::Engine(p, dem::Box{}, 1), std::invalid_argument);
+
+  dem::ConeTestSetup s;
+  s.particles = 200000;  // more than a 300 x 300 x 600 mm bin holds
+  const auto sv = s.validate(dem::DemParams{});
+  ASSERT_FALSE(sv.empty());
+  EXPECT_EQ(sv.front().rfind("test.particles: more particles than fit", 0), 0u) << sv.front();
+}
+
+TEST(DemParams, ParameterFilesAreCheckedWithFileLineAndKey) {
+  const std::string good = ntsu::field_data::format_dem_params(dem::DemParams{}, "test");
+  const auto f = ntsu::field_data::parse_dem_params(good, "good.toml");
+  EXPECT_EQ(f.params.bond.normal_stiffness_per_area_N_per_m3, 9e5);
+  EXPECT_EQ(f.params.soil.poisson_ratio, 0.38);
+  std::string bad = good;
+  bad.replace(bad.find("poisson_ratio = 0.38"), 20, "poisson_ratio = 0.7");
+  try {
+    (void)ntsu::field_data::parse_dem_params(bad, "bad.toml");
+    FAIL() << "accepted a Poisson ratio of 0.7";
+  } catch (const ntsu::field_data::CardError& e) {
+    EXPECT_NE(std::string(e.what()).find("bad.toml:"), std::string::npos);
+    EXPECT_NE(std::string(e.what()).find("soil.poisson_ratio: must lie in (-1, 0.5) (got 0.7)"), std::string::npos) << e.what();
+  }
+  const std::string crowded = good + "\n[test]\nparticles = 900000\nbin_length_mm = 300\nbin_width_mm = 300\nbin_height_mm = 600\n";
+  try {
+    (void)ntsu::field_data::parse_dem_params(crowded, "crowded.toml");
+    FAIL() << "accepted 900000 particles";
+  } catch (const ntsu::field_data::CardError& e) {
+    EXPECT_NE(std::string(e.what()).find("test.particles: more particles than fit"), std::string::npos) << e.what();
+  }
+}
+
+TEST(DemParams, StudySetsComeFromTheReferenceTables) {
+  const auto cal = ntsu::field_data::study_dem_params("calibrated");
+  const dem::DemParams defaults;
+  EXPECT_EQ(cal.soil.shear_modulus_Pa, defaults.soil.shear_modulus_Pa);
+  EXPECT_EQ(cal.bond.critical_normal_stress_Pa, 3e5);
+  EXPECT_EQ(ntsu::field_data::study_dem_params("scaled_1").bond.normal_stiffness_per_area_N_per_m3, 5e5);
+  EXPECT_EQ(ntsu::field_data::study_dem_params("scaled_2").bond.critical_shear_stress_Pa, 5e5);
+  EXPECT_THROW((void)ntsu::field_data::study_dem_params("softest"), std::invalid_argument);
+}
+
+TEST(DemCalibration, RecoversAKnownBondScale) {
+  // the target: the module's own mean profile at a known scale, on the same packings
+  dem::DemParams p;
+  dem::DemParams unbonded = p;
+  unbonded.bond.normal_stiffness_per_area_N_per_m3 = unbonded.bond.shear_stiffness_per_area_N_per_m3 = 0.0;
+  std::vector<dem::ConeTest> beds;
+  for (std::uint64_t seed : {1, 2}) {
+    beds.emplace_back(unbonded, small_setup(500, seed), 2);
+    beds.back().settle();
+  }
+  const auto profiles = [&](double scale) {
+    std::vector<dem::ConeIndexCurve> out;
+    dem::BondParams b = p.bond;
+    b.scale = scale;
+    for (const auto& bed : beds) {
+      dem::ConeTest t(bed, b);
+      while (t.phase() != dem::ConePhase::done) t.advance(10000);
+      out.push_back(dem::cone_index_curve(t.samples(), t.cone_base_area_m2(), 0.005, 0.02));
+    }
+    return out;
+  };
+  const double known = 4.0;
+  dem::CalibrationTarget target;
+  for (double d : {0.0, 5.0, 10.0, 15.0, 20.0}) target.depth_mm.push_back(d);
+  const auto known_curves = profiles(known);
+  const auto e = dem::evaluate_against({target.depth_mm, std::vector<double>(5, 1.0)}, known, known_curves);
+  target.ci_MPa = e.ci_mean_MPa;
+  dem::CalibrationSettings s;
+  s.initial_scale = 1.0;
+  s.tolerance = 0.005;
+  s.max_evaluations = 10;
+  const auto r = dem::calibrate_bond_scale(target, profiles, s);
+  ASSERT_TRUE(r.converged) << r.evaluations.size() << " evaluations, best level " << r.best_evaluation().level;
+  EXPECT_NEAR(r.best_evaluation().scale / known, 1.0, 0.05) << "found " << r.best_evaluation().scale;
+  EXPECT_LE(r.evaluations.size(), 8u);
+}
