@@ -41,6 +41,10 @@
 # when the timer stops: both engines then let it come to rest untimed before
 # the penetration (LIGGGHTS: run on until the mean kinetic energy per particle
 # is below 5e-10 J, i.e. about 1 mm/s; see scripts/liggghts/in.settle).
+# The two engines start settling from different fills (LIGGGHTS: random
+# insert/pack in z = 0.001-0.55 m, at rest; ntsu: a jittered lattice with small
+# random velocities), so a short settling figure compares different states; the
+# default 30000 steps (1.5 s) take both beds from the fill to rest.
 # ---------------------------------------------------------------------------
 set -euo pipefail
 
@@ -302,6 +306,8 @@ def fmt(x, spec):
 print()
 print("| phase | engine | threads/procs | steps | particles | particle-steps/s | ratio to LIGGGHTS serial | load before |")
 print("|---|---|---|---|---|---|---|---|")
+if not rows:
+    print("| (no timed run finished) | | | | | | | |")
 for r in rows:
     load = fmt(r["load_before"], ".2f") + ("" if r["quiet"] else " (busy)")
     print("| %s | %s | %d | %d | %d | %s | %s | %s |" % (

@@ -79,3 +79,23 @@ foreach(case IN LISTS NTSU_CLI_STUDY_CASES)
            COMMAND ${NTSU_BASH} ${CMAKE_CURRENT_LIST_DIR}/studies.sh $<TARGET_FILE:ntsu> ${case})
   set_tests_properties(cli.studies.${case} PROPERTIES TIMEOUT 60 LABELS "cli;cli_studies")
 endforeach()
+
+# The mini-DEM commands (cone, calibrate).
+set(NTSU_CLI_DEM_CASES
+    params_negative_modulus
+    params_poisson
+    params_friction
+    params_time_step
+    params_unknown_key
+    params_too_many_particles
+    bond_scale_unstable
+    cone_outputs
+    cone_resume
+    cone_sigint
+    calibrate_card
+    calibrate_bad_target)
+foreach(case IN LISTS NTSU_CLI_DEM_CASES)
+  add_test(NAME cli.dem.${case}
+           COMMAND ${NTSU_BASH} ${CMAKE_CURRENT_LIST_DIR}/dem.sh $<TARGET_FILE:ntsu> ${case})
+  set_tests_properties(cli.dem.${case} PROPERTIES TIMEOUT 120 LABELS "cli;cli_dem")
+endforeach()

@@ -328,21 +328,40 @@ void Engine::rebuild_neighbours() {
   pair_j_ = std::move(new_j);
   pair_slip_ = std::move(new_slip);
   pair_roll_ = std::move(new_roll);
-  pair_out_.assign(pair_j_.size(), PairOut{});
-  pair_touch_.assign(pair_j_.size(), 1);  // every output is recomputed in the next pass
-
-  // reverse index: for each particle, the pairs in which it is second, in pair order
-  rev_begin_.assign(n + 1, 0);
-  for (std::uint32_t j : pair_j_) ++rev_begin_[j + 1];
-  for (std::size_t i = 0; i < n; ++i) rev_begin_[i + 1] += rev_begin_[i];
-  rev_pair_.resize(pair_j_.size());
-  {
-    std::vector<std::uint32_t> fill(rev_begin_.begin(), rev_begin_.end() - 1);
-    for (std::uint32_t k = 0; k < pair_j_.size(); ++k) rev_pair_[fill[pair_j_[k]]++] = k;
-  }
+  index_reverse_pairs();
   x_at_rebuild_ = x_;
   lists_valid_ = true;
   ++counters_.neighbour_rebuilds;
+}
+
+void Engine::index_reverse_pairs() {
+  const std::size_t n = radius_.size();
+  pair_out_.assign(pair_j_.size(), SideOut{});
+  pair_touch_.assign(pair_j_.size(), 1);  // every output is recomputed in the next pass
+  rev_begin_.assign(n + 1, 0);
+  for (std::uint32_t j : pair_j_) ++rev_begin_[j + 1];
+  for (std::size_t i = 0; i < n; ++i) rev_begin_[i + 1] += rev_begin_[i];
+  pair_rev_slot_.resize(pair_j_.size());
+  std::vector<std::uint32_t> fill(rev_begin_.begin(), rev_begin_.end() - 1);
+  for (std::uint32_t k = 0; k < pair_j_.size(); ++k) pair_rev_slot_[k] = fill[pair_j_[k]]++;
+  rev_out_.assign(pair_j_.size(), SideOut{});
+}
+
+void Engine::index_bonds() {
+  const std::size_t n = radius_.size();
+  bond_begin_.assign(n + 1, 0);
+  for (const auto& b : bonds_) {
+    ++bond_begin_[b.i + 1];
+    ++bond_begin_[b.j + 1];
+  }
+  for (std::size_t i = 0; i < n; ++i) bond_begin_[i + 1] += bond_begin_[i];
+  bond_slot_.resize(2 * bonds_.size());
+  std::vector<std::uint32_t> fill(bond_begin_.begin(), bond_begin_.end() - 1);
+  for (std::uint32_t k = 0; k < bonds_.size(); ++k) {
+    bond_slot_[2 * k] = fill[bonds_[k].i]++;
+    bond_slot_[2 * k + 1] = fill[bonds_[k].j]++;
+  }
+  bond_out_.assign(2 * bonds_.size(), SideOut{});
 }
 
 std::size_t Engine::form_bonds() {
@@ -392,20 +411,7 @@ std::size_t Engine::form_bonds() {
   std::sort(bonds_.begin(), bonds_.end(), [](const Bond& a, const Bond& b) {
     return a.i != b.i ? a.i < b.i : a.j < b.j;
   });
-  // per-particle index of its bonds, in bond order
-  bond_begin_.assign(n + 1, 0);
-  for (const auto& b : bonds_) {
-    ++bond_begin_[b.i + 1];
-    ++bond_begin_[b.j + 1];
-  }
-  for (std::size_t i = 0; i < n; ++i) bond_begin_[i + 1] += bond_begin_[i];
-  bond_ref_.resize(2 * bonds_.size());
-  std::vector<std::uint32_t> fill(bond_begin_.begin(), bond_begin_.end() - 1);
-  for (std::uint32_t k = 0; k < bonds_.size(); ++k) {
-    bond_ref_[fill[bonds_[k].i]++] = 2 * k;
-    bond_ref_[fill[bonds_[k].j]++] = 2 * k + 1;
-  }
-  bond_out_.assign(bonds_.size(), PairOut{});
+  index_bonds();
   counters_.bonds_formed += formed;
   return formed;
 }
@@ -431,7 +437,8 @@ void Engine::pair_forces() {
           pair_touch_[k] = 0;
           pair_slip_[k] = Vec3{};
           pair_roll_[k] = Vec3{};
-          pair_out_[k] = PairOut{};
+          pair_out_[k] = SideOut{};
+          rev_out_[pair_rev_slot_[k]] = SideOut{};
         }
         continue;
       }
@@ -446,7 +453,8 @@ void Engine::pair_forces() {
       const ContactForce cf =
           hertz_mindlin(c, nrm, overlap, vc, wi - w_[j], r_eff, m_eff, dt, pair_slip_[k], pair_roll_[k]);
       const Vec3 nxt = cross(nrm, cf.tangential);
-      pair_out_[k] = PairOut{cf.force, -ai * nxt + cf.rolling, -aj * nxt - cf.rolling};
+      pair_out_[k] = SideOut{cf.force, -ai * nxt + cf.rolling};
+      rev_out_[pair_rev_slot_[k]] = SideOut{-cf.force, -aj * nxt - cf.rolling};
     }
   }
 }
@@ -496,13 +504,16 @@ void Engine::bond_forces() {
       b.broken = true;
       b.fn = b.mn = 0.0;
       b.ft = b.mt = Vec3{};
-      bond_out_[k] = PairOut{};
+      bond_out_[bond_slot_[2 * k]] = SideOut{};
+      bond_out_[bond_slot_[2 * k + 1]] = SideOut{};
       ++broken_now;
       continue;
     }
     const Vec3 nxt = cross(nrm, b.ft);
     const Vec3 moment = b.mt + b.mn * nrm;
-    bond_out_[k] = PairOut{b.fn * nrm + b.ft, -ai * nxt + moment, -aj * nxt - moment};
+    const Vec3 force = b.fn * nrm + b.ft;
+    bond_out_[bond_slot_[2 * k]] = SideOut{force, -ai * nxt + moment};
+    bond_out_[bond_slot_[2 * k + 1]] = SideOut{-force, -aj * nxt - moment};
   }
   counters_.bonds_broken += broken_now;
 }
@@ -533,24 +544,16 @@ void Engine::particle_forces_and_kick() {
     Vec3 f{}, t{};
     for (std::uint32_t k = pair_begin_[i]; k < pair_begin_[i + 1]; ++k) {
       f += pair_out_[k].f;
-      t += pair_out_[k].ti;
+      t += pair_out_[k].t;
     }
     for (std::uint32_t q = rev_begin_[i]; q < rev_begin_[i + 1]; ++q) {
-      const PairOut& o = pair_out_[rev_pair_[q]];
-      f -= o.f;
-      t += o.tj;
+      f += rev_out_[q].f;
+      t += rev_out_[q].t;
     }
     if (bonded) {
       for (std::uint32_t q = bond_begin_[i]; q < bond_begin_[i + 1]; ++q) {
-        const std::uint32_t ref = bond_ref_[q];
-        const PairOut& o = bond_out_[ref >> 1];
-        if (ref & 1u) {
-          f -= o.f;
-          t += o.tj;
-        } else {
-          f += o.f;
-          t += o.ti;
-        }
+        f += bond_out_[q].f;
+        t += bond_out_[q].t;
       }
     }
     const Vec3 xi = x_[i], vi = v_[i], wi = w_[i];
@@ -842,32 +845,10 @@ Engine Engine::load(std::istream& in, int threads) {
   if (!bonds.empty()) {
     const auto formed = e.counters_.bonds_formed;
     e.bonds_ = std::move(bonds);
-    // form_bonds would add pairs; rebuild the CSR only
-    e.bond_begin_.assign(n + 1, 0);
-    for (const auto& b : e.bonds_) {
-      ++e.bond_begin_[b.i + 1];
-      ++e.bond_begin_[b.j + 1];
-    }
-    for (std::size_t i = 0; i < n; ++i) e.bond_begin_[i + 1] += e.bond_begin_[i];
-    e.bond_ref_.resize(2 * e.bonds_.size());
-    std::vector<std::uint32_t> fill(e.bond_begin_.begin(), e.bond_begin_.end() - 1);
-    for (std::uint32_t k = 0; k < e.bonds_.size(); ++k) {
-      e.bond_ref_[fill[e.bonds_[k].i]++] = 2 * k;
-      e.bond_ref_[fill[e.bonds_[k].j]++] = 2 * k + 1;
-    }
-    e.bond_out_.assign(e.bonds_.size(), PairOut{});
+    e.index_bonds();  // the per-particle index only (form_bonds would look for new pairs)
     e.counters_.bonds_formed = formed;
   }
-  e.pair_out_.assign(e.pair_j_.size(), PairOut{});
-  e.pair_touch_.assign(e.pair_j_.size(), 1);
-  e.rev_begin_.assign(n + 1, 0);
-  for (std::uint32_t j : e.pair_j_) ++e.rev_begin_[j + 1];
-  for (std::size_t i = 0; i < n; ++i) e.rev_begin_[i + 1] += e.rev_begin_[i];
-  e.rev_pair_.resize(e.pair_j_.size());
-  {
-    std::vector<std::uint32_t> fill(e.rev_begin_.begin(), e.rev_begin_.end() - 1);
-    for (std::uint32_t k = 0; k < e.pair_j_.size(); ++k) e.rev_pair_[fill[e.pair_j_[k]]++] = k;
-  }
+  e.index_reverse_pairs();
   e.lists_valid_ = valid != 0;
   return e;
 }

@@ -130,8 +130,10 @@ class Engine {
   [[nodiscard]] static Engine load(std::istream& in, int threads);
 
  private:
-  struct PairOut {
-    Vec3 f, ti, tj;
+  /// Force and torque of one pair (or bond) on one of its particles, stored where that particle
+  /// gathers it: its own pairs in pair order, the pairs in which it is second in a reverse slot.
+  struct SideOut {
+    Vec3 f, t;
   };
   struct Bond {
     std::uint32_t i = 0, j = 0;
@@ -142,6 +144,8 @@ class Engine {
   };
 
   void rebuild_neighbours();
+  void index_reverse_pairs();
+  void index_bonds();
   void compute_forces();
   void pair_forces();
   void bond_forces();
@@ -170,9 +174,10 @@ class Engine {
   // Verlet pair list (j > i), CSR by first particle, with per-pair history and output
   std::vector<std::uint32_t> pair_begin_, pair_j_;
   std::vector<Vec3> pair_slip_, pair_roll_;
-  std::vector<PairOut> pair_out_;
+  std::vector<SideOut> pair_out_;         ///< on the first particle, by pair
   std::vector<std::uint8_t> pair_touch_;  ///< in contact at the last pass (output and history set)
-  std::vector<std::uint32_t> rev_begin_, rev_pair_;  ///< pairs in which a particle is second
+  std::vector<std::uint32_t> rev_begin_, pair_rev_slot_;  ///< CSR of the pairs in which a particle is second
+  std::vector<SideOut> rev_out_;          ///< on the second particle, by reverse slot
 
   // walls (5 per particle) and penetrometer histories, per particle
   std::vector<Vec3> wall_slip_, wall_roll_, cone_slip_, cone_roll_;
@@ -181,8 +186,8 @@ class Engine {
 
   // bonds, CSR of (bond, side) per particle
   std::vector<Bond> bonds_;
-  std::vector<PairOut> bond_out_;
-  std::vector<std::uint32_t> bond_begin_, bond_ref_;  ///< ref = 2 * bond + (particle is second)
+  std::vector<std::uint32_t> bond_begin_, bond_slot_;  ///< CSR per particle; slot of 2 * bond + side
+  std::vector<SideOut> bond_out_;                      ///< by slot
 
   // cell grid
   double cell_m_ = 0.0;
