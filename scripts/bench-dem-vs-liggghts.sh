@@ -151,6 +151,7 @@ run_liggghts() {
     return 1
   fi
   log "LIGGGHTS $name: Loop time $t s on $p procs for $s steps with $n atoms"
+  ((n == NPART)) || echo "warning: LIGGGHTS $name ran with $n atoms, not NPART=$NPART (insertion fell short?)" >&2
   printf '%s\tLIGGGHTS\t%s\t%s\t%s\t%s\t%s\t%s\t%s\n' \
     "$phase" "$p" "$s" "$n" "$t" "$LOAD_BEFORE" "$QUIET" "$(basename "$logf")" >>"$RUNS"
 }
@@ -312,7 +313,7 @@ for r in rows:
     load = fmt(r["load_before"], ".2f") + ("" if r["quiet"] else " (busy)")
     print("| %s | %s | %d | %d | %d | %s | %s | %s |" % (
         r["phase"], r["engine"], r["threads"], r["steps"], r["particles"],
-        fmt(r["particle_steps_per_s"], ".3e"), fmt(r["ratio_to_liggghts_serial"], ".2f"), load))
+        fmt(r["particle_steps_per_s"], ".3e"), fmt(r["ratio_to_liggghts_serial"], ".3g"), load))
 print()
 su_ntsu, su_lig = speedup("ntsu"), speedup("LIGGGHTS")
 for phase in order:

@@ -30,7 +30,11 @@ TEST(Cards, ShippedFilesAreTheBuiltInCards) {
     EXPECT_EQ(slurp(std::string(NTSU_SOURCE_DIR "/") + std::string(s.file)), s.text);
     const auto card = field_data::parse_soil_card(s.text, std::string(s.file));
     EXPECT_NEAR(card.cone_index.mean_0_100mm(), s.cone_index_MPa * 1e6, 1e-6);
-    EXPECT_EQ(card.status, "first estimate");
+    // made by the mini-DEM cone test (scripts/make-dem-cards.sh): a graded profile, not uniform
+    EXPECT_EQ(card.status, "DEM cone test");
+    EXPECT_FALSE(card.cone_index.is_uniform());
+    EXPECT_LT(card.cone_index.at(0.0), card.cone_index.at(0.05));
+    EXPECT_NE(card.provenance.find("calibrate"), std::string::npos);
   }
 }
 

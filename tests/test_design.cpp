@@ -68,7 +68,7 @@ std::vector<std::pair<std::string, std::string>> numeric_card_keys(const std::st
     std::string key = line.substr(0, eq), value = line.substr(eq + 1);
     key.erase(key.find_last_not_of(' ') + 1);
     value.erase(0, value.find_first_not_of(' '));
-    if (value.empty() || value[0] == '"' || value[0] == '[' || value == "true" || value == "false") continue;
+    if (value.empty() || value[0] == '"' || value[0] == '\'' || value[0] == '[' || value == "true" || value == "false") continue;
     out.emplace_back(section + "." + key, value);
   }
   return out;

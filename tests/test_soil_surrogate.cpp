@@ -49,8 +49,9 @@ TEST(SoilLaw, OpenerBearingAndDraftFollowTheLaw) {
   const auto r = soil.reaction(opener(d, 0.0, v));
   const auto& o = card.opener;
   const double l = std::sqrt(2 * 0.1905 * d - d * d);
-  EXPECT_NEAR(r.vertical_N, o.bearing_coefficient * 0.02 * 0.18e6 * l * (1 + o.speed_coefficient_s2_per_m2 * v * v), 1e-9);
-  EXPECT_NEAR(r.horizontal_N, o.draft_coefficient * 0.02 * 0.18e6 * d * (1 + o.draft_speed_coefficient_s2_per_m2 * v * v), 1e-9);
+  const double ci_bar = card.cone_index.mean_to(d);  // the mean cone index over 0..d
+  EXPECT_NEAR(r.vertical_N, o.bearing_coefficient * 0.02 * ci_bar * l * (1 + o.speed_coefficient_s2_per_m2 * v * v), 1e-9);
+  EXPECT_NEAR(r.horizontal_N, o.draft_coefficient * 0.02 * ci_bar * d * (1 + o.draft_speed_coefficient_s2_per_m2 * v * v), 1e-9);
   // damping adds c_v d'; the soil never pulls
   EXPECT_NEAR(soil.reaction(opener(d, 0.1, v)).vertical_N - r.vertical_N, o.damping_N_s_per_m * 0.1, 1e-9);
   EXPECT_EQ(soil.reaction(opener(d, -1e3, v)).vertical_N, 0.0);
@@ -58,7 +59,8 @@ TEST(SoilLaw, OpenerBearingAndDraftFollowTheLaw) {
 
 TEST(SoilLaw, StaticOpenerDepthsOrderedByConeIndex) {
   // Depth at which the opener alone carries 820 N (the ~1000 N unit less its wheels), steady,
-  // on a flat homogeneous soil. Softer soil: deeper; 0.12 MPa lets it pass the 60 mm set depth.
+  // on a flat homogeneous soil. Softer soil: deeper; at 0.12 MPa beyond 50 mm (the study's runs at
+  // that level reach 52.9 and 55.6 mm of seeding intensity).
   auto depth_for = [](double ci, double load) {
     const auto soil = flat(field_data::builtin_soil_for_cone_index(ci));
     double lo = 0.0, hi = 0.19;
@@ -69,11 +71,17 @@ TEST(SoilLaw, StaticOpenerDepthsOrderedByConeIndex) {
     return lo;
   };
   const double d12 = depth_for(0.12, 820.0), d18 = depth_for(0.18, 820.0), d25 = depth_for(0.25, 820.0);
-  EXPECT_GT(d12, 0.060);
+  EXPECT_GT(d12, 0.050);
+  EXPECT_GT(d12, d18);
   EXPECT_GT(d18, d25);
-  // F ~ CI l(d): the footprints at the two depths are in the inverse ratio of the cone indices
+  // each depth carries the load by the law F = N_v w CIbar(d) l(d) (1 + beta_v v^2)
   auto l = [](double d) { return std::sqrt(2 * 0.1905 * d - d * d); };
-  EXPECT_NEAR(l(d18) / l(d25), 0.25 / 0.18, 1e-6);
+  for (auto [ci, d] : {std::pair{0.12, d12}, std::pair{0.18, d18}, std::pair{0.25, d25}}) {
+    const auto card = field_data::builtin_soil_for_cone_index(ci);
+    const auto& o = card.opener;
+    EXPECT_NEAR(o.bearing_coefficient * 0.02 * card.cone_index.mean_to(d) * l(d) * (1 + o.speed_coefficient_s2_per_m2 * 1.94 * 1.94),
+                820.0, 1e-6);
+  }
 }
 
 TEST(SoilLaw, WheelSoilInSeriesWithTheTyre) {

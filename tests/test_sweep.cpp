@@ -11,6 +11,7 @@
 #include <sstream>
 #include <thread>
 
+#include "ntsu/field_data/cards.hpp"
 #include "ntsu/studies/sweep.hpp"
 
 using namespace ntsu;
@@ -157,7 +158,8 @@ TEST(Sweep, ParallelAndSerialGiveByteIdenticalTables) {
   EXPECT_EQ(rec["status"], "ok");
   EXPECT_EQ(rec["inputs"]["settings"]["velocity_m_per_s"], 2.5);
   EXPECT_EQ(rec["inputs"]["unit"]["spring.stiffness_N_per_mm"], 6.0);
-  EXPECT_NEAR(rec["inputs"]["soil"]["cone_index.ci_MPa"][0].get<double>(), 0.12, 1e-12);
+  EXPECT_NEAR(rec["inputs"]["soil"]["cone_index.ci_MPa"][0].get<double>(),
+              field_data::builtin_soil_for_cone_index(0.12).cone_index.values_Pa()[0] * 1e-6, 1e-12);
 }
 
 TEST(Sweep, InterruptedSweepResumesToTheSameTableWithoutRerunningFinishedRuns) {
@@ -381,7 +383,8 @@ levels = [2.5]
   const auto rec = Json::parse(slurp(dir / "out/runs/run_2.json"));
   EXPECT_EQ(rec["inputs"]["settings"]["roughness"], "D");
   EXPECT_EQ(rec["inputs"]["seed"], 3);
-  EXPECT_NEAR(rec["inputs"]["soil"]["cone_index.ci_MPa"][0].get<double>(), 0.15, 1e-12);
+  EXPECT_NEAR(rec["inputs"]["soil"]["cone_index.ci_MPa"][0].get<double>(),
+              field_data::builtin_soil_for_cone_index(0.15).cone_index.values_Pa()[0] * 1e-6, 1e-12);
   EXPECT_EQ(rec["inputs"]["soil"]["opener.bearing_coefficient"], 2.5);
   EXPECT_NE(r.rows[0].metrics.dump(), r.rows[1].metrics.dump()) << "roughness A and D differ";
   EXPECT_NE(r.summary_text.find("seed is a factor"), std::string::npos);

@@ -1,6 +1,7 @@
 #include "ntsu/field_data/cards.hpp"
 
 #include <cmath>
+#include <cstdlib>
 #include <fstream>
 #include <limits>
 #include <sstream>
@@ -187,10 +188,15 @@ soil_surrogate::SoilCard parse_soil_card(std::string_view text, const std::strin
 
 std::string format_soil_card(const soil_surrogate::SoilCard& c, const std::string& header) {
   auto num = [](double v) {
-    std::ostringstream s;
-    s.precision(17);
-    s << v;
-    std::string t = s.str();
+    // the shortest of 15-17 significant digits that reads back as the same double
+    std::string t;
+    for (int digits = 15; digits <= 17; ++digits) {
+      std::ostringstream s;
+      s.precision(digits);
+      s << v;
+      t = s.str();
+      if (std::strtod(t.c_str(), nullptr) == v) break;
+    }
     if (t.find_first_of(".eEn") == std::string::npos) t += ".0";  // TOML float
     return t;
   };

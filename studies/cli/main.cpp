@@ -180,6 +180,8 @@ int main(int argc, char** argv) {
       ->check(CLI::Range(1, 100));
   cal_cmd->add_option("--scale", cal_fixed_scale, "Evaluate this scale only (no search): how far it lands from the target")
       ->type_name("S");
+  cal_cmd->add_flag("--normalize", cal.normalize_profile,
+                    "Scale the card's profile to the target's mean (the DEM gives its shape; the factor is recorded)");
 
   studies::FitOptions fit;
   auto* fit_cmd = app.add_subcommand(
@@ -329,6 +331,7 @@ int main(int argc, char** argv) {
         if (!(*cal_fixed_scale > 0.0)) throw std::invalid_argument("--scale: must be > 0");
         cal.dem.bond_scale = *cal_fixed_scale;
         cal.search.max_evaluations = 1;
+        cal.fixed_scale = true;
       }
       std::cout << studies::run_calibrate(cal);
     } else if (doe_cmd->parsed()) {

@@ -332,9 +332,11 @@ std::string run_fit(const FitOptions& o) {
         if (!is_unit_key(p.key)) text = field_data::set_card_value(text, p.key, p.value);
       }
       const auto card = field_data::parse_soil_card(text, std::string(s.file));
-      std::string status_line = "status = \"" + card.status + "\"";
-      const auto at = text.find(status_line);
-      if (at != std::string::npos) text.replace(at, status_line.size(), "status = \"calibrated\"");
+      for (const char quote : {'"', '\''}) {  // either TOML string style
+        const std::string status_line = "status = " + std::string(1, quote) + card.status + quote;
+        const auto at = text.find(status_line);
+        if (at != std::string::npos) text.replace(at, status_line.size(), "status = \"calibrated\"");
+      }
       const std::string prov_line = "provenance = ";
       const auto pa = text.find(prov_line);
       if (pa != std::string::npos) {

@@ -101,8 +101,11 @@ DemInputs resolve(const DemInputOptions& o, std::uint64_t seed) {
   }
   const std::string source = o.params_file ? o.params_file->string() : "set " + o.set;
   auto problems = in.params.validate();
-  for (auto& p : problems)
-    if (o.bond_scale && p.rfind("bond.scale", 0) == 0) p = "--bond-scale" + p.substr(10);
+  for (auto& p : problems) {
+    if (!o.bond_scale) continue;
+    for (auto at = p.find("bond.scale"); at != std::string::npos; at = p.find("bond.scale", at + 12))
+      p.replace(at, 10, "--bond-scale");
+  }
   if (!problems.empty()) throw std::invalid_argument(join_problems("invalid DEM parameters (" + source + "):", problems));
 
   dem::ConeTestSetup& s = in.setup;
@@ -397,6 +400,9 @@ std::string run_calibrate(const CalibrateOptions& o) {
   if (max_target_depth > in.setup.max_depth_m * 1e3 + 1e-9)
     throw std::invalid_argument(fmt::format("{}: the target goes to {} mm, deeper than the test's {} mm (--max-depth)",
                                             o.target.string(), max_target_depth, in.setup.max_depth_m * 1e3));
+  if (o.out_card && in.setup.max_depth_m < 0.1 - 1e-12)
+    throw std::invalid_argument(fmt::format("--out: a soil card needs the profile to 100 mm; the test goes to {} mm (--max-depth)",
+                                            in.setup.max_depth_m * 1e3));
   if (o.out_card) check_output_directory(o.out_card->parent_path().empty() ? fs::path(".") : o.out_card->parent_path());
   if (o.report_dir) check_output_directory(*o.report_dir);
   const soil_surrogate::SoilCard base = o.base_card ? field_data::load_soil_card(*o.base_card)
@@ -428,8 +434,7 @@ std::string run_calibrate(const CalibrateOptions& o) {
     beds.emplace_back(unbonded, s, in.threads);
     while (beds.back().phase() == dem::ConePhase::settling) {
       beds.back().advance(200);
-      if (show) draw_bar(beds.back().progress() * 0.0 + static_cast<double>(k) / static_cast<double>(o.seeds) * 0.05,
-                         fmt::format("packing seed {}: {}", s.seed, phase_label(beds.back())), seconds_since(t0), false);
+      if (show) draw_bar(0.0, fmt::format("packing {} of {}: {}", k + 1, o.seeds, phase_label(beds.back())), seconds_since(t0), false);
       if (signals.triggered()) throw std::runtime_error("interrupted while packing; nothing was written");
     }
   }
@@ -488,9 +493,12 @@ std::string run_calibrate(const CalibrateOptions& o) {
     fluct_corr += c.fluctuation_correlation_mm / static_cast<double>(best.curves.size());
   }
 
-  std::string text = fmt::format("ntsu calibrate: target {} ({} depths), {} packing(s) of {} particles, {} evaluations, {}\n",
+  const std::string outcome = o.fixed_scale  ? std::string("the given scale only (no search)")
+                              : r.converged ? fmt::format("converged (|L - 1| < {})", search.tolerance)
+                                            : std::string("NOT converged");
+  std::string text = fmt::format("ntsu calibrate: target {} ({} depths), {} packing(s) of {} particles, {} evaluation(s), {}\n",
                                  o.target.string(), target.depth_mm.size(), o.seeds, in.setup.particles, r.evaluations.size(),
-                                 r.converged ? fmt::format("converged (|L - 1| < {})", search.tolerance) : "NOT converged");
+                                 outcome);
   text += "  eval  bond scale   level L   rms error (MPa)   mean CI per seed (MPa)\n";
   for (std::size_t k = 0; k < r.evaluations.size(); ++k) {
     const auto& e = r.evaluations[k];
@@ -517,6 +525,7 @@ std::string run_calibrate(const CalibrateOptions& o) {
   j["seeds"] = {o.first_seed, o.first_seed + o.seeds - 1};
   j["inputs"] = in.json;
   j["converged"] = r.converged;
+  j["fixed_scale"] = o.fixed_scale;
   j["best_scale"] = best.scale;
   Json evals = Json::array();
   for (const auto& e : r.evaluations)
@@ -549,20 +558,35 @@ std::string run_calibrate(const CalibrateOptions& o) {
   if (o.out_card) {
     soil_surrogate::SoilCard card = base;
     card.name = o.card_name.empty() ? o.out_card->stem().string() : o.card_name;
-    card.status = r.converged ? "DEM-calibrated" : "DEM-calibrated (not converged)";
+    card.status = o.fixed_scale ? "DEM cone test" : r.converged ? "DEM-calibrated" : "DEM-calibrated (not converged)";
     card.cone_index = soil_surrogate::ConeIndexProfile(depth_m, ci_Pa);
+    const double dem_mean_MPa = card.cone_index.mean_to(in.setup.max_depth_m) * 1e-6;
+    std::string normalized;
+    if (o.normalize_profile) {
+      std::vector<double> td, tc;
+      for (std::size_t k = 0; k < target.depth_mm.size(); ++k) {
+        td.push_back(target.depth_mm[k] * 1e-3);
+        tc.push_back(target.ci_MPa[k] * 1e6);
+      }
+      const double factor = soil_surrogate::ConeIndexProfile(td, tc).mean_to(in.setup.max_depth_m) /
+                            card.cone_index.mean_to(in.setup.max_depth_m);
+      card.cone_index = card.cone_index.scaled(factor);
+      normalized = fmt::format("; the DEM's profile (mean {:.4f} MPa) scaled by {:.4f} to the target's mean", dem_mean_MPa, factor);
+      text += fmt::format("  the card's profile: the DEM's (mean {:.4f} MPa) scaled by {:.4f} to the target's mean\n", dem_mean_MPa, factor);
+    }
     card.nominal_cone_index_Pa = 0.0;
     for (double v : target.ci_MPa) card.nominal_cone_index_Pa += v * 1e6 / static_cast<double>(target.ci_MPa.size());
     if (std::isfinite(cv_seed)) card.heterogeneity.coefficient_of_variation = cv_seed;
     const std::string source = o.dem.params_file ? o.dem.params_file->string() : "the study's set " + o.dem.set;
     card.provenance = fmt::format(
         "ntsu {} calibrate: cone-index profile = mean of {} virtual cone tests (seeds {}-{}, {} particles, bin {:.0f}x{:.0f} mm) of {} "
-        "at bond scale {:.5g} (fit to {}: level {:.4f}, rms {:.4f} MPa, {} evaluations{}); heterogeneity cv = between-seed cv of the "
+        "at bond scale {:.5g} ({} {}: level {:.4f}, rms {:.4f} MPa, {} evaluation(s){}){}; heterogeneity cv = between-seed cv of the "
         "0-100 mm mean{}; correlation length and force-law coefficients from {} ({})",
         ntsu_version(), o.seeds, o.first_seed, o.first_seed + o.seeds - 1, in.setup.particles,
         (in.setup.box.x_max_m - in.setup.box.x_min_m) * 1e3, (in.setup.box.y_max_m - in.setup.box.y_min_m) * 1e3, source,
-        best.scale, o.target.filename().string(), best.level, best.rms_error_MPa, r.evaluations.size(),
-        r.converged ? "" : ", NOT converged", std::isfinite(cv_seed) ? "" : " (one seed: kept from the base card)",
+        best.scale, o.fixed_scale ? "given; against" : "fit to", o.target.filename().string(), best.level, best.rms_error_MPa,
+        r.evaluations.size(), o.fixed_scale || r.converged ? "" : ", NOT converged", normalized,
+        std::isfinite(cv_seed) ? "" : " (one seed: kept from the base card)",
         o.base_card ? o.base_card->string() : "the built-in card", base.name);
     if (const auto problems = card.validate(); !problems.empty())
       throw std::runtime_error(join_problems("the calibrated card would be invalid:", problems));

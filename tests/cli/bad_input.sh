@@ -63,7 +63,7 @@ case "$CASE" in
     expect_bad_input 2 check --cone-index -0.1 "${SHORT[@]}"
     ;;
   soil_cone_index_zero)
-    soil_card soil.toml 's/^ci_MPa *=.*/ci_MPa = [0.18, 0.18, 0.0, 0.18, 0.18]/'
+    soil_card soil.toml 's/^ci_MPa = \[[^,]*,/ci_MPa = [0.0,/'
     check() { err_has "$CARD" "cone_index.ci_MPa" "(0, 20]" "MPa"; }
     expect_bad_input 2 check --soil "$CARD" "${SHORT[@]}"
     ;;

@@ -9,7 +9,7 @@ source "$(dirname "${BASH_SOURCE[0]}")/common.sh" "$@"
 
 TEMPLATE=$SRC/field_data/dem/study_calibrated.toml
 # a small bed: 500 particles in a 70 x 70 mm bin, the cone to 20 mm (a few seconds)
-SMALL=(--bin 70,70,400 --particles 500 --max-depth 20 --threads 2)
+SMALL=(--bin 70,70,400 --particles 500 --max-depth 20)
 
 params() { edited_card "$TEMPLATE" "$@"; }
 
@@ -48,7 +48,7 @@ case "$CASE" in
     expect_refused check cone --params "$CARD" --out out
     ;;
   params_unknown_key)
-    params p.toml '/^\[bond\]$/a bond_radius_mm = 5'
+    params p.toml '/^\[bond\]/a bond_radius_mm = 5'
     check() { err_has "$CARD" "bond.bond_radius_mm" "unknown key"; }
     expect_refused check cone --params "$CARD" --out out
     ;;
@@ -79,9 +79,9 @@ case "$CASE" in
     [ ! -e out/checkpoint.bin ] || fail "the checkpoint of a finished run was left behind"
     ;;
   cone_resume)
-    run whole cone "${SMALL[@]}" --out whole
+    run whole cone "${SMALL[@]}" --threads 2 --out whole
     expect_rc 0
-    run part cone "${SMALL[@]}" --out part --stop-after-steps 15000
+    run part cone "${SMALL[@]}" --threads 2 --out part --stop-after-steps 15000
     expect_rc 130
     [ -s part/checkpoint.bin ] || fail "no checkpoint after an interruption"
     [ ! -e part/cone_index.csv ] || fail "an interrupted run wrote cone_index.csv"
@@ -111,14 +111,17 @@ case "$CASE" in
     [ -s sig/cone_index.csv ] || fail "the resumed run wrote no cone_index.csv"
     ;;
   calibrate_card)
-    printf 'depth_mm,ci_MPa\n0,0.05\n10,0.05\n20,0.05\n' >target.csv
-    run cal calibrate "${SMALL[@]}" --seeds 2 --scale 2 --target target.csv --out soil.toml --report rep
-    [ "$RC" -ne 0 ] && fail "calibrate --scale failed"
-    grep -q 'DEM-calibrated' soil.toml || fail "the card's status"
+    # one packing of 800 particles in a 70 mm bin, to the full 100 mm (a card needs the profile to 100 mm)
+    run cal calibrate --bin 70,70,400 --particles 800 --seeds 1 --scale 2 --normalize \
+      --target "$SRC/field_data/dem/targets/loam_ci018.csv" --out soil.toml --report rep
+    expect_rc 0
+    grep -q "status = 'DEM cone test'" soil.toml || fail "the card's status"
     grep -q 'bond scale 2' soil.toml || fail "the card's provenance lacks the scale"
+    grep -q 'scaled by' soil.toml || fail "the card's provenance lacks the normalization"
     [ -s rep/calibration.json ] && [ -s rep/profiles.csv ] || fail "no calibration report"
     run sim simulate --soil soil.toml --duration 0.3 --settle 0.1 --out simout
     expect_rc 0
+    grep -q '"seeding_intensity_mm"' simout/summary.json || fail "the card does not simulate"
     ;;
   calibrate_bad_target)
     printf 'depth,ci\n0,0.1\n' >bad.csv
@@ -127,6 +130,9 @@ case "$CASE" in
     printf 'depth_mm,ci_MPa\n0,0.1\n25,-1\n' >neg.csv
     check2() { err_has "neg.csv:3" "ci_MPa must be in (0, 20]"; }
     expect_refused check2 calibrate --target neg.csv --out card.toml
+    printf 'depth_mm,ci_MPa\n0,0.1\n20,0.1\n' >shallow.csv
+    check3() { err_has "--out" "needs the profile to 100 mm" "--max-depth"; }
+    expect_refused check3 calibrate --target shallow.csv --max-depth 20 --particles 500 --bin 70,70,400 --out card.toml
     ;;
   *)
     echo "unknown case $CASE" >&2

@@ -66,6 +66,11 @@ struct CalibrateOptions {
   std::string card_name;              ///< default: the output file's stem
   std::optional<std::filesystem::path> report_dir;  ///< calibration.json and profiles.csv
   soil_surrogate::dem::CalibrationSettings search{};
+  /// Evaluate dem.bond_scale only (no search): how far that scale lands from the target.
+  bool fixed_scale = false;
+  /// Scale the card's profile so that its mean over the test depth equals the target's (the DEM
+  /// gives the shape; the factor is recorded in the card).
+  bool normalize_profile = false;
   bool progress = true;
   bool handle_signals = true;
 };
