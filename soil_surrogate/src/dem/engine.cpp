@@ -423,7 +423,7 @@ void Engine::pair_forces() {
   const ContactConstants c = make_constants(e_ss_, g_ss_, gamma_ss_, params_.soil_soil);
   const double dt = params_.time_step_s;
   const int nt = threads_;
-#pragma omp parallel for num_threads(nt) schedule(dynamic, 256)
+#pragma omp parallel for num_threads(nt) schedule(static)
   for (std::size_t i = 0; i < n; ++i) {
     const Vec3 xi = x_[i], vi = v_[i], wi = w_[i];
     const double ri = radius_[i], inv_mi = inv_mass_[i];
