@@ -320,6 +320,9 @@ int main(int argc, char** argv) {
     } else if (bench_cmd->parsed() && bench_dem) {
       std::cout << studies::run_dem_bench(dem_bench);
     } else if (bench_cmd->parsed()) {
+      for (const char* dem_opt : {"--particles", "--settle-steps", "--pen-steps", "--threads", "--json"})
+        if (bench_cmd->count(dem_opt) > 0)
+          throw std::invalid_argument(std::string(dem_opt) + ": a DEM option; add --dem (ntsu bench --dem " + dem_opt + " ...)");
       bench.run.write_files = false;
       std::cout << studies::run_bench(bench);
     } else if (cone_cmd->parsed()) {

@@ -1,5 +1,7 @@
 #include "ntsu/soil_surrogate/dem/cone_test.hpp"
 
+#include "binary_io.hpp"
+
 #include <algorithm>
 #include <cmath>
 #include <istream>
@@ -41,19 +43,10 @@ double mean_particle_volume(const DemParams& p) {
   return 4.0 / 3.0 * std::numbers::pi * r0 * r0 * r0 * m3;
 }
 
-template <class T>
-void write_pod(std::ostream& out, const T& v) {
-  out.write(reinterpret_cast<const char*>(&v), sizeof(T));
-}
-template <class T>
-void read_pod(std::istream& in, T& v) {
-  in.read(reinterpret_cast<char*>(&v), sizeof(T));
-  if (!in) throw std::runtime_error("checkpoint: truncated cone-test state");
-}
+using detail::read_pod;
+using detail::write_pod;
 constexpr std::uint64_t kTestMagic = 0x6e7473752d636f6eULL;  // "ntsu-con"
 constexpr std::uint32_t kTestVersion = 1;
-
-Box usable(const Box& b) { return b; }
 
 }  // namespace
 
@@ -110,7 +103,7 @@ std::vector<std::string> ConeTestSetup::validate(const DemParams& p) const {
 ConeTest::ConeTest(Engine engine, const ConeTestSetup& setup) : engine_(std::move(engine)), setup_(setup) {}
 
 ConeTest::ConeTest(const DemParams& params, const ConeTestSetup& setup, int threads)
-    : engine_(params, usable(setup.box), threads), setup_(setup) {
+    : engine_(params, setup.box, threads), setup_(setup) {
   std::vector<std::string> problems = setup.validate(params);
   if (!problems.empty()) {
     std::string msg = "invalid cone-test set-up:";

@@ -1,6 +1,9 @@
 #include "ntsu/soil_surrogate/dem/engine.hpp"
 
+#include "binary_io.hpp"
+
 #include <algorithm>
+#include <array>
 #include <cmath>
 #include <cstring>
 #include <istream>
@@ -114,30 +117,12 @@ double effective_shear_modulus(const Material& a, const Material& b) {
   return 1.0 / ((2.0 - a.poisson_ratio) / a.shear_modulus_Pa + (2.0 - b.poisson_ratio) / b.shear_modulus_Pa);
 }
 
-template <class T>
-void write_pod(std::ostream& out, const T& v) {
-  out.write(reinterpret_cast<const char*>(&v), sizeof(T));
-}
-template <class T>
-void read_pod(std::istream& in, T& v) {
-  in.read(reinterpret_cast<char*>(&v), sizeof(T));
-  if (!in) throw std::runtime_error("checkpoint: truncated engine state");
-}
-template <class T>
-void write_vec(std::ostream& out, const std::vector<T>& v) {
-  const std::uint64_t n = v.size();
-  write_pod(out, n);
-  if (n) out.write(reinterpret_cast<const char*>(v.data()), static_cast<std::streamsize>(n * sizeof(T)));
-}
-template <class T>
-void read_vec(std::istream& in, std::vector<T>& v) {
-  std::uint64_t n = 0;
-  read_pod(in, n);
-  if (n > (std::uint64_t{1} << 34) / sizeof(T)) throw std::runtime_error("checkpoint: corrupt engine state");
-  v.resize(n);
-  if (n) in.read(reinterpret_cast<char*>(v.data()), static_cast<std::streamsize>(n * sizeof(T)));
-  if (!in) throw std::runtime_error("checkpoint: truncated engine state");
-}
+using detail::read_pod;
+using detail::read_vec;
+using detail::write_pod;
+using detail::write_vec;
+
+double sphere_mass(double density, double r) { return density * 4.0 / 3.0 * std::numbers::pi * r * r * r; }
 
 constexpr std::uint64_t kStateMagic = 0x6e7473752d64656dULL;  // "ntsu-dem"
 constexpr std::uint32_t kStateVersion = 1;
@@ -182,7 +167,7 @@ void Engine::set_threads(int threads) {
 
 std::uint32_t Engine::add_particle(const Vec3& position_m, double radius_m) {
   if (!(radius_m > 0.0)) throw std::invalid_argument("particle radius must be > 0");
-  const double m = params_.soil.density_kg_per_m3 * 4.0 / 3.0 * std::numbers::pi * radius_m * radius_m * radius_m;
+  const double m = sphere_mass(params_.soil.density_kg_per_m3, radius_m);
   x_.push_back(position_m);
   v_.emplace_back();
   w_.emplace_back();
@@ -242,14 +227,18 @@ std::size_t Engine::active_bonds() const {
 
 // ---- neighbour lists -----------------------------------------------------------------------
 
+std::array<int, 3> Engine::cell_coords(const Vec3& p) const {
+  // particles outside the grid (above the bin's top, say) fall into its boundary cells
+  const auto clampi = [](double v, int hi) { return std::clamp(static_cast<int>(std::floor(v)), 0, hi - 1); };
+  return {clampi((p.x - box_.x_min_m) / cell_m_, nx_), clampi((p.y - box_.y_min_m) / cell_m_, ny_),
+          clampi((p.z - box_.z_min_m) / cell_m_, nz_)};
+}
+
 void Engine::rebuild_neighbours() {
   const std::size_t n = radius_.size();
   const int ncell = nx_ * ny_ * nz_;
   const auto cell_of = [&](const Vec3& p) {
-    const auto clampi = [](double v, int hi) { return std::clamp(static_cast<int>(std::floor(v)), 0, hi - 1); };
-    const int cx = clampi((p.x - box_.x_min_m) / cell_m_, nx_);
-    const int cy = clampi((p.y - box_.y_min_m) / cell_m_, ny_);
-    const int cz = clampi((p.z - box_.z_min_m) / cell_m_, nz_);
+    const auto [cx, cy, cz] = cell_coords(p);
     return (cz * ny_ + cy) * nx_ + cx;
   };
 
@@ -378,9 +367,7 @@ std::size_t Engine::form_bonds() {
   rebuild_neighbours();  // the grid; the pair list covers r_i + r_j + skin only
   for (std::size_t i = 0; i < n; ++i) {
     const Vec3 p = x_[i];
-    const int cx = std::clamp(static_cast<int>(std::floor((p.x - box_.x_min_m) / cell_m_)), 0, nx_ - 1);
-    const int cy = std::clamp(static_cast<int>(std::floor((p.y - box_.y_min_m) / cell_m_)), 0, ny_ - 1);
-    const int cz = std::clamp(static_cast<int>(std::floor((p.z - box_.z_min_m) / cell_m_)), 0, nz_ - 1);
+    const auto [cx, cy, cz] = cell_coords(p);
     std::vector<std::uint32_t> partners;
     for (int dz = -1; dz <= 1; ++dz)
       for (int dy = -1; dy <= 1; ++dy)
@@ -838,7 +825,7 @@ Engine Engine::load(std::istream& in, int threads) {
     throw std::runtime_error("checkpoint: inconsistent engine state");
   e.mass_.resize(n);
   for (std::size_t i = 0; i < n; ++i)
-    e.mass_[i] = params.soil.density_kg_per_m3 * 4.0 / 3.0 * std::numbers::pi * e.radius_[i] * e.radius_[i] * e.radius_[i];
+    e.mass_[i] = sphere_mass(params.soil.density_kg_per_m3, e.radius_[i]);
   e.cone_f_.assign(n, Vec3{});
   e.cone_part_.assign(n, 0);
   // rebuild the derived indices (reverse pair index, bond index, grid) exactly as before

@@ -7,6 +7,7 @@
 /// Deterministic whatever the thread count: every pair writes its own force, torque and history,
 /// and each particle sums the pairs it belongs to in a fixed order.
 
+#include <array>
 #include <cstdint>
 #include <iosfwd>
 #include <optional>
@@ -143,6 +144,7 @@ class Engine {
     bool broken = false;
   };
 
+  [[nodiscard]] std::array<int, 3> cell_coords(const Vec3& p) const;
   void rebuild_neighbours();
   void index_reverse_pairs();
   void index_bonds();
