@@ -27,31 +27,9 @@ std::string join(const std::string& source, const std::vector<std::string>& prob
   return s;
 }
 
-std::string read_file(const std::filesystem::path& file) {
-  std::error_code ec;
-  if (std::filesystem::is_directory(file, ec)) {
-    throw CardError(file.string(), {file.string() + ": is a directory, not a card file"});
-  }
-  std::ifstream in(file, std::ios::binary);
-  if (!in) {
-    throw CardError(file.string(), {file.string() + ": cannot open file for reading"});
-  }
-  std::ostringstream ss;
-  ss << in.rdbuf();
-  if (in.bad() || ss.fail()) throw CardError(file.string(), {file.string() + ": cannot read file"});
-  return ss.str();
-}
+std::string read_file(const std::filesystem::path& file) { return detail::read_card_file(file, "card file"); }
 
-toml::table parse_toml(std::string_view text, const std::string& source) {
-  try {
-    return toml::parse(text, source);
-  } catch (const toml::parse_error& e) {
-    std::ostringstream m;
-    m << source << ":" << e.source().begin.line << ":" << e.source().begin.column
-      << ": not valid TOML: " << e.description();
-    throw CardError(source, {m.str()});
-  }
-}
+toml::table parse_toml(std::string_view text, const std::string& source) { return detail::parse_toml_text(text, source); }
 
 void finish(detail::TableReader& r, std::vector<std::string>& problems,
             const std::vector<std::string>& validation, const std::string& source) {
@@ -187,19 +165,7 @@ soil_surrogate::SoilCard parse_soil_card(std::string_view text, const std::strin
 }
 
 std::string format_soil_card(const soil_surrogate::SoilCard& c, const std::string& header) {
-  auto num = [](double v) {
-    // the shortest of 15-17 significant digits that reads back as the same double
-    std::string t;
-    for (int digits = 15; digits <= 17; ++digits) {
-      std::ostringstream s;
-      s.precision(digits);
-      s << v;
-      t = s.str();
-      if (std::strtod(t.c_str(), nullptr) == v) break;
-    }
-    if (t.find_first_of(".eEn") == std::string::npos) t += ".0";  // TOML float
-    return t;
-  };
+  const auto num = detail::toml_float;
   auto list = [&](const std::vector<double>& v, double scale) {
     std::string t = "[";
     for (std::size_t i = 0; i < v.size(); ++i) t += (i ? ", " : "") + num(v[i] * scale);

@@ -12,25 +12,7 @@ namespace ntsu::field_data {
 namespace dem = soil_surrogate::dem;
 namespace {
 
-std::string read_text(const std::filesystem::path& file) {
-  std::error_code ec;
-  if (std::filesystem::is_directory(file, ec))
-    throw CardError(file.string(), {file.string() + ": is a directory, not a parameter file"});
-  std::ifstream in(file, std::ios::binary);
-  if (!in) throw CardError(file.string(), {file.string() + ": cannot open file for reading"});
-  std::ostringstream ss;
-  ss << in.rdbuf();
-  return ss.str();
-}
-
-std::string g(double v) {
-  std::ostringstream s;
-  s.precision(17);
-  s << v;
-  std::string t = s.str();
-  if (t.find_first_of(".eEn") == std::string::npos) t += ".0";
-  return t;
-}
+const auto g = detail::toml_float;
 
 /// One "property,unit,value" table of the reference study as a map.
 std::map<std::string, double> property_table(const std::string& csv) {
@@ -49,14 +31,7 @@ std::map<std::string, double> property_table(const std::string& csv) {
 }  // namespace
 
 DemParamsFile parse_dem_params(std::string_view text, const std::string& source) {
-  toml::table root;
-  try {
-    root = toml::parse(text, source);
-  } catch (const toml::parse_error& e) {
-    std::ostringstream m;
-    m << source << ":" << e.source().begin.line << ":" << e.source().begin.column << ": not valid TOML: " << e.description();
-    throw CardError(source, {m.str()});
-  }
+  const toml::table root = detail::parse_toml_text(text, source);
   std::vector<std::string> problems;
   detail::TableReader r(root, source, problems);
   DemParamsFile f;
@@ -118,7 +93,7 @@ DemParamsFile parse_dem_params(std::string_view text, const std::string& source)
 }
 
 DemParamsFile load_dem_params(const std::filesystem::path& file) {
-  return parse_dem_params(read_text(file), file.string());
+  return parse_dem_params(detail::read_card_file(file, "parameter file"), file.string());
 }
 
 std::string format_dem_params(const dem::DemParams& p, const std::string& header_comment) {

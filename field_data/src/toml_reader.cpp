@@ -1,9 +1,54 @@
 #include "toml_reader.hpp"
 
+#include <cstdlib>
+#include <fstream>
+#include <sstream>
+
+#include "ntsu/field_data/cards.hpp"
+
 #include <algorithm>
 #include <cmath>
 
 namespace ntsu::field_data::detail {
+
+std::string read_card_file(const std::filesystem::path& file, const std::string& what) {
+  std::error_code ec;
+  if (std::filesystem::is_directory(file, ec)) {
+    throw CardError(file.string(), {file.string() + ": is a directory, not a " + what});
+  }
+  std::ifstream in(file, std::ios::binary);
+  if (!in) {
+    throw CardError(file.string(), {file.string() + ": cannot open file for reading"});
+  }
+  std::ostringstream ss;
+  ss << in.rdbuf();
+  if (in.bad() || ss.fail()) throw CardError(file.string(), {file.string() + ": cannot read file"});
+  return ss.str();
+}
+
+toml::table parse_toml_text(std::string_view text, const std::string& source) {
+  try {
+    return toml::parse(text, source);
+  } catch (const toml::parse_error& e) {
+    std::ostringstream m;
+    m << source << ":" << e.source().begin.line << ":" << e.source().begin.column
+      << ": not valid TOML: " << e.description();
+    throw CardError(source, {m.str()});
+  }
+}
+
+std::string toml_float(double v) {
+  std::string t;
+  for (int digits = 15; digits <= 17; ++digits) {
+    std::ostringstream s;
+    s.precision(digits);
+    s << v;
+    t = s.str();
+    if (std::strtod(t.c_str(), nullptr) == v) break;
+  }
+  if (t.find_first_of(".eEn") == std::string::npos) t += ".0";  // a TOML float, not an integer
+  return t;
+}
 
 TableReader::TableReader(const toml::table& root, std::string source,
                          std::vector<std::string>& problems)

@@ -2,6 +2,7 @@
 /// Strict reading of a TOML card: every key required, unknown keys refused, wrong types named;
 /// problems are collected (with file and line) so that the user sees them all at once.
 
+#include <filesystem>
 #include <map>
 #include <string>
 #include <string_view>
@@ -10,6 +11,14 @@
 #include <toml++/toml.h>
 
 namespace ntsu::field_data::detail {
+
+/// The whole file; throws CardError naming the file when it is a directory ("is a directory, not a
+/// <what>") or cannot be read.
+[[nodiscard]] std::string read_card_file(const std::filesystem::path& file, const std::string& what);
+/// Parsed TOML; throws CardError "source:line:column: not valid TOML: ...".
+[[nodiscard]] toml::table parse_toml_text(std::string_view text, const std::string& source);
+/// A double as a TOML float: the shortest of 15-17 significant digits that reads back exactly.
+[[nodiscard]] std::string toml_float(double v);
 
 class TableReader {
  public:

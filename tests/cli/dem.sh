@@ -7,6 +7,9 @@
 
 source "$(dirname "${BASH_SOURCE[0]}")/common.sh" "$@"
 
+# DEM runs take seconds, and longer when ctest runs cases side by side (its limit is 120 s)
+RUN_TIMEOUT=110
+
 TEMPLATE=$SRC/field_data/dem/study_calibrated.toml
 # a small bed: 500 particles in a 70 x 70 mm bin, the cone to 20 mm (a few seconds)
 SMALL=(--bin 70,70,400 --particles 500 --max-depth 20)

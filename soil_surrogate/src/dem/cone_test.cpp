@@ -1,5 +1,7 @@
 #include "ntsu/soil_surrogate/dem/cone_test.hpp"
 
+#include "text.hpp"
+
 #include "binary_io.hpp"
 
 #include <algorithm>
@@ -28,12 +30,7 @@ struct SplitMix {
   double uniform(double lo, double hi) { return lo + (hi - lo) * uniform(); }
 };
 
-std::string num(double v) {
-  std::ostringstream s;
-  s.precision(6);
-  s << v;
-  return s.str();
-}
+const auto num = detail::message_number;
 
 double mean_particle_volume(const DemParams& p) {
   // radius uniform on [a, b] r0: E[r^3] = r0^3 (b^4 - a^4) / (4 (b - a))

@@ -1,5 +1,7 @@
 #include "ntsu/soil_surrogate/dem/params.hpp"
 
+#include "text.hpp"
+
 #include <cmath>
 #include <limits>
 #include <numbers>
@@ -9,12 +11,7 @@
 namespace ntsu::soil_surrogate::dem {
 namespace {
 
-std::string num(double v) {
-  std::ostringstream s;
-  s.precision(6);
-  s << v;
-  return s.str();
-}
+const auto num = detail::message_number;
 
 void require(std::vector<std::string>& out, bool ok, const std::string& key, const std::string& rule,
              double got) {
