@@ -10,6 +10,13 @@ foreach(card units/reference_unit.toml soils/loam_ci012.toml soils/loam_ci018.to
 endforeach()
 configure_file(src/embedded_cards.cpp.in ${CMAKE_CURRENT_BINARY_DIR}/embedded_cards.cpp @ONLY)
 
+# The one CSV table reader, for every CSV input (no other dependencies: the response-surface
+# library uses it too).
+add_library(ntsu_table src/table.cpp)
+add_library(ntsu::table ALIAS ntsu_table)
+target_include_directories(ntsu_table PUBLIC include)
+target_link_libraries(ntsu_table PRIVATE fmt::fmt ntsu_warnings)
+
 add_library(ntsu_field_data
   src/toml_reader.cpp
   src/cards.cpp
@@ -21,6 +28,6 @@ add_library(ntsu_field_data
 add_library(ntsu::field_data ALIAS ntsu_field_data)
 target_include_directories(ntsu_field_data PUBLIC include PRIVATE src)
 target_link_libraries(ntsu_field_data
-  PUBLIC ntsu::model ntsu::soil_surrogate
+  PUBLIC ntsu::model ntsu::soil_surrogate ntsu::table
   PRIVATE tomlplusplus::tomlplusplus OpenSSL::Crypto ntsu_warnings)
 target_compile_definitions(ntsu_field_data PUBLIC NTSU_SOURCE_DIR="${PROJECT_SOURCE_DIR}")

@@ -1,12 +1,12 @@
 add_library(ntsu_soil_surrogate
   src/soil_card.cpp
   src/fft.cpp
-  src/random_fields.cpp
+  src/terrain.cpp
   src/surrogate_soil.cpp
   src/dem/params.cpp
   src/dem/engine.cpp
   src/dem/cone_test.cpp
-  src/dem/calibration.cpp
+  src/dem/bond_calibration.cpp
   src/dem/vtk.cpp
 )
 add_library(ntsu::soil_surrogate ALIAS ntsu_soil_surrogate)

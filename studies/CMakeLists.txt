@@ -1,34 +1,62 @@
-# Tables and response surfaces: pure numerics on CSV tables (no simulation).
-add_library(ntsu_rsm
-  src/table.cpp
-  src/rsm.cpp
-)
-add_library(ntsu::rsm ALIAS ntsu_rsm)
-target_include_directories(ntsu_rsm PUBLIC include)
-target_link_libraries(ntsu_rsm PUBLIC nlohmann_json::nlohmann_json PRIVATE GSL::gsl fmt::fmt ntsu_warnings)
-
+# Everything a user runs, one folder (and one library) per idea. Each target links only what it
+# uses, so the dependency direction reads off this file:
+#
+#   support (signals, progress, jobs)
+#   run     (settings, pipeline, metrics, outputs)   <- support
+#   rsm     (response surfaces, ANOVA)               <- field_data's table
+#   doe     (designs, sweep)                         <- run, rsm
+#   fit     (fit, compare, optimize)                 <- run
+#   dem     (cone, calibrate)                        <- run, support
+#   field   (accelerometer records, validate)        <- run
+#   plot    (gnuplot)                                <- run, rsm
+#   bench   (kernel and study benchmarks)            <- run, doe, dem
+#   cli     (the ntsu executable, one file per command)
 find_package(Threads REQUIRED)
-add_library(ntsu_studies
-  src/metrics.cpp
-  src/run.cpp
-  src/outputs.cpp
-  src/commands.cpp
-  src/design.cpp
-  src/sweep.cpp
-  src/calibration.cpp
-  src/field.cpp
-  src/plot.cpp
-  src/interrupt.cpp
-  src/cone.cpp
-)
-add_library(ntsu::studies ALIAS ntsu_studies)
-target_include_directories(ntsu_studies PUBLIC include)
-target_link_libraries(ntsu_studies
-  PUBLIC ntsu::model ntsu::solvers ntsu::soil_surrogate ntsu::field_data ntsu::rsm nlohmann_json::nlohmann_json
-  PRIVATE fmt::fmt tomlplusplus::tomlplusplus Threads::Threads GSL::gsl ntsu_warnings)
-target_compile_definitions(ntsu_studies PRIVATE NTSU_VERSION="${PROJECT_VERSION}")
 
-# The thin command-line front end.
+function(ntsu_studies_library name)
+  add_library(ntsu_${name} ${ARGN})
+  add_library(ntsu::${name} ALIAS ntsu_${name})
+  target_include_directories(ntsu_${name} PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/${name}/include)
+  target_link_libraries(ntsu_${name} PRIVATE fmt::fmt ntsu_warnings)
+  target_compile_definitions(ntsu_${name} PRIVATE NTSU_VERSION="${PROJECT_VERSION}")
+endfunction()
+
+ntsu_studies_library(support support/src/interrupt.cpp)
+target_link_libraries(ntsu_support PUBLIC Threads::Threads)
+
+ntsu_studies_library(run run/src/metrics.cpp run/src/run.cpp run/src/outputs.cpp run/src/commands.cpp)
+target_link_libraries(ntsu_run PUBLIC ntsu::model ntsu::solvers ntsu::soil_surrogate ntsu::field_data
+                                      ntsu::support nlohmann_json::nlohmann_json)
+
+ntsu_studies_library(rsm rsm/src/rsm.cpp)
+target_link_libraries(ntsu_rsm PUBLIC ntsu::table nlohmann_json::nlohmann_json PRIVATE GSL::gsl)
+
+ntsu_studies_library(doe doe/src/design.cpp doe/src/sweep.cpp)
+target_link_libraries(ntsu_doe PUBLIC ntsu::run ntsu::rsm PRIVATE tomlplusplus::tomlplusplus)
+
+ntsu_studies_library(fit fit/src/fit.cpp)
+target_link_libraries(ntsu_fit PUBLIC ntsu::run ntsu::doe PRIVATE GSL::gsl)
+
+ntsu_studies_library(dem dem/src/cone.cpp)
+target_link_libraries(ntsu_dem PUBLIC ntsu::run)
+
+ntsu_studies_library(field field/src/field.cpp)
+target_link_libraries(ntsu_field PUBLIC ntsu::run PRIVATE tomlplusplus::tomlplusplus GSL::gsl)
+
+ntsu_studies_library(plot plot/src/plot.cpp)
+target_link_libraries(ntsu_plot PUBLIC ntsu::run ntsu::rsm)
+
+ntsu_studies_library(bench bench/src/bench.cpp)
+target_link_libraries(ntsu_bench PUBLIC ntsu::run ntsu::doe)
+
+# Everything above, for the tests and the executable.
+add_library(ntsu_studies INTERFACE)
+add_library(ntsu::studies ALIAS ntsu_studies)
+target_link_libraries(ntsu_studies INTERFACE ntsu::support ntsu::run ntsu::rsm ntsu::doe ntsu::fit ntsu::dem
+                                             ntsu::field ntsu::plot ntsu::bench)
+
+# The thin command-line front end; kept at build/studies/ntsu.
 add_executable(ntsu cli/main.cpp)
 target_link_libraries(ntsu PRIVATE ntsu::studies CLI11::CLI11 GSL::gsl ntsu_warnings)
 target_compile_definitions(ntsu PRIVATE NTSU_VERSION="${PROJECT_VERSION}")
+set_target_properties(ntsu PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${CMAKE_CURRENT_BINARY_DIR})

@@ -9,7 +9,7 @@
 
 #include "ntsu/field_data/cards.hpp"
 #include "ntsu/field_data/dem_params.hpp"
-#include "ntsu/soil_surrogate/dem/calibration.hpp"
+#include "ntsu/soil_surrogate/dem/bond_calibration.hpp"
 #include "ntsu/soil_surrogate/dem/cone_test.hpp"
 
 namespace dem = ntsu::soil_surrogate::dem;

@@ -13,7 +13,7 @@
 
 #include "ntsu/field_data/cards.hpp"
 #include "ntsu/field_data/parameter_keys.hpp"
-#include "ntsu/studies/design.hpp"
+#include "ntsu/doe/design.hpp"
 
 using namespace ntsu;
 using namespace ntsu::studies;

@@ -17,9 +17,9 @@
 #include <vector>
 
 #include "ntsu/field_data/cards.hpp"
-#include "ntsu/studies/field.hpp"
-#include "ntsu/studies/outputs.hpp"
-#include "ntsu/studies/run.hpp"
+#include "ntsu/field/field.hpp"
+#include "ntsu/run/outputs.hpp"
+#include "ntsu/run/run.hpp"
 
 namespace fs = std::filesystem;
 using namespace ntsu;

@@ -4,7 +4,7 @@
 #include <cmath>
 #include <numbers>
 
-#include "ntsu/studies/metrics.hpp"
+#include "ntsu/run/metrics.hpp"
 
 using namespace ntsu::studies;
 

@@ -15,9 +15,9 @@
 #include <string>
 #include <unistd.h>
 
-#include "ntsu/studies/commands.hpp"
-#include "ntsu/studies/plot.hpp"
-#include "ntsu/studies/sweep.hpp"
+#include "ntsu/run/commands.hpp"
+#include "ntsu/plot/plot.hpp"
+#include "ntsu/doe/sweep.hpp"
 
 namespace fs = std::filesystem;
 using namespace ntsu::studies;

@@ -19,8 +19,8 @@
 #include <tuple>
 #include <vector>
 
-#include "ntsu/studies/rsm.hpp"
-#include "ntsu/studies/table.hpp"
+#include "ntsu/rsm/rsm.hpp"
+#include "ntsu/field_data/table.hpp"
 
 namespace {
 

@@ -4,8 +4,8 @@
 #include <cmath>
 
 #include "ntsu/field_data/cards.hpp"
-#include "ntsu/studies/outputs.hpp"
-#include "ntsu/studies/run.hpp"
+#include "ntsu/run/outputs.hpp"
+#include "ntsu/run/run.hpp"
 
 using namespace ntsu;
 using studies::RunSettings;

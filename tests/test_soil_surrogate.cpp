@@ -26,7 +26,7 @@ TEST(ConeIndexProfile, PointValuesAndDepthMeansOfALinearProfile) {
 
 namespace {
 soil_surrogate::SurrogateSoil flat(const soil_surrogate::SoilCard& card) {
-  soil_surrogate::FieldSettings f;
+  soil_surrogate::TerrainSettings f;
   f.heterogeneity = false;
   return {card, f};
 }
@@ -136,7 +136,7 @@ TEST(SoilLaw, HeterogeneityMultiplierHasTheCardStatistics) {
   auto card = field_data::builtin_soil_for_cone_index(0.18);
   card.heterogeneity.coefficient_of_variation = 0.2;
   card.heterogeneity.correlation_length_m = 0.2;
-  soil_surrogate::FieldSettings f;
+  soil_surrogate::TerrainSettings f;
   f.length_m = 2000.0;  // many correlation lengths
   f.seed = 3;
   const soil_surrogate::SurrogateSoil soil(card, f);

@@ -12,7 +12,7 @@
 #include <thread>
 
 #include "ntsu/field_data/cards.hpp"
-#include "ntsu/studies/sweep.hpp"
+#include "ntsu/doe/sweep.hpp"
 
 using namespace ntsu;
 using namespace ntsu::studies;

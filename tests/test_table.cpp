@@ -6,12 +6,13 @@
 #include <fstream>
 #include <string>
 
-#include "ntsu/studies/table.hpp"
+#include "ntsu/field_data/table.hpp"
+
 
 namespace {
 
-using ntsu::studies::Table;
-using ntsu::studies::TableError;
+using ntsu::field_data::Table;
+using ntsu::field_data::TableError;
 
 // The message of the TableError thrown by f ("" when none is thrown: the test then fails on it).
 template <typename F>

@@ -17,7 +17,7 @@ double footprint(double r, double d) {
 
 }  // namespace
 
-SurrogateSoil::SurrogateSoil(const SoilCard& card, const FieldSettings& fields) : card_(card) {
+SurrogateSoil::SurrogateSoil(const SoilCard& card, const TerrainSettings& fields) : card_(card) {
   const FieldGrid grid =
       grid_covering(fields.x_start_m, fields.length_m, fields.grid_spacing_m, 1024);
   if (fields.roughness) {

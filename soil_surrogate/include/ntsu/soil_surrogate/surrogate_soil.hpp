@@ -6,12 +6,12 @@
 #include <optional>
 
 #include "ntsu/model/soil_interface.hpp"
-#include "ntsu/soil_surrogate/random_fields.hpp"
+#include "ntsu/soil_surrogate/terrain.hpp"
 #include "ntsu/soil_surrogate/soil_card.hpp"
 
 namespace ntsu::soil_surrogate {
 
-struct FieldSettings {
+struct TerrainSettings {
   std::optional<RoughnessSpec> roughness;  ///< none: flat surface
   bool heterogeneity = true;               ///< false: H(x) = 1
   double max_wavenumber_cycles_per_m = 5.0;  ///< band limit of both fields (waves >= 0.2 m)
@@ -23,7 +23,7 @@ struct FieldSettings {
 
 class SurrogateSoil final : public model::SoilEnvironment {
  public:
-  SurrogateSoil(const SoilCard& card, const FieldSettings& fields);
+  SurrogateSoil(const SoilCard& card, const TerrainSettings& fields);
 
   [[nodiscard]] double surface_height_m(double x_m) const override;
   [[nodiscard]] double surface_slope(double x_m) const override;

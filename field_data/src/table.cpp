@@ -1,0 +1,199 @@
+#include "ntsu/field_data/table.hpp"
+
+#include <fmt/format.h>
+
+#include <cerrno>
+#include <charconv>
+#include <cmath>
+#include <cstring>
+#include <fstream>
+#include <sstream>
+#include <system_error>
+
+namespace ntsu::field_data {
+
+namespace {
+
+std::string_view trim(std::string_view s) {
+  while (!s.empty() && (s.front() == ' ' || s.front() == '\t')) s.remove_prefix(1);
+  while (!s.empty() && (s.back() == ' ' || s.back() == '\t')) s.remove_suffix(1);
+  return s;
+}
+
+/// Splits one line into cells (quotes removed). Throws on an unterminated quote or text after a
+/// closing quote.
+std::vector<std::string> split_cells(std::string_view line, const std::string& where) {
+  std::vector<std::string> cells;
+  std::size_t i = 0;
+  for (;;) {
+    // Skip blanks before the cell so that ` "a"` is a quoted cell.
+    std::size_t j = i;
+    while (j < line.size() && (line[j] == ' ' || line[j] == '\t')) ++j;
+    std::string cell;
+    if (j < line.size() && line[j] == '"') {
+      std::size_t k = j + 1;
+      bool closed = false;
+      while (k < line.size()) {
+        if (line[k] == '"') {
+          if (k + 1 < line.size() && line[k + 1] == '"') {
+            cell += '"';
+            k += 2;
+            continue;
+          }
+          closed = true;
+          ++k;
+          break;
+        }
+        cell += line[k++];
+      }
+      if (!closed) {
+        throw TableError(fmt::format("{}: cell {}: unterminated quote", where, cells.size() + 1));
+      }
+      while (k < line.size() && (line[k] == ' ' || line[k] == '\t')) ++k;
+      if (k < line.size() && line[k] != ',') {
+        throw TableError(
+            fmt::format("{}: cell {}: text after the closing quote", where, cells.size() + 1));
+      }
+      i = k;
+    } else {
+      std::size_t k = line.find(',', i);
+      if (k == std::string_view::npos) k = line.size();
+      cell = std::string(trim(line.substr(i, k - i)));
+      i = k;
+    }
+    cells.push_back(std::move(cell));
+    if (i >= line.size()) break;
+    ++i;  // past the comma; a trailing comma gives a last, empty cell
+    if (i == line.size()) {
+      cells.emplace_back();
+      break;
+    }
+  }
+  return cells;
+}
+
+bool parse_double(std::string_view s, double& value) {
+  if (!s.empty() && s.front() == '+') s.remove_prefix(1);
+  if (s.empty()) return false;
+  const auto [end, ec] = std::from_chars(s.data(), s.data() + s.size(), value);
+  return ec == std::errc() && end == s.data() + s.size() && std::isfinite(value);
+}
+
+}  // namespace
+
+Table Table::read_csv(const std::filesystem::path& file) {
+  const std::string name = file.string();
+  std::error_code ec;
+  if (std::filesystem::is_directory(file, ec)) {
+    throw TableError(fmt::format("{}: cannot read: is a directory", name));
+  }
+  std::ifstream in(file, std::ios::binary);
+  if (!in) throw TableError(fmt::format("{}: cannot read: {}", name, std::strerror(errno)));
+  std::ostringstream buffer;
+  buffer << in.rdbuf();
+  if (in.bad()) throw TableError(fmt::format("{}: read error", name));
+  return parse_csv(buffer.str(), name);
+}
+
+Table Table::parse_csv(std::string_view text, std::string source) {
+  Table t;
+  t.source_ = std::move(source);
+  bool have_header = false;
+  std::size_t line_no = 0;
+  std::size_t pos = 0;
+  while (pos < text.size()) {
+    // One line, without its LF and a trailing CR.
+    std::size_t end = text.find('\n', pos);
+    if (end == std::string_view::npos) end = text.size();
+    std::string_view line = text.substr(pos, end - pos);
+    pos = end + 1;
+    ++line_no;
+    if (!line.empty() && line.back() == '\r') line.remove_suffix(1);
+
+    if (!line.empty() && line.front() == '#') {
+      line.remove_prefix(1);
+      if (!line.empty() && line.front() == ' ') line.remove_prefix(1);
+      t.comments_.emplace_back(line);
+      continue;
+    }
+    if (trim(line).empty()) continue;
+
+    const std::string where = fmt::format("{}:{}", t.source_, line_no);
+    std::vector<std::string> cells = split_cells(line, where);
+    if (!have_header) {
+      for (std::size_t c = 0; c < cells.size(); ++c) {
+        if (cells[c].empty()) {
+          throw TableError(fmt::format("{}: header cell {} is empty", where, c + 1));
+        }
+        for (std::size_t d = 0; d < c; ++d) {
+          if (cells[d] == cells[c]) {
+            throw TableError(
+                fmt::format("{}: column '{}' appears twice in the header", where, cells[c]));
+          }
+        }
+      }
+      t.columns_ = std::move(cells);
+      have_header = true;
+      continue;
+    }
+    if (cells.size() != t.columns_.size()) {
+      throw TableError(fmt::format("{}: {} cells, the header has {} columns ({})", where,
+                                   cells.size(), t.columns_.size(), t.column_list()));
+    }
+    t.cells_.push_back(std::move(cells));
+    t.lines_.push_back(line_no);
+  }
+  if (!have_header) throw TableError(fmt::format("{}: empty table: no header line", t.source_));
+  if (t.cells_.empty()) {
+    throw TableError(
+        fmt::format("{}: empty table: a header ({}) but no data rows", t.source_, t.column_list()));
+  }
+  return t;
+}
+
+bool Table::has_column(std::string_view column) const {
+  for (const std::string& c : columns_) {
+    if (c == column) return true;
+  }
+  return false;
+}
+
+std::string Table::column_list() const {
+  std::string out;
+  for (std::size_t c = 0; c < columns_.size(); ++c) out += (c ? ", " : "") + columns_[c];
+  return out;
+}
+
+std::size_t Table::index_of(std::string_view column) const {
+  for (std::size_t c = 0; c < columns_.size(); ++c) {
+    if (columns_[c] == column) return c;
+  }
+  throw TableError(fmt::format("{}: no column '{}' (columns: {})", source_, column, column_list()));
+}
+
+std::vector<double> Table::numeric(std::string_view column) const {
+  const std::size_t c = index_of(column);
+  std::vector<double> values(cells_.size());
+  for (std::size_t r = 0; r < cells_.size(); ++r) {
+    const std::string& cell = cells_[r][c];
+    if (cell.empty()) {
+      throw TableError(fmt::format("{}:{}: column '{}': empty cell, a number is needed", source_,
+                                   lines_[r], column));
+    }
+    if (!parse_double(cell, values[r])) {
+      throw TableError(fmt::format("{}:{}: column '{}': '{}' is not a number", source_, lines_[r],
+                                   column, cell));
+    }
+  }
+  return values;
+}
+
+std::vector<std::string> Table::text(std::string_view column) const {
+  const std::size_t c = index_of(column);
+  std::vector<std::string> values;
+  values.reserve(cells_.size());
+  for (const auto& row : cells_) values.push_back(row[c]);
+  return values;
+}
+
+}  // namespace ntsu::field_data

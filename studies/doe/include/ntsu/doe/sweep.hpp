@@ -1,0 +1,96 @@
+#pragma once
+/// The parallel sweep of a design and the `ntsu doe` command as a library call.
+///
+/// Every run is the base unit card, soil card and RunSettings with its row's factor values applied
+/// (design.hpp lists the keys), run by simulate() on a pool of threads that share only the
+/// read-only base inputs: the table is the same whatever the job count. Each finished run is
+/// written atomically to DIR/runs/run_<test>.json with its complete inputs (every card value,
+/// every setting, the seed and the ntsu version); rerunning into the same DIR reuses a run whose
+/// file holds identical inputs and status ok, so an interrupted sweep resumes and loses nothing.
+/// Seeds: every run uses the base seed (common random numbers: all runs cross the same roughness
+/// and heterogeneity field, so replicated points give identical results) unless seed is a factor
+/// or seed_per_run is set (run seed = base seed + test - 1).
+///
+/// Outputs (written atomically, beside their final names, then renamed):
+///   DIR/results.csv   '#' lines (version, design, seeding, inputs, factors, notes), then the header
+///                     test, <factor names>, seeding_intensity_mm, vertical_force_N, max_amplitude_mm,
+///                     <the other metrics of metrics_json in its order>, seed, status, error, source
+///                     one row per run in design order; status ok | failed | not run (interrupted);
+///                     a failed run has empty metric cells and its error message.
+///   DIR/results.json  ntsu_version, command, design, inputs, seeding, factors, notes, summary, rows.
+/// Neither holds wall times or the job count, so the same inputs give byte-identical files.
+
+#include <atomic>
+#include <cstddef>
+#include <cstdint>
+#include <filesystem>
+#include <optional>
+#include <string>
+#include <vector>
+
+#include "ntsu/run/commands.hpp"
+#include "ntsu/doe/design.hpp"
+#include "ntsu/run/outputs.hpp"
+
+namespace ntsu::studies {
+
+struct DoeOptions {
+  /// paper | box-behnken | full-factorial | lhs, or the path of a CSV of runs (ends in .csv).
+  std::string design = "paper";
+  /// Factors (TOML); default: the study's Table 5 (velocity, SSC, cone index at 3 levels).
+  std::optional<std::filesystem::path> factors_file;
+  int samples = 20;        ///< lhs: number of runs, >= 1
+  int centre_points = 3;   ///< box-behnken: centre runs after the edges, >= 0
+  std::optional<std::uint64_t> design_seed;  ///< lhs sampling seed; default base.settings.seed
+  int jobs = 0;            ///< threads; 0: std::thread::hardware_concurrency()
+  bool seed_per_run = false;  ///< run seed = base seed + test - 1 (replicates then differ)
+  /// Cards and run settings every run starts from (unit_card, soil_card or cone_index_MPa,
+  /// velocity_kmh, settings); its out_dir and write_files are not used.
+  SimulateOptions base{};
+  std::filesystem::path out_dir = "ntsu-doe";
+  bool progress = true;        ///< progress bar on stderr, only when stderr is a terminal
+  bool handle_signals = true;  ///< SIGINT/SIGTERM stop dispatching (handlers restored after)
+  /// Test hook: stop dispatching once this many runs have been computed (reused ones not
+  /// counted), as an interruption would.
+  std::optional<std::size_t> stop_after_runs;
+  /// Another stop request (e.g. from a caller's own signal handling); polled between runs.
+  const std::atomic<bool>* stop = nullptr;
+};
+
+struct DoeRow {
+  int test = 0;
+  std::vector<Level> values;  ///< factor values, in the design's factor order
+  std::string source;         ///< from the design
+  std::string note;
+  std::uint64_t seed = 0;
+  std::string status;         ///< "ok", "failed" or "not run"
+  std::string error;          ///< failed: the message
+  Json metrics;               ///< metrics_json of the run (null unless ok)
+  bool reused = false;        ///< taken from DIR/runs (not recomputed)
+};
+
+struct DoeReport {
+  Design design;
+  std::vector<DoeRow> rows;  ///< design order
+  std::size_t computed = 0;  ///< runs simulated now (ok or failed)
+  std::size_t reused = 0;    ///< runs taken from DIR/runs
+  std::size_t failed = 0;
+  std::size_t not_run = 0;   ///< left when interrupted
+  bool interrupted = false;  ///< stopped by a signal, `stop` or stop_after_runs: rerun to resume
+  int jobs = 0;              ///< threads used
+  double wall_time_s = 0.0;
+  std::filesystem::path results_csv, results_json;
+  std::string summary_text;  ///< short human summary (runs, reused, failed, wall time, files)
+};
+
+/// Loads and validates everything (factors, design, base cards and settings, the output
+/// directory) before running anything, then sweeps and writes DIR/runs/, DIR/results.csv and
+/// DIR/results.json. A run that fails is recorded in its row; the others finish.
+/// Throws DesignError / std::invalid_argument / field_data::CardError for bad input (nothing is
+/// written), OutputError when DIR is not writable.
+[[nodiscard]] DoeReport run_doe(const DoeOptions& options);
+
+/// The results.csv header for a design (test, factors, metrics, seed, status, error, source).
+[[nodiscard]] std::vector<std::string> results_columns(const Design& design);
+
+}  // namespace ntsu::studies

@@ -1,0 +1,590 @@
+#include "ntsu/doe/sweep.hpp"
+#include "ntsu/support/interrupt.hpp"
+
+#include <fmt/format.h>
+#include <unistd.h>
+
+#include <chrono>
+#include <cmath>
+#include <condition_variable>
+#include <csignal>
+#include <cstdio>
+#include <fstream>
+#include <functional>
+#include <mutex>
+#include <sstream>
+#include <thread>
+
+#include "ntsu/field_data/cards.hpp"
+#include "ntsu/field_data/parameter_keys.hpp"
+
+namespace ntsu::studies {
+namespace fs = std::filesystem;
+
+namespace {
+
+using Clock = std::chrono::steady_clock;
+
+/// What every run starts from (read-only while the sweep runs).
+struct Base {
+  model::UnitParams unit;
+  std::optional<soil_surrogate::SoilCard> soil_card;  ///< given with --soil
+  soil_surrogate::SoilCard soil;                      ///< the base run's soil
+  RunSettings settings;
+  bool seed_per_run = false;
+  Json json;  ///< the base inputs, for the outputs
+};
+
+/// One run's inputs, with its factor values applied.
+struct RunInputs {
+  model::UnitParams unit;
+  soil_surrogate::SoilCard soil;
+  RunSettings settings;
+};
+
+Json unit_json(const model::UnitParams& u) {
+  Json j;
+  j["name"] = u.name;
+  j["handle.contact_law"] = std::string(model::contact_law_name(u.handle.contact.law));
+  j["gauge_wheel.lump_spin_inertia"] = u.gauge_wheel.lump_spin_inertia;
+  j["press_wheel.enabled"] = u.press_wheel.enabled;
+  for (const auto& k : field_data::unit_parameter_keys()) j[k] = field_data::get_unit_parameter(u, k);
+  return j;
+}
+
+Json soil_json(const soil_surrogate::SoilCard& c) {
+  Json j;
+  j["name"] = c.name;
+  j["status"] = c.status;
+  Json depth = Json::array(), ci = Json::array();
+  for (double d : c.cone_index.depths_m()) depth.push_back(1e3 * d);
+  for (double v : c.cone_index.values_Pa()) ci.push_back(v / 1e6);
+  j["cone_index.depth_mm"] = depth;
+  j["cone_index.ci_MPa"] = ci;
+  for (const auto& k : field_data::soil_parameter_keys()) j[k] = field_data::get_soil_parameter(c, k);
+  return j;
+}
+
+Json level_json(const Level& l) {
+  if (const auto* s = std::get_if<std::string>(&l)) return Json(*s);
+  return Json(std::get<double>(l));
+}
+
+Json factors_json(const Design& d) {
+  Json a = Json::array();
+  for (const Factor& f : d.factors) {
+    Json j;
+    j["name"] = f.name;
+    j["key"] = f.key;
+    Json levels = Json::array();
+    for (const Level& l : f.levels) levels.push_back(level_json(l));
+    j["levels"] = levels;
+    if (f.low) j["low"] = *f.low;
+    if (f.high) j["high"] = *f.high;
+    a.push_back(j);
+  }
+  return a;
+}
+
+Json row_factors_json(const Design& d, const std::vector<Level>& values) {
+  Json j = Json::object();
+  for (std::size_t k = 0; k < d.factors.size(); ++k) j[d.factors[k].name] = level_json(values[k]);
+  return j;
+}
+
+/// The soil card with its cone-index profile scaled to a 0-100 mm mean of ci_MPa.
+soil_surrogate::SoilCard scaled_card(soil_surrogate::SoilCard card, double ci_MPa) {
+  return field_data::scaled_to_cone_index(std::move(card), ci_MPa);
+}
+
+void check_cone_index(double ci_MPa) {
+  if (!(std::isfinite(ci_MPa) && ci_MPa > 0.0 && ci_MPa <= 5.0)) {
+    throw std::invalid_argument(fmt::format("cone_index_MPa: must be in (0, 5] MPa (got {})", ci_MPa));
+  }
+}
+
+RunInputs resolve_run(const Base& b, const Design& d, const DesignRow& row) {
+  RunInputs in{b.unit, b.soil, b.settings};
+  if (b.seed_per_run) in.settings.seed = b.settings.seed + static_cast<std::uint64_t>(row.test - 1);
+  std::optional<double> ci;
+  auto number = [&](std::size_t j) { return std::get<double>(row.values[j]); };
+  for (std::size_t j = 0; j < d.factors.size(); ++j) {
+    const Factor& f = d.factors[j];
+    switch (f.target) {
+      case FactorTarget::velocity: in.settings.velocity_m_per_s = number(j); break;
+      case FactorTarget::ssc: in.settings.ssc_N_per_mm = number(j); break;
+      case FactorTarget::cone_index: ci = number(j); break;
+      case FactorTarget::seed: in.settings.seed = static_cast<std::uint64_t>(number(j)); break;
+      case FactorTarget::roughness_class: in.settings.roughness = std::get<std::string>(row.values[j]); break;
+      case FactorTarget::contact_law: in.settings.contact_law = std::get<std::string>(row.values[j]); break;
+      case FactorTarget::unit_parameter: field_data::set_unit_parameter(in.unit, f.parameter_key, number(j)); break;
+      case FactorTarget::soil_parameter: break;  // after the soil is chosen
+    }
+  }
+  if (ci) {
+    check_cone_index(*ci);
+    in.soil = b.soil_card ? scaled_card(*b.soil_card, *ci) : field_data::builtin_soil_for_cone_index(*ci);
+  }
+  for (std::size_t j = 0; j < d.factors.size(); ++j) {
+    const Factor& f = d.factors[j];
+    if (f.target == FactorTarget::soil_parameter) field_data::set_soil_parameter(in.soil, f.parameter_key, number(j));
+  }
+  return in;
+}
+
+/// The complete inputs of a run: what decides its result (compared when resuming).
+Json run_inputs_json(const Design& d, const DesignRow& row, const RunInputs* in) {
+  Json j;
+  j["ntsu_version"] = ntsu_version();
+  j["test"] = row.test;
+  j["factors"] = row_factors_json(d, row.values);
+  if (in) {
+    j["seed"] = in->settings.seed;
+    j["settings"] = settings_json(in->settings);
+    j["unit"] = unit_json(apply_overrides(in->unit, in->settings));
+    j["soil"] = soil_json(in->soil);
+  }
+  return j;
+}
+
+void write_atomically(const fs::path& file, const std::string& text) {
+  const fs::path tmp = file.parent_path() /
+                       fmt::format(".{}.tmp-{}", file.filename().string(), static_cast<long>(::getpid()));
+  {
+    std::ofstream f(tmp, std::ios::binary | std::ios::trunc);
+    f.write(text.data(), static_cast<std::streamsize>(text.size()));
+    f.close();
+    if (!f) {
+      std::error_code ec;
+      fs::remove(tmp, ec);
+      throw OutputError("cannot write " + file.string());
+    }
+  }
+  std::error_code ec;
+  fs::rename(tmp, file, ec);
+  if (ec) {
+    fs::remove(tmp, ec);
+    throw OutputError("cannot write " + file.string() + ": " + ec.message());
+  }
+}
+
+std::optional<Json> read_record(const fs::path& file) {
+  std::error_code ec;
+  if (!fs::is_regular_file(file, ec)) return std::nullopt;
+  std::ifstream in(file, std::ios::binary);
+  if (!in) return std::nullopt;
+  std::ostringstream ss;
+  ss << in.rdbuf();
+  try {
+    return Json::parse(ss.str());
+  } catch (const Json::exception&) {
+    return std::nullopt;  // a damaged file is rerun and replaced
+  }
+}
+
+std::string csv_cell(const std::string& s) {
+  std::string t;
+  for (char c : s) {
+    if (c == '\n') {
+      t += "; ";
+    } else if (c != '\r') {
+      t += c;
+    }
+  }
+  if (t.find_first_of(",\"") == std::string::npos && (t.empty() || (t.front() != ' ' && t.back() != ' '))) {
+    return t;
+  }
+  std::string q = "\"";
+  for (char c : t) q += c == '"' ? std::string("\"\"") : std::string(1, c);
+  return q + "\"";
+}
+
+/// A table cell: shortest round-trip numbers ("6", "0.12", "1e-05"), quoted text where needed.
+std::string json_cell(const Json& v) {
+  if (v.is_null()) return "";
+  if (v.is_string()) return csv_cell(v.get<std::string>());
+  if (v.is_number_float()) return fmt::format("{}", v.get<double>());
+  return v.dump();
+}
+
+const std::vector<std::string>& metric_columns() {
+  static const std::vector<std::string> c = [] {
+    std::vector<std::string> names;
+    const Json all = metrics_json(RunMetrics{});
+    for (const auto& [k, v] : all.items()) names.push_back(k);
+    return names;
+  }();
+  return c;
+}
+
+std::string seeding_text(const Design& d, const Base& b) {
+  for (const Factor& f : d.factors) {
+    if (f.target == FactorTarget::seed) {
+      return fmt::format("seed is a factor (column '{}'): each run uses its row's seed", f.name);
+    }
+  }
+  if (b.seed_per_run) {
+    return fmt::format("run seed = {} + test - 1 (seed per run): replicated points differ by their fields",
+                       b.settings.seed);
+  }
+  return fmt::format("every run uses seed {} (common random numbers): all runs cross the same roughness and "
+                     "heterogeneity field, so replicated points give identical results",
+                     b.settings.seed);
+}
+
+std::string results_csv_text(const Design& d, const Base& b, const std::vector<DoeRow>& rows,
+                             const Json& summary) {
+  std::string out = fmt::format("# ntsu {} doe; design {}; {} runs; {}\n", ntsu_version(), d.name, rows.size(),
+                                summary.dump());
+  out += "# seeding: " + seeding_text(d, b) + "\n";
+  out += "# inputs: " + b.json.dump() + "\n";
+  out += "# factors: " + factors_json(d).dump() + "\n";
+  for (const auto& n : d.notes) out += "# note: " + n + "\n";
+  const auto cols = results_columns(d);
+  for (std::size_t i = 0; i < cols.size(); ++i) out += (i ? "," : "") + cols[i];
+  out += '\n';
+  for (const DoeRow& r : rows) {
+    out += std::to_string(r.test);
+    for (const Level& v : r.values) out += "," + json_cell(level_json(v));
+    for (const auto& m : metric_columns()) {
+      out += ",";
+      if (r.metrics.is_object() && r.metrics.contains(m)) out += json_cell(r.metrics[m]);
+    }
+    out += fmt::format(",{},{},{},{}\n", r.seed, r.status, csv_cell(r.error), csv_cell(r.source));
+  }
+  return out;
+}
+
+std::string results_json_text(const Design& d, const Base& b, const std::vector<DoeRow>& rows,
+                              const Json& summary) {
+  Json j;
+  j["ntsu_version"] = ntsu_version();
+  j["command"] = "doe";
+  Json design;
+  design["name"] = d.name;
+  design["runs"] = d.rows.size();
+  if (d.name == "box-behnken") design["centre_points"] = d.centre_points;
+  if (d.name == "lhs") {
+    design["samples"] = d.samples;
+    design["seed"] = d.seed.value_or(0);
+  }
+  j["design"] = design;
+  j["inputs"] = b.json;
+  j["seeding"] = seeding_text(d, b);
+  j["factors"] = factors_json(d);
+  j["notes"] = d.notes;
+  j["summary"] = summary;
+  Json a = Json::array();
+  for (const DoeRow& r : rows) {
+    Json row;
+    row["test"] = r.test;
+    row["factors"] = row_factors_json(d, r.values);
+    row["source"] = r.source;
+    if (!r.note.empty()) row["note"] = r.note;
+    row["seed"] = r.seed;
+    row["status"] = r.status;
+    row["error"] = r.error;
+    row["metrics"] = r.metrics;
+    a.push_back(row);
+  }
+  j["rows"] = a;
+  return j.dump(2) + "\n";
+}
+
+/// Cards and settings of the base run, checked; throws for bad input.
+Base load_base(const DoeOptions& o) {
+  const SimulateOptions& s = o.base;
+  if (s.soil_card && s.cone_index_MPa) {
+    throw std::invalid_argument("soil: give either --soil FILE or --cone-index MPA, not both");
+  }
+  if (s.cone_index_MPa) check_cone_index(*s.cone_index_MPa);
+  Base b;
+  b.settings = s.settings;
+  if (s.velocity_kmh) {
+    if (!(std::isfinite(*s.velocity_kmh) && *s.velocity_kmh >= 0.36 && *s.velocity_kmh <= 36.0)) {
+      throw std::invalid_argument(
+          fmt::format("velocity-kmh: must be in [0.36, 36] km/h (0.1-10 m/s) (got {})", *s.velocity_kmh));
+    }
+    b.settings.velocity_m_per_s = *s.velocity_kmh / 3.6;
+  }
+  b.seed_per_run = o.seed_per_run;
+  b.unit = s.unit_card ? field_data::load_unit_card(*s.unit_card) : field_data::builtin_unit();
+  if (s.soil_card) {
+    b.soil_card = field_data::load_soil_card(*s.soil_card);
+    b.soil = *b.soil_card;
+  } else {
+    b.soil = field_data::builtin_soil_for_cone_index(s.cone_index_MPa.value_or(0.18));
+  }
+  std::vector<std::string> problems = b.settings.validate();
+  if (problems.empty()) problems = apply_overrides(b.unit, b.settings).validate();
+  for (const auto& p : b.soil.validate()) problems.push_back(p);
+  if (o.jobs < 0 || o.jobs > 4096) problems.push_back(fmt::format("jobs: must be in [0, 4096], 0 = all cores (got {})", o.jobs));
+  if (!problems.empty()) {
+    std::string m;
+    for (const auto& p : problems) m += (m.empty() ? "" : "\n") + p;
+    throw std::invalid_argument(m);
+  }
+  Json j;
+  j["unit_card"] = s.unit_card ? s.unit_card->string() : "built-in field_data/units/reference_unit.toml";
+  j["soil_card"] = s.soil_card ? s.soil_card->string()
+                               : "built-in loam card of the nearest level, scaled to each run's cone index";
+  j["cone_index_MPa"] = b.soil.cone_index.mean_0_100mm() / 1e6;
+  j["seed"] = b.settings.seed;
+  j["seed_per_run"] = b.seed_per_run;
+  j["settings"] = settings_json(b.settings);
+  j["unit"] = unit_json(apply_overrides(b.unit, b.settings));
+  j["soil"] = soil_json(b.soil);
+  b.json = j;
+  return b;
+}
+
+struct Outcome {
+  std::string status = "not run";
+  std::string error;
+  Json metrics;  // null unless ok
+  std::uint64_t seed = 0;
+  bool reused = false;
+  bool computed = false;
+};
+
+/// One row: reuse its record if the inputs match, else simulate and record. Throws OutputError.
+Outcome run_row(const Base& b, const Design& d, const DesignRow& row, const fs::path& record_file,
+                const std::function<bool()>& may_compute) {
+  Outcome out;
+  out.seed = b.settings.seed;
+  std::optional<RunInputs> in;
+  Json inputs;
+  std::string resolve_error;
+  try {
+    in = resolve_run(b, d, row);
+    out.seed = in->settings.seed;
+    inputs = run_inputs_json(d, row, &*in);
+  } catch (const std::exception& e) {
+    resolve_error = e.what();
+    inputs = run_inputs_json(d, row, nullptr);
+  }
+  if (in) {
+    if (auto rec = read_record(record_file)) {
+      if (rec->value("status", std::string()) == "ok" && rec->contains("inputs") && rec->contains("metrics") &&
+          (*rec)["inputs"].dump() == inputs.dump()) {
+        out.status = "ok";
+        out.metrics = (*rec)["metrics"];
+        out.reused = true;
+        return out;
+      }
+    }
+  }
+  if (!may_compute()) return out;  // stopped: stays "not run"
+  out.computed = true;
+  Json solver;
+  if (!in) {
+    out.status = "failed";
+    out.error = resolve_error;
+  } else {
+    try {
+      const RunResult r = simulate(in->unit, in->soil, in->settings);
+      out.status = "ok";
+      out.metrics = metrics_json(r.metrics);
+      solver = {{"steps", r.solver.steps},
+                {"rhs_evaluations", r.solver.rhs_evaluations},
+                {"root_evaluations", r.solver.root_evaluations},
+                {"events", r.events.size()}};
+    } catch (const std::exception& e) {
+      out.status = "failed";
+      out.error = e.what();
+    } catch (...) {
+      out.status = "failed";
+      out.error = "unknown error";
+    }
+  }
+  Json rec;
+  rec["ntsu_version"] = ntsu_version();
+  rec["command"] = "doe";
+  rec["test"] = row.test;
+  rec["status"] = out.status;
+  rec["error"] = out.error;
+  rec["seed"] = out.seed;
+  rec["inputs"] = inputs;
+  rec["metrics"] = out.metrics;
+  rec["solver"] = solver;
+  write_atomically(record_file, rec.dump(2) + "\n");
+  return out;
+}
+
+void draw_progress(std::size_t done, std::size_t total, double elapsed_s, bool final) {
+  constexpr int kWidth = 30;
+  const double f = total ? static_cast<double>(done) / static_cast<double>(total) : 1.0;
+  const int filled = static_cast<int>(f * kWidth);
+  std::string bar(static_cast<std::size_t>(filled), '=');
+  if (filled < kWidth) bar += '>';
+  bar.resize(kWidth, ' ');
+  std::string eta = "--";
+  if (done > 0 && done < total) {
+    eta = fmt::format("{:.1f} s", elapsed_s * static_cast<double>(total - done) / static_cast<double>(done));
+  } else if (done == total) {
+    eta = "0 s";
+  }
+  std::fprintf(stderr, "\rntsu doe [%s] %zu/%zu runs, ETA %s   %s", bar.c_str(), done, total, eta.c_str(),
+               final ? "\n" : "");
+  std::fflush(stderr);
+}
+
+}  // namespace
+
+std::vector<std::string> results_columns(const Design& d) {
+  std::vector<std::string> c{"test"};
+  for (const Factor& f : d.factors) c.push_back(f.name);
+  for (const auto& m : metric_columns()) c.push_back(m);
+  for (const char* s : {"seed", "status", "error", "source"}) c.emplace_back(s);
+  return c;
+}
+
+DoeReport run_doe(const DoeOptions& o) {
+  const auto t0 = Clock::now();
+  // Validate everything before anything is written.
+  const Base base = load_base(o);
+  const bool factors_given = o.factors_file.has_value();
+  const std::vector<Factor> factors = factors_given ? load_factors(*o.factors_file) : default_factors();
+  DesignSpec spec;
+  spec.design = o.design;
+  spec.samples = o.samples;
+  spec.centre_points = o.centre_points;
+  spec.seed = o.design_seed.value_or(base.settings.seed);
+  DoeReport rep;
+  rep.design = make_design(spec, factors, factors_given);
+  const Design& d = rep.design;
+  check_output_directory(o.out_dir);
+
+  const fs::path runs_dir = o.out_dir / "runs";
+  std::error_code ec;
+  fs::create_directories(runs_dir, ec);
+  if (ec) throw OutputError("output directory " + runs_dir.string() + ": " + ec.message());
+
+  const std::size_t n = d.rows.size();
+  unsigned hw = std::thread::hardware_concurrency();
+  std::size_t jobs = o.jobs > 0 ? static_cast<std::size_t>(o.jobs) : std::max(1u, hw);
+  jobs = std::max<std::size_t>(1, std::min(jobs, n));
+  rep.jobs = static_cast<int>(jobs);
+
+  // The sweep: workers take rows in order from a shared counter; each writes only its own rows'
+  // outcomes and record files. Base and design are read-only.
+  SignalGuard signals(o.handle_signals);
+  std::vector<Outcome> outcomes(n);
+  std::atomic<std::size_t> next{0}, done{0}, computing{0};
+  std::atomic<bool> hook_stop{false};
+  std::mutex mutex;
+  std::condition_variable cv;
+  std::size_t workers_left = jobs;
+  std::string output_error;
+  auto stopping = [&] {
+    return hook_stop.load() || signals.triggered() || (o.stop && o.stop->load());
+  };
+  auto may_compute = [&]() -> bool {
+    if (stopping()) return false;
+    if (o.stop_after_runs && computing.fetch_add(1) >= *o.stop_after_runs) {
+      hook_stop.store(true);
+      return false;
+    }
+    return true;
+  };
+  auto worker = [&] {
+    while (!stopping()) {
+      const std::size_t i = next.fetch_add(1);
+      if (i >= n) break;
+      const DesignRow& row = d.rows[i];
+      try {
+        outcomes[i] = run_row(base, d, row, runs_dir / fmt::format("run_{}.json", row.test), may_compute);
+      } catch (const std::exception& e) {
+        std::lock_guard lock(mutex);
+        if (output_error.empty()) output_error = e.what();
+        hook_stop.store(true);
+      }
+      done.fetch_add(1);
+      cv.notify_all();
+    }
+    std::lock_guard lock(mutex);
+    --workers_left;
+    cv.notify_all();
+  };
+  std::vector<std::thread> pool;
+  pool.reserve(jobs);
+  for (std::size_t t = 0; t < jobs; ++t) pool.emplace_back(worker);
+  const bool show = o.progress && ::isatty(STDERR_FILENO);
+  {
+    std::unique_lock lock(mutex);
+    while (workers_left > 0) {
+      cv.wait_for(lock, std::chrono::milliseconds(100), [&] { return workers_left == 0; });
+      if (show && workers_left > 0) {
+        draw_progress(done.load(), n, std::chrono::duration<double>(Clock::now() - t0).count(), false);
+      }
+    }
+  }
+  for (auto& t : pool) t.join();
+  if (show) draw_progress(done.load(), n, std::chrono::duration<double>(Clock::now() - t0).count(), true);
+  if (!output_error.empty()) throw OutputError(output_error);
+
+  // The table, in design order.
+  for (std::size_t i = 0; i < n; ++i) {
+    const DesignRow& r = d.rows[i];
+    const Outcome& oc = outcomes[i];
+    DoeRow row;
+    row.test = r.test;
+    row.values = r.values;
+    row.source = r.source;
+    row.note = r.note;
+    row.status = oc.status;
+    row.error = oc.error;
+    row.metrics = oc.metrics;
+    row.reused = oc.reused;
+    row.seed = oc.status == "not run" ? base.settings.seed : oc.seed;
+    if (oc.status == "not run") {
+      // Its seed is still known without running it.
+      try {
+        row.seed = resolve_run(base, d, r).settings.seed;
+      } catch (const std::exception&) {
+      }
+    }
+    rep.computed += oc.computed ? 1 : 0;
+    rep.reused += oc.reused ? 1 : 0;
+    rep.failed += oc.status == "failed" ? 1 : 0;
+    rep.not_run += oc.status == "not run" ? 1 : 0;
+    rep.rows.push_back(std::move(row));
+  }
+  rep.interrupted = rep.not_run > 0;
+  Json summary;
+  summary["runs"] = n;
+  summary["ok"] = n - rep.failed - rep.not_run;
+  summary["failed"] = rep.failed;
+  summary["not_run"] = rep.not_run;
+  summary["complete"] = rep.not_run == 0;
+  rep.results_csv = o.out_dir / "results.csv";
+  rep.results_json = o.out_dir / "results.json";
+  write_atomically(rep.results_csv, results_csv_text(d, base, rep.rows, summary));
+  write_atomically(rep.results_json, results_json_text(d, base, rep.rows, summary));
+  rep.wall_time_s = std::chrono::duration<double>(Clock::now() - t0).count();
+
+  std::string text = fmt::format(
+      "ntsu {} doe: design {}, {} runs on {} thread{}: {} ok ({} computed, {} reused from {}), {} failed{}, "
+      "wall {:.3f} s\n",
+      ntsu_version(), d.name, n, jobs, jobs == 1 ? "" : "s", n - rep.failed - rep.not_run, rep.computed,
+      rep.reused, runs_dir.string(), rep.failed,
+      rep.not_run ? fmt::format(", {} not run", rep.not_run) : std::string(), rep.wall_time_s);
+  text += "  seeding: " + seeding_text(d, base) + "\n";
+  for (const DoeRow& r : rep.rows) {
+    if (r.status == "failed") {
+      std::string e = r.error;
+      for (char& c : e) c = c == '\n' ? ';' : c;
+      text += fmt::format("  failed: test {}: {}\n", r.test, e);
+    }
+  }
+  if (rep.interrupted) {
+    text += fmt::format("  interrupted: {} runs not run; run the same command again to resume (finished runs "
+                        "are kept in {})\n",
+                        rep.not_run, runs_dir.string());
+  }
+  text += fmt::format("  wrote {}, {}\n", rep.results_csv.string(), rep.results_json.string());
+  rep.summary_text = text;
+  return rep;
+}
+
+}  // namespace ntsu::studies

@@ -1,0 +1,116 @@
+#pragma once
+/// Calibration of surrogate coefficients against reference runs, comparison of a results table
+/// with a reference table, and optimization of the working settings (issue 3).
+///
+/// fit: nonlinear least squares (GSL gsl_multifit_nlinear, trust region, finite-difference
+/// Jacobian) of chosen card parameters p so that the simulated seeding intensity and vertical
+/// force match the reference runs:
+///   min_p sum_i ((Y1_sim,i(p) - Y1_ref,i) / s1)^2 + ((Y2_sim,i(p) - Y2_ref,i) / s2)^2
+/// with s1, s2 the pure-error standard deviations of the reference's replicated runs (the
+/// measurement scale of each response). Confidence intervals: cov = s^2 (J^T J)^-1,
+/// s^2 = SSR / (n - p), p +- t(0.975, n - p) sqrt(cov_jj).
+
+#include <filesystem>
+#include <string>
+#include <vector>
+
+#include "ntsu/run/commands.hpp"
+
+namespace ntsu::studies {
+
+/// One run of a reference table (the study's Table 6 layout).
+struct ReferenceRun {
+  int test = 0;
+  double velocity_m_per_s = 0.0;
+  double ssc_N_per_mm = 0.0;
+  double cone_index_MPa = 0.0;
+  double seeding_intensity_mm = 0.0;
+  double vertical_force_N = 0.0;
+  double max_amplitude_mm = 0.0;
+};
+
+/// Reads test, working_velocity_m_per_s, spring_stiffness_N_per_mm, cone_index_MPa and the three
+/// responses (max_amplitude_mm optional). Throws TableError naming the file, column and line.
+[[nodiscard]] std::vector<ReferenceRun> read_reference_runs(const std::filesystem::path& file);
+
+/// Pure-error standard deviation of a response over groups of identical factor settings
+/// (NaN when there are no replicates).
+[[nodiscard]] double replicate_sd(const std::vector<ReferenceRun>& runs,
+                                  double ReferenceRun::*response);
+
+struct FitOptions {
+  std::filesystem::path reference;  ///< e.g. field_data/reference/doe_results_calibration.csv
+  /// Card keys to fit: soil-card keys apply to all three built-in soils (or --soil), unit-card
+  /// keys to the unit.
+  std::vector<std::string> parameters{"opener.bearing_coefficient",
+                                      "opener.speed_coefficient_s2_per_m2", "frame.mass_kg"};
+  SimulateOptions base{};       ///< unit, soil and run settings of every run
+  std::filesystem::path out_dir = "ntsu-fit";
+  int jobs = 0;                 ///< threads for the runs of one evaluation (0: all cores)
+  int max_iterations = 40;
+};
+
+struct FittedParameter {
+  std::string key;
+  double initial = 0.0;
+  double value = 0.0;
+  double std_error = 0.0;
+  double ci95_low = 0.0;
+  double ci95_high = 0.0;
+};
+
+struct FitResidual {
+  ReferenceRun reference;
+  double seeding_intensity_mm = 0.0;  ///< simulated with the fitted parameters
+  double vertical_force_N = 0.0;
+  double max_amplitude_mm = 0.0;
+};
+
+struct FitResult {
+  std::vector<FittedParameter> parameters;
+  std::vector<FitResidual> runs;
+  double seeding_scale_mm = 0.0;  ///< s1
+  double force_scale_N = 0.0;     ///< s2
+  double chi2_initial = 0.0;
+  double chi2 = 0.0;
+  int iterations = 0;
+  long evaluations = 0;            ///< residual evaluations (each = one run per reference row)
+  std::string stop_reason;
+};
+
+/// The fit itself (no files). Throws std::invalid_argument for unknown keys.
+[[nodiscard]] FitResult fit_reference(const std::vector<ReferenceRun>& runs, const FitOptions& o);
+
+/// ntsu fit: fits, writes DIR/fit.txt, DIR/fit.json and the calibrated cards; returns the report.
+[[nodiscard]] std::string run_fit(const FitOptions& options);
+
+struct CompareOptions {
+  std::filesystem::path reference;
+  std::filesystem::path results;  ///< a results.csv of ntsu doe (or any table with the columns)
+  std::filesystem::path out_dir;  ///< empty: print only
+};
+/// ntsu compare: per-run and per-response differences, MAE, bias, correlation, main-effect signs.
+[[nodiscard]] std::string run_compare(const CompareOptions& options);
+
+struct OptimizeOptions {
+  double cone_index_MPa = 0.18;
+  double min_depth_mm = 40.0;  ///< furrow depth that must be kept
+  double velocity_min_m_per_s = 1.39, velocity_max_m_per_s = 2.5;
+  double ssc_min_N_per_mm = 2.0, ssc_max_N_per_mm = 10.0;
+  int grid = 7;                ///< points per axis of each refinement level
+  int refinements = 2;
+  SimulateOptions base{};
+  std::filesystem::path out_dir;  ///< empty: print only
+  int jobs = 0;
+};
+/// ntsu optimize: minimizes max_amplitude_mm over (velocity, SSC) within the bounds subject to
+/// furrow_depth_mm >= min_depth_mm, by a grid refined around the best feasible point.
+[[nodiscard]] std::string run_optimize(const OptimizeOptions& options);
+
+struct DoeReport;
+/// The response surfaces of a sweep's own results (ok rows, numeric factors; responses
+/// seeding_intensity_mm, vertical_force_N, max_amplitude_mm): writes DIR/rsm.txt and DIR/rsm.json
+/// and returns the report, or explains in one line why no surface could be fitted.
+[[nodiscard]] std::string doe_response_surfaces(const DoeReport& report, const std::filesystem::path& dir);
+
+}  // namespace ntsu::studies

@@ -1,0 +1,615 @@
+#include "ntsu/fit/fit.hpp"
+
+#include <fmt/format.h>
+#include <gsl/gsl_blas.h>
+#include <gsl/gsl_cdf.h>
+#include <gsl/gsl_multifit_nlinear.h>
+#include <gsl/gsl_vector.h>
+
+#include <algorithm>
+#include <atomic>
+#include <cmath>
+#include <fstream>
+#include <functional>
+#include <iterator>
+#include <optional>
+#include <tuple>
+#include <limits>
+#include <map>
+#include <stdexcept>
+#include <thread>
+
+#include "ntsu/field_data/cards.hpp"
+#include "ntsu/field_data/parameter_keys.hpp"
+#include "ntsu/run/outputs.hpp"
+#include "ntsu/rsm/rsm.hpp"
+#include "ntsu/doe/sweep.hpp"
+#include "ntsu/field_data/table.hpp"
+
+namespace ntsu::studies {
+namespace {
+
+/// Runs fn(i) for i in [0, n) on `jobs` threads; results go by index, so the outcome does not
+/// depend on the thread count.
+void parallel_for(std::size_t n, int jobs, const std::function<void(std::size_t)>& fn) {
+  const unsigned hw = std::max(1u, std::thread::hardware_concurrency());
+  const std::size_t workers = std::min<std::size_t>(n, jobs > 0 ? static_cast<std::size_t>(jobs) : hw);
+  if (workers <= 1) {
+    for (std::size_t i = 0; i < n; ++i) fn(i);
+    return;
+  }
+  std::atomic<std::size_t> next{0};
+  std::vector<std::thread> pool;
+  for (std::size_t w = 0; w < workers; ++w) {
+    pool.emplace_back([&] {
+      for (std::size_t i = next++; i < n; i = next++) fn(i);
+    });
+  }
+  for (auto& t : pool) t.join();
+}
+
+bool is_unit_key(const std::string& key) {
+  const auto& k = field_data::unit_parameter_keys();
+  return std::find(k.begin(), k.end(), key) != k.end();
+}
+bool is_soil_key(const std::string& key) {
+  const auto& k = field_data::soil_parameter_keys();
+  return std::find(k.begin(), k.end(), key) != k.end();
+}
+
+/// Base cards and settings of the runs; one run per reference row with parameters applied.
+struct RunFactory {
+  model::UnitParams unit;
+  std::optional<soil_surrogate::SoilCard> soil;  ///< --soil, else the built-in cards
+  RunSettings settings;
+
+  explicit RunFactory(const SimulateOptions& o)
+      : unit(o.unit_card ? field_data::load_unit_card(*o.unit_card) : field_data::builtin_unit()),
+        settings(o.settings) {
+    if (o.soil_card) soil = field_data::load_soil_card(*o.soil_card);
+  }
+
+  [[nodiscard]] soil_surrogate::SoilCard soil_for(double ci_MPa) const {
+    if (!soil) return field_data::builtin_soil_for_cone_index(ci_MPa);
+    return field_data::scaled_to_cone_index(*soil, ci_MPa);
+  }
+
+  [[nodiscard]] RunMetrics run(double v, double ssc, double ci, const std::vector<std::string>& keys,
+                               const std::vector<double>& values) const {
+    model::UnitParams u = unit;
+    soil_surrogate::SoilCard s = soil_for(ci);
+    for (std::size_t j = 0; j < keys.size(); ++j) {
+      if (is_unit_key(keys[j])) field_data::set_unit_parameter(u, keys[j], values[j]);
+      else field_data::set_soil_parameter(s, keys[j], values[j]);
+    }
+    RunSettings st = settings;
+    st.velocity_m_per_s = v;
+    st.ssc_N_per_mm = ssc;
+    return simulate(u, s, st).metrics;
+  }
+};
+
+double get_parameter(const RunFactory& f, const std::string& key) {
+  if (is_unit_key(key)) return field_data::get_unit_parameter(f.unit, key);
+  return field_data::get_soil_parameter(f.soil_for(0.18), key);
+}
+
+/// A TOML basic string.
+std::string toml_quote(const std::string& v) {
+  std::string out = "\"";
+  for (char c : v) {
+    if (c == '"' || c == '\\') out += '\\';
+    out += c;
+  }
+  return out + "\"";
+}
+
+double mean(const std::vector<double>& v) {
+  double s = 0.0;
+  for (double x : v) s += x;
+  return v.empty() ? NAN : s / static_cast<double>(v.size());
+}
+
+}  // namespace
+
+std::vector<ReferenceRun> read_reference_runs(const std::filesystem::path& file) {
+  const Table t = Table::read_csv(file);
+  const auto test = t.numeric("test");
+  const auto v = t.numeric("working_velocity_m_per_s");
+  const auto ssc = t.numeric("spring_stiffness_N_per_mm");
+  const auto ci = t.numeric("cone_index_MPa");
+  const auto y1 = t.numeric("seeding_intensity_mm");
+  const auto y2 = t.numeric("vertical_force_N");
+  const bool has_y3 = t.has_column("max_amplitude_mm");
+  const auto y3 = has_y3 ? t.numeric("max_amplitude_mm") : std::vector<double>(test.size(), NAN);
+  std::vector<ReferenceRun> runs(test.size());
+  for (std::size_t i = 0; i < runs.size(); ++i) {
+    runs[i] = {static_cast<int>(std::lround(test[i])), v[i], ssc[i], ci[i], y1[i], y2[i], y3[i]};
+  }
+  return runs;
+}
+
+double replicate_sd(const std::vector<ReferenceRun>& runs, double ReferenceRun::*response) {
+  std::map<std::tuple<double, double, double>, std::vector<double>> groups;
+  for (const auto& r : runs) groups[{r.velocity_m_per_s, r.ssc_N_per_mm, r.cone_index_MPa}].push_back(r.*response);
+  double ss = 0.0;
+  long df = 0;
+  for (const auto& [k, ys] : groups) {
+    if (ys.size() < 2) continue;
+    double m = 0.0;
+    for (double y : ys) m += y;
+    m /= static_cast<double>(ys.size());
+    for (double y : ys) ss += (y - m) * (y - m);
+    df += static_cast<long>(ys.size()) - 1;
+  }
+  return df > 0 ? std::sqrt(ss / static_cast<double>(df)) : NAN;
+}
+
+FitResult fit_reference(const std::vector<ReferenceRun>& runs, const FitOptions& o) {
+  if (o.parameters.empty()) throw std::invalid_argument("parameters: give at least one card key to fit");
+  for (const auto& k : o.parameters) {
+    if (!is_unit_key(k) && !is_soil_key(k)) {
+      std::string allowed;
+      for (const auto& s : field_data::soil_parameter_keys()) allowed += " " + s;
+      throw std::invalid_argument("parameters: unknown card key '" + k +
+                                  "'; soil-card keys:" + allowed + "; or any numeric unit-card key such as frame.mass_kg");
+    }
+  }
+  const std::size_t n = 2 * runs.size(), p = o.parameters.size();
+  if (n <= p) {
+    throw std::invalid_argument(fmt::format("reference: {} runs give {} residuals, not more than the {} parameters",
+                                            runs.size(), n, p));
+  }
+  const RunFactory factory(o.base);
+  FitResult result;
+  result.seeding_scale_mm = replicate_sd(runs, &ReferenceRun::seeding_intensity_mm);
+  result.force_scale_N = replicate_sd(runs, &ReferenceRun::vertical_force_N);
+  if (!(result.seeding_scale_mm > 0.0)) result.seeding_scale_mm = 1.0;
+  if (!(result.force_scale_N > 0.0)) result.force_scale_N = 10.0;
+
+  std::vector<double> x0(p);
+  for (std::size_t j = 0; j < p; ++j) {
+    x0[j] = get_parameter(factory, o.parameters[j]);
+    if (!(std::abs(x0[j]) > 0.0)) x0[j] = 1e-3;  // scaled coordinates need a nonzero start
+  }
+
+  // Residuals in scaled coordinates z_j = p_j / p0_j (all of order one for the trust region).
+  struct Ctx {
+    const std::vector<ReferenceRun>* runs;
+    const FitOptions* o;
+    const RunFactory* f;
+    const std::vector<double>* x0;
+    FitResult* res;
+    std::vector<RunMetrics> last;
+  } ctx{&runs, &o, &factory, &x0, &result, {}};
+  auto residuals = [](const gsl_vector* z, void* data, gsl_vector* r) -> int {
+    auto* c = static_cast<Ctx*>(data);
+    const std::size_t m = c->runs->size();
+    std::vector<double> values(c->x0->size());
+    for (std::size_t j = 0; j < values.size(); ++j) values[j] = gsl_vector_get(z, j) * (*c->x0)[j];
+    std::vector<RunMetrics> metrics(m);
+    std::vector<int> ok(m, 1);
+    parallel_for(m, c->o->jobs, [&](std::size_t i) {
+      const ReferenceRun& ref = (*c->runs)[i];
+      try {
+        metrics[i] = c->f->run(ref.velocity_m_per_s, ref.ssc_N_per_mm, ref.cone_index_MPa, c->o->parameters, values);
+      } catch (const std::exception&) {
+        ok[i] = 0;  // an invalid parameter value: a large residual steers the fit away
+      }
+    });
+    for (std::size_t i = 0; i < m; ++i) {
+      const ReferenceRun& ref = (*c->runs)[i];
+      const double r1 = ok[i] ? (metrics[i].seeding_intensity_mm - ref.seeding_intensity_mm) / c->res->seeding_scale_mm : 1e3;
+      const double r2 = ok[i] ? (metrics[i].vertical_force_N - ref.vertical_force_N) / c->res->force_scale_N : 1e3;
+      gsl_vector_set(r, 2 * i, r1);
+      gsl_vector_set(r, 2 * i + 1, r2);
+    }
+    c->last = std::move(metrics);
+    ++c->res->evaluations;
+    return GSL_SUCCESS;
+  };
+
+  gsl_multifit_nlinear_fdf fdf{};
+  fdf.f = residuals;
+  fdf.df = nullptr;  // finite differences
+  fdf.n = n;
+  fdf.p = p;
+  fdf.params = &ctx;
+  gsl_multifit_nlinear_parameters params = gsl_multifit_nlinear_default_parameters();
+  params.h_df = 1e-3;  // relative finite-difference step: above the runs' numerical noise
+  gsl_multifit_nlinear_workspace* w = gsl_multifit_nlinear_alloc(gsl_multifit_nlinear_trust, &params, n, p);
+  gsl_vector* z = gsl_vector_alloc(p);
+  gsl_vector_set_all(z, 1.0);
+  gsl_multifit_nlinear_init(z, &fdf, w);
+  gsl_vector* f0 = gsl_multifit_nlinear_residual(w);
+  gsl_blas_ddot(f0, f0, &result.chi2_initial);
+  int info = 0;
+  const int status = gsl_multifit_nlinear_driver(static_cast<std::size_t>(o.max_iterations), 1e-6, 1e-8, 1e-8,
+                                                 nullptr, nullptr, &info, w);
+  result.iterations = static_cast<int>(gsl_multifit_nlinear_niter(w));
+  result.stop_reason = status != GSL_SUCCESS ? std::string("GSL: ") + gsl_strerror(status)
+                       : info == 1         ? "small step"
+                       : info == 2         ? "small gradient"
+                                           : "converged";
+  gsl_vector* f = gsl_multifit_nlinear_residual(w);
+  gsl_blas_ddot(f, f, &result.chi2);
+  gsl_matrix* J = gsl_multifit_nlinear_jac(w);
+  gsl_matrix* cov = gsl_matrix_alloc(p, p);
+  gsl_multifit_nlinear_covar(J, 0.0, cov);
+  const double dof = static_cast<double>(n - p);
+  const double s2 = result.chi2 / dof;
+  const double t = gsl_cdf_tdist_Pinv(0.975, dof);
+  const gsl_vector* zfit = gsl_multifit_nlinear_position(w);
+  std::vector<double> values(p);
+  for (std::size_t j = 0; j < p; ++j) {
+    FittedParameter fp;
+    fp.key = o.parameters[j];
+    fp.initial = x0[j];
+    fp.value = gsl_vector_get(zfit, j) * x0[j];
+    fp.std_error = std::sqrt(s2 * gsl_matrix_get(cov, j, j)) * std::abs(x0[j]);
+    fp.ci95_low = fp.value - t * fp.std_error;
+    fp.ci95_high = fp.value + t * fp.std_error;
+    values[j] = fp.value;
+    result.parameters.push_back(fp);
+  }
+  gsl_matrix_free(cov);
+  gsl_vector_free(z);
+  gsl_multifit_nlinear_free(w);
+
+  // The runs at the fitted values (the workspace's last evaluation may be a trial point).
+  std::vector<RunMetrics> fitted(runs.size());
+  parallel_for(runs.size(), o.jobs, [&](std::size_t i) {
+    fitted[i] = factory.run(runs[i].velocity_m_per_s, runs[i].ssc_N_per_mm, runs[i].cone_index_MPa,
+                            o.parameters, values);
+  });
+  for (std::size_t i = 0; i < runs.size(); ++i) {
+    result.runs.push_back({runs[i], fitted[i].seeding_intensity_mm, fitted[i].vertical_force_N,
+                           fitted[i].max_amplitude_mm});
+  }
+  return result;
+}
+
+std::string run_fit(const FitOptions& o) {
+  const auto runs = read_reference_runs(o.reference);
+  check_output_directory(o.out_dir);
+  const FitResult r = fit_reference(runs, o);
+
+  std::string txt = fmt::format(
+      "ntsu {} fit: {} reference runs from {}\n"
+      "objective: sum of ((Y1 sim - ref) / {:.4g} mm)^2 + ((Y2 sim - ref) / {:.4g} N)^2 "
+      "(scales: pure-error sd of the replicated runs)\n"
+      "chi2 {:.6g} -> {:.6g} after {} iterations, {} evaluations ({})\n\n"
+      "{:<40} {:>12} {:>12} {:>12} {:>26}\n",
+      ntsu_version(), runs.size(), o.reference.string(), r.seeding_scale_mm, r.force_scale_N,
+      r.chi2_initial, r.chi2, r.iterations, r.evaluations, r.stop_reason, "parameter", "initial",
+      "fitted", "std error", "95% confidence interval");
+  Json j;
+  j["ntsu_version"] = ntsu_version();
+  j["command"] = "fit";
+  j["reference"] = o.reference.string();
+  j["inputs"] = settings_json(o.base.settings);
+  j["seed"] = o.base.settings.seed;
+  j["objective_scales"] = {{"seeding_intensity_mm", r.seeding_scale_mm}, {"vertical_force_N", r.force_scale_N}};
+  j["chi2_initial"] = r.chi2_initial;
+  j["chi2"] = r.chi2;
+  j["iterations"] = r.iterations;
+  j["evaluations"] = r.evaluations;
+  j["stop_reason"] = r.stop_reason;
+  for (const auto& p : r.parameters) {
+    txt += fmt::format("{:<40} {:>12.6g} {:>12.6g} {:>12.4g} [{:>11.6g}, {:>11.6g}]\n", p.key, p.initial,
+                       p.value, p.std_error, p.ci95_low, p.ci95_high);
+    j["parameters"].push_back({{"key", p.key}, {"initial", p.initial}, {"value", p.value},
+                               {"std_error", p.std_error}, {"ci95", {p.ci95_low, p.ci95_high}}});
+  }
+  txt += fmt::format("\n{:>4} {:>6} {:>5} {:>6} | {:>8} {:>8} {:>7} | {:>8} {:>8} {:>7}\n", "test", "v", "SSC",
+                     "CI", "Y1 ref", "Y1 sim", "diff", "Y2 ref", "Y2 sim", "diff");
+  for (const auto& run : r.runs) {
+    const auto& ref = run.reference;
+    txt += fmt::format("{:>4} {:>6.2f} {:>5.0f} {:>6.2f} | {:>8.2f} {:>8.2f} {:>+7.2f} | {:>8.1f} {:>8.1f} {:>+7.1f}\n",
+                       ref.test, ref.velocity_m_per_s, ref.ssc_N_per_mm, ref.cone_index_MPa,
+                       ref.seeding_intensity_mm, run.seeding_intensity_mm,
+                       run.seeding_intensity_mm - ref.seeding_intensity_mm, ref.vertical_force_N,
+                       run.vertical_force_N, run.vertical_force_N - ref.vertical_force_N);
+    j["runs"].push_back({{"test", ref.test}, {"working_velocity_m_per_s", ref.velocity_m_per_s},
+                         {"spring_stiffness_N_per_mm", ref.ssc_N_per_mm}, {"cone_index_MPa", ref.cone_index_MPa},
+                         {"seeding_intensity_mm_ref", ref.seeding_intensity_mm},
+                         {"seeding_intensity_mm", run.seeding_intensity_mm},
+                         {"vertical_force_N_ref", ref.vertical_force_N}, {"vertical_force_N", run.vertical_force_N},
+                         {"max_amplitude_mm_ref", ref.max_amplitude_mm}, {"max_amplitude_mm", run.max_amplitude_mm}});
+  }
+
+  // Calibrated cards: the fitted soil keys into each shipped soil card, unit keys into the unit.
+  std::vector<std::pair<std::string, std::string>> files{{"fit.txt", txt}, {"fit.json", j.dump(2) + "\n"}};
+  std::string provenance = fmt::format("calibrated by ntsu {} fit on {} ({} runs):", ntsu_version(),
+                                       o.reference.filename().string(), runs.size());
+  for (const auto& p : r.parameters) provenance += fmt::format(" {} = {:.6g} +- {:.3g} (95%);", p.key, p.value, p.ci95_high - p.value);
+  bool any_soil = false, any_unit = false;
+  for (const auto& p : r.parameters) (is_unit_key(p.key) ? any_unit : any_soil) = true;
+  if (any_soil && !o.base.soil_card) {
+    for (const auto& s : field_data::builtin_soils()) {
+      std::string text(s.text);
+      for (const auto& p : r.parameters) {
+        if (!is_unit_key(p.key)) text = field_data::set_card_value(text, p.key, p.value);
+      }
+      const auto card = field_data::parse_soil_card(text, std::string(s.file));
+      for (const char quote : {'"', '\''}) {  // either TOML string style
+        const std::string status_line = "status = " + std::string(1, quote) + card.status + quote;
+        const auto at = text.find(status_line);
+        if (at != std::string::npos) text.replace(at, status_line.size(), "status = \"calibrated\"");
+      }
+      const std::string prov_line = "provenance = ";
+      const auto pa = text.find(prov_line);
+      if (pa != std::string::npos) {
+        const auto end = text.find('\n', pa);
+        text.replace(pa, end - pa, "provenance = " + std::string(toml_quote(card.provenance + "; " + provenance)));
+      }
+      text = "# CALIBRATED card written by ntsu fit. The comments below are those of the card it\n"
+             "# started from (" + std::string(s.file) + "); the fitted values and their provenance\n"
+             "# are in [soil] status and provenance.\n" + text;
+      files.emplace_back(std::filesystem::path(s.file).filename().string(), text);
+    }
+  }
+  if (any_unit) {
+    std::string text = o.base.unit_card ? std::string() : std::string(field_data::builtin_unit_card_text());
+    if (text.empty()) {
+      std::ifstream in(*o.base.unit_card);
+      text.assign(std::istreambuf_iterator<char>(in), {});
+    }
+    for (const auto& p : r.parameters) {
+      if (is_unit_key(p.key)) text = field_data::set_card_value(text, p.key, p.value);
+    }
+    text = "# CALIBRATED unit card written by ntsu fit (" + provenance + ").\n"
+           "# The comments below are those of the card it started from.\n" + text;
+    files.emplace_back("unit.toml", text);
+  }
+  write_files_atomically(o.out_dir, files);
+  txt += "\nwrote " + o.out_dir.string() + "/{fit.txt,fit.json";
+  for (std::size_t i = 2; i < files.size(); ++i) txt += "," + files[i].first;
+  txt += "}\n";
+  return txt;
+}
+
+std::string run_compare(const CompareOptions& o) {
+  const auto ref = read_reference_runs(o.reference);
+  const Table res = Table::read_csv(o.results);
+  const auto tests = res.numeric("test");
+  if (!o.out_dir.empty()) check_output_directory(o.out_dir);
+  struct Response {
+    const char* name;
+    double ReferenceRun::*ref;
+  };
+  const Response responses[] = {{"seeding_intensity_mm", &ReferenceRun::seeding_intensity_mm},
+                                {"vertical_force_N", &ReferenceRun::vertical_force_N},
+                                {"max_amplitude_mm", &ReferenceRun::max_amplitude_mm}};
+  // join by test number
+  std::map<int, std::size_t> row_of;
+  for (std::size_t i = 0; i < tests.size(); ++i) row_of[static_cast<int>(std::lround(tests[i]))] = i;
+  std::vector<const ReferenceRun*> matched;
+  std::vector<std::size_t> rows;
+  for (const auto& r : ref) {
+    if (auto it = row_of.find(r.test); it != row_of.end()) {
+      matched.push_back(&r);
+      rows.push_back(it->second);
+    }
+  }
+  if (matched.size() < 2) {
+    throw std::invalid_argument(fmt::format("compare: only {} test numbers of {} appear in {}", matched.size(),
+                                            o.reference.string(), o.results.string()));
+  }
+  std::string txt = fmt::format("ntsu {} compare: {} runs matched by test number ({} vs {})\n", ntsu_version(),
+                                matched.size(), o.results.string(), o.reference.string());
+  Json j;
+  j["ntsu_version"] = ntsu_version();
+  j["command"] = "compare";
+  j["reference"] = o.reference.string();
+  j["results"] = o.results.string();
+  struct ReferenceFactor {
+    const char* name;
+    double ReferenceRun::*value;
+  };
+  const ReferenceFactor factors[] = {{"velocity", &ReferenceRun::velocity_m_per_s},
+                            {"ssc", &ReferenceRun::ssc_N_per_mm},
+                            {"cone_index", &ReferenceRun::cone_index_MPa}};
+  for (const auto& resp : responses) {
+    if (!res.has_column(resp.name)) continue;
+    const auto sim_all = res.numeric(resp.name);
+    std::vector<double> a, b;
+    for (std::size_t k = 0; k < matched.size(); ++k) {
+      const double rv = matched[k]->*resp.ref;
+      if (!std::isfinite(rv) || !std::isfinite(sim_all[rows[k]])) continue;
+      a.push_back(rv);
+      b.push_back(sim_all[rows[k]]);
+    }
+    if (a.size() < 2) continue;
+    double mae = 0, bias = 0, sab = 0, saa = 0, sbb = 0;
+    const double ma = mean(a), mb = mean(b);
+    for (std::size_t k = 0; k < a.size(); ++k) {
+      mae += std::abs(b[k] - a[k]);
+      bias += b[k] - a[k];
+      sab += (a[k] - ma) * (b[k] - mb);
+      saa += (a[k] - ma) * (a[k] - ma);
+      sbb += (b[k] - mb) * (b[k] - mb);
+    }
+    mae /= static_cast<double>(a.size());
+    bias /= static_cast<double>(a.size());
+    const double corr = saa > 0 && sbb > 0 ? sab / std::sqrt(saa * sbb) : NAN;
+    txt += fmt::format("\n{}: MAE {:.4g}, bias {:+.4g}, correlation {:.3f} (n = {})\n", resp.name, mae, bias, corr, a.size());
+    Json jr{{"mae", mae}, {"bias", bias}, {"correlation", corr}, {"n", a.size()}};
+    // main effects: mean at the factor's high level minus mean at its low level
+    for (const auto& f : factors) {
+      double lo = std::numeric_limits<double>::infinity(), hi = -lo;
+      for (const auto* r : matched) {
+        lo = std::min(lo, r->*f.value);
+        hi = std::max(hi, r->*f.value);
+      }
+      std::vector<double> ref_lo, ref_hi, sim_lo, sim_hi;
+      for (std::size_t k = 0; k < matched.size(); ++k) {
+        const double x = matched[k]->*f.value, rv = matched[k]->*resp.ref, sv = sim_all[rows[k]];
+        if (!std::isfinite(rv)) continue;
+        if (x == lo) { ref_lo.push_back(rv); sim_lo.push_back(sv); }
+        if (x == hi) { ref_hi.push_back(rv); sim_hi.push_back(sv); }
+      }
+      if (ref_lo.empty() || ref_hi.empty() || lo == hi) continue;
+      const double er = mean(ref_hi) - mean(ref_lo), es = mean(sim_hi) - mean(sim_lo);
+      const bool agree = (er > 0) == (es > 0);
+      txt += fmt::format("  main effect of {:<10} (high - low): reference {:+.4g}, simulated {:+.4g}: sign {}\n", f.name, er,
+                         es, agree ? "agrees" : "DIFFERS");
+      jr["main_effects"][f.name] = {{"reference", er}, {"simulated", es}, {"sign_agrees", agree}};
+    }
+    j["responses"][resp.name] = jr;
+  }
+  txt += fmt::format("\n{:>4} {:>6} {:>5} {:>6}", "test", "v", "SSC", "CI");
+  for (const auto& resp : responses) {
+    if (res.has_column(resp.name)) txt += fmt::format(" | {:>22}", std::string(resp.name) + " ref/sim");
+  }
+  txt += "\n";
+  for (std::size_t k = 0; k < matched.size(); ++k) {
+    const auto* r = matched[k];
+    txt += fmt::format("{:>4} {:>6.2f} {:>5.0f} {:>6.2f}", r->test, r->velocity_m_per_s, r->ssc_N_per_mm, r->cone_index_MPa);
+    Json row{{"test", r->test}};
+    for (const auto& resp : responses) {
+      if (!res.has_column(resp.name)) continue;
+      const double sv = res.numeric(resp.name)[rows[k]];
+      txt += fmt::format(" | {:>10.4g} {:>11.4g}", r->*resp.ref, sv);
+      row[std::string(resp.name) + "_ref"] = r->*resp.ref;
+      row[resp.name] = sv;
+    }
+    txt += "\n";
+    j["runs"].push_back(row);
+  }
+  if (!o.out_dir.empty()) write_files_atomically(o.out_dir, {{"compare.txt", txt}, {"compare.json", j.dump(2) + "\n"}});
+  return txt;
+}
+
+std::string run_optimize(const OptimizeOptions& o) {
+  std::vector<std::string> problems;
+  if (!(o.velocity_min_m_per_s < o.velocity_max_m_per_s)) {
+    problems.push_back(fmt::format("bounds: velocity low {} must be below high {} m/s", o.velocity_min_m_per_s, o.velocity_max_m_per_s));
+  }
+  if (!(o.ssc_min_N_per_mm < o.ssc_max_N_per_mm)) {
+    problems.push_back(fmt::format("bounds: SSC low {} must be below high {} N/mm", o.ssc_min_N_per_mm, o.ssc_max_N_per_mm));
+  }
+  if (o.velocity_min_m_per_s < 0.1 || o.velocity_max_m_per_s > 10.0) problems.push_back("bounds: velocity must lie in [0.1, 10] m/s");
+  if (o.ssc_min_N_per_mm < 0.0 || o.ssc_max_N_per_mm > 1000.0) problems.push_back("bounds: SSC must lie in [0, 1000] N/mm");
+  if (o.grid < 3 || o.grid > 50) problems.push_back(fmt::format("grid: must be in [3, 50] (got {})", o.grid));
+  if (!(o.cone_index_MPa > 0.0 && o.cone_index_MPa <= 5.0)) problems.push_back("cone-index: must be in (0, 5] MPa");
+  if (!problems.empty()) {
+    std::string s;
+    for (const auto& p : problems) s += (s.empty() ? "" : "\n") + p;
+    throw std::invalid_argument(s);
+  }
+  if (!o.out_dir.empty()) check_output_directory(o.out_dir);
+  const RunFactory factory(o.base);
+  struct Point {
+    double v, ssc;
+    RunMetrics m;
+    bool ok;
+    std::string error;
+  };
+  std::vector<Point> all;
+  double vlo = o.velocity_min_m_per_s, vhi = o.velocity_max_m_per_s, slo = o.ssc_min_N_per_mm, shi = o.ssc_max_N_per_mm;
+  const Point* best = nullptr;
+  for (int level = 0; level <= o.refinements; ++level) {
+    std::vector<Point> pts;
+    for (int a = 0; a < o.grid; ++a) {
+      for (int b = 0; b < o.grid; ++b) {
+        const double v = vlo + (vhi - vlo) * a / (o.grid - 1), s = slo + (shi - slo) * b / (o.grid - 1);
+        pts.push_back({v, s, {}, false, {}});
+      }
+    }
+    parallel_for(pts.size(), o.jobs, [&](std::size_t i) {
+      try {
+        pts[i].m = factory.run(pts[i].v, pts[i].ssc, o.cone_index_MPa, {}, {});
+        pts[i].ok = true;
+      } catch (const std::exception& e) {
+        pts[i].error = e.what();
+      }
+    });
+    all.insert(all.end(), pts.begin(), pts.end());
+    best = nullptr;
+    for (std::size_t i = 0; i < all.size(); ++i) {
+      const Point& p = all[i];
+      if (!p.ok || p.m.furrow_depth_mm < o.min_depth_mm) continue;
+      if (!best || p.m.max_amplitude_mm < best->m.max_amplitude_mm) best = &all[i];
+    }
+    if (!best) break;
+    const double dv = (vhi - vlo) / (o.grid - 1), ds = (shi - slo) / (o.grid - 1);
+    vlo = std::max(o.velocity_min_m_per_s, best->v - dv);
+    vhi = std::min(o.velocity_max_m_per_s, best->v + dv);
+    slo = std::max(o.ssc_min_N_per_mm, best->ssc - ds);
+    shi = std::min(o.ssc_max_N_per_mm, best->ssc + ds);
+  }
+  std::string txt = fmt::format(
+      "ntsu {} optimize: minimize max_amplitude_mm at CI {:.3g} MPa subject to furrow_depth_mm >= {:.3g}, "
+      "velocity {:.3g}-{:.3g} m/s, SSC {:.3g}-{:.3g} N/mm; {} runs ({} x {} grid, {} refinements)\n",
+      ntsu_version(), o.cone_index_MPa, o.min_depth_mm, o.velocity_min_m_per_s, o.velocity_max_m_per_s,
+      o.ssc_min_N_per_mm, o.ssc_max_N_per_mm, all.size(), o.grid, o.grid, o.refinements);
+  Json j;
+  j["ntsu_version"] = ntsu_version();
+  j["command"] = "optimize";
+  j["inputs"] = settings_json(o.base.settings);
+  j["seed"] = o.base.settings.seed;
+  j["cone_index_MPa"] = o.cone_index_MPa;
+  j["min_depth_mm"] = o.min_depth_mm;
+  if (best) {
+    txt += fmt::format("optimum: velocity {:.4g} m/s, SSC {:.4g} N/mm: max amplitude {:.4g} mm at {:.3g} Hz, "
+                       "furrow depth {:.4g} mm, seeding intensity {:.4g} mm\n",
+                       best->v, best->ssc, best->m.max_amplitude_mm, best->m.main_frequency_Hz,
+                       best->m.furrow_depth_mm, best->m.seeding_intensity_mm);
+    j["optimum"] = {{"velocity_m_per_s", best->v}, {"ssc_N_per_mm", best->ssc}, {"metrics", metrics_json(best->m)}};
+  } else {
+    txt += "no feasible point: no run keeps the furrow depth at the target within the bounds\n";
+    j["optimum"] = nullptr;
+  }
+  txt += fmt::format("\n{:>8} {:>8} {:>10} {:>10} {:>9}\n", "v_m_s", "SSC", "ampl_mm", "depth_mm", "feasible");
+  for (const auto& p : all) {
+    if (p.ok) {
+      txt += fmt::format("{:>8.4g} {:>8.4g} {:>10.4g} {:>10.4g} {:>9}\n", p.v, p.ssc, p.m.max_amplitude_mm,
+                         p.m.furrow_depth_mm, p.m.furrow_depth_mm >= o.min_depth_mm ? "yes" : "no");
+      j["runs"].push_back({{"velocity_m_per_s", p.v}, {"ssc_N_per_mm", p.ssc}, {"max_amplitude_mm", p.m.max_amplitude_mm},
+                           {"furrow_depth_mm", p.m.furrow_depth_mm}, {"status", "ok"}});
+    } else {
+      txt += fmt::format("{:>8.4g} {:>8.4g} failed: {}\n", p.v, p.ssc, p.error);
+      j["runs"].push_back({{"velocity_m_per_s", p.v}, {"ssc_N_per_mm", p.ssc}, {"status", "failed"}, {"error", p.error}});
+    }
+  }
+  if (!o.out_dir.empty()) write_files_atomically(o.out_dir, {{"optimize.txt", txt}, {"optimize.json", j.dump(2) + "\n"}});
+  return txt;
+}
+
+std::string doe_response_surfaces(const DoeReport& report, const std::filesystem::path& dir) {
+  const char* responses[] = {"seeding_intensity_mm", "vertical_force_N", "max_amplitude_mm"};
+  std::vector<std::size_t> numeric_factors;
+  for (std::size_t f = 0; f < report.design.factors.size(); ++f) {
+    if (!report.design.factors[f].text_levels()) numeric_factors.push_back(f);
+  }
+  if (numeric_factors.empty()) return "response surface: no numeric factor\n";
+  // A table of the ok rows only (failed runs have no metrics).
+  std::string csv = "test";
+  for (std::size_t f : numeric_factors) csv += "," + report.design.factors[f].name;
+  for (const char* r : responses) csv += std::string(",") + r;
+  csv += "\n";
+  std::size_t ok = 0;
+  for (const DoeRow& row : report.rows) {
+    if (row.status != "ok") continue;
+    ++ok;
+    csv += std::to_string(row.test);
+    for (std::size_t f : numeric_factors) csv += fmt::format(",{:.17g}", std::get<double>(row.values[f]));
+    for (const char* r : responses) csv += fmt::format(",{:.17g}", row.metrics[r].get<double>());
+    csv += "\n";
+  }
+  RsmSpec spec;
+  for (std::size_t f : numeric_factors) spec.factors.push_back(report.design.factors[f].name);
+  spec.responses.assign(std::begin(responses), std::end(responses));
+  try {
+    const Table table = Table::parse_csv(csv, (dir / "results.csv").string() + fmt::format(" ({} ok runs)", ok));
+    const RsmStudy study = fit_rsm(table, spec);
+    const std::string txt = rsm_text(study);
+    write_files_atomically(dir, {{"rsm.txt", txt}, {"rsm.json", rsm_json(study, "ntsu " + ntsu_version()).dump(2) + "\n"}});
+    return txt;
+  } catch (const std::exception& e) {
+    return std::string("response surface not fitted: ") + e.what() + "\n";
+  }
+}
+
+}  // namespace ntsu::studies

@@ -1,0 +1,1022 @@
+#include "ntsu/plot/plot.hpp"
+
+#include <fcntl.h>
+#include <spawn.h>
+#include <sys/wait.h>
+#include <unistd.h>
+
+#include <algorithm>
+#include <cmath>
+#include <cerrno>
+#include <cstdlib>
+#include <cstring>
+#include <fmt/format.h>
+#include <fstream>
+#include <iterator>
+#include <map>
+#include <nlohmann/json.hpp>
+#include <regex>
+#include <set>
+#include <sstream>
+#include <utility>
+
+#include "ntsu/field_data/reference_data.hpp"
+#include "ntsu/run/metrics.hpp"
+#include "ntsu/rsm/rsm.hpp"
+#include "ntsu/field_data/table.hpp"
+
+extern char** environ;
+
+namespace ntsu::studies {
+namespace {
+
+namespace fs = std::filesystem;
+using Json = nlohmann::json;
+
+// ---------------------------------------------------------------------------------------------
+// gnuplot script pieces
+
+/// One plot: inline data blocks, then the commands that draw it (run once per terminal).
+struct PlotJob {
+  std::string name;
+  std::string data;      ///< "$name << EOD ... EOD" blocks
+  std::string commands;  ///< settings and plot / splot / multiplot
+  int width = 900;
+  int height = 560;
+};
+
+/// A gnuplot single-quoted string ('' is one quote inside).
+std::string gq(std::string_view s) {
+  std::string out = "'";
+  for (char c : s) {
+    if (c == '\'') out += "''";
+    else if (c == '\n') out += ' ';
+    else out += c;
+  }
+  return out + "'";
+}
+
+std::string num(double v) {
+  if (!std::isfinite(v)) return "NaN";
+  return fmt::format("{:.9g}", v);
+}
+
+/// A data block of rows; an empty row is a blank line (splot grid separator).
+std::string block(std::string_view name, const std::vector<std::vector<double>>& rows) {
+  std::string out = fmt::format("${} << EOD\n", name);
+  for (const auto& r : rows) {
+    for (std::size_t i = 0; i < r.size(); ++i) {
+      if (i) out += ' ';
+      out += num(r[i]);
+    }
+    out += '\n';
+  }
+  return out + "EOD\n";
+}
+
+/// Columns of equal length as a data block, every `stride`-th row.
+std::string columns_block(std::string_view name, const std::vector<const std::vector<double>*>& cols,
+                          std::size_t stride = 1) {
+  std::vector<std::vector<double>> rows;
+  const std::size_t n = cols.empty() ? 0 : cols.front()->size();
+  for (std::size_t i = 0; i < n; i += std::max<std::size_t>(stride, 1)) {
+    std::vector<double> r;
+    for (const auto* c : cols) r.push_back((*c)[i]);
+    rows.push_back(std::move(r));
+  }
+  return block(name, rows);
+}
+
+/// At most ~20000 points per curve.
+std::size_t stride_for(std::size_t n) { return std::max<std::size_t>(1, n / 20000 + 1); }
+
+const char* kCommon =
+    "set grid lc rgb '#d8d8d8'\n"
+    "set key box opaque\n"
+    "set border lw 1\n";
+
+/// "working_velocity_m_per_s" -> "working velocity [m/s]".
+std::string axis_label(const std::string& column) {
+  static const std::vector<std::pair<std::string, std::string>> units = {
+      {"_m_per_s2", "m/s^2"}, {"_m_per_s", "m/s"}, {"_N_per_mm", "N/mm"}, {"_MPa", "MPa"},
+      {"_mm", "mm"},          {"_Hz", "Hz"},       {"_deg", "deg"},       {"_N", "N"},
+      {"_s", "s"},            {"_percent", "%"}};
+  std::string base = column, unit;
+  for (const auto& [suffix, u] : units) {
+    if (base.size() > suffix.size() && base.ends_with(suffix)) {
+      base.resize(base.size() - suffix.size());
+      unit = u;
+      break;
+    }
+  }
+  std::replace(base.begin(), base.end(), '_', ' ');
+  return unit.empty() ? base : base + " [" + unit + "]";
+}
+
+/// The column name without its unit suffix, spaces for underscores ("seeding intensity").
+std::string quantity(const std::string& column) {
+  const std::string l = axis_label(column);
+  const auto p = l.find(" [");
+  return p == std::string::npos ? l : l.substr(0, p);
+}
+
+// ---------------------------------------------------------------------------------------------
+// files of DIR
+
+Json read_json(const fs::path& file) {
+  std::ifstream in(file);
+  if (!in) throw PlotError(file.string() + ": cannot be read");
+  try {
+    return Json::parse(in);
+  } catch (const Json::exception& e) {
+    throw PlotError(file.string() + ": not valid JSON (" + e.what() + ")");
+  }
+}
+
+double json_number(const Json& j, std::initializer_list<const char*> path, const fs::path& file) {
+  const Json* p = &j;
+  std::string where;
+  for (const char* k : path) {
+    where += where.empty() ? k : std::string(".") + k;
+    if (!p->is_object() || !p->contains(k)) throw PlotError(file.string() + ": no key '" + where + "'");
+    p = &(*p)[k];
+  }
+  if (!p->is_number()) throw PlotError(file.string() + ": key '" + where + "' is not a number");
+  return p->get<double>();
+}
+
+std::vector<double> column_or_throw(const Table& t, const std::string& c) {
+  if (!t.has_column(c)) throw PlotError(t.source() + ": no column '" + c + "' (columns: " + t.column_list() + ")");
+  return t.numeric(c);
+}
+
+// ---------------------------------------------------------------------------------------------
+// a run (ntsu simulate)
+
+struct Plan {
+  std::vector<PlotJob> jobs;
+  std::vector<std::string> notes;
+};
+
+Plan plan_run(const fs::path& dir) {
+  Plan plan;
+  const fs::path summary_file = dir / "summary.json";
+  const Json summary = read_json(summary_file);
+  const double settle = json_number(summary, {"inputs", "settle_s"}, summary_file);
+  const double duration = json_number(summary, {"inputs", "duration_s"}, summary_file);
+
+  const Table ts = Table::read_csv(dir / "timeseries.csv");
+  const std::vector<double> t = column_or_throw(ts, "time_s");
+  const std::vector<double> y = column_or_throw(ts, "frame_y_mm");
+  const std::vector<double> arm = column_or_throw(ts, "arm_angle_deg");
+  const std::vector<double> force = column_or_throw(ts, "handle_contact_force_N");
+  if (t.size() < 4) throw PlotError(ts.source() + ": fewer than 4 samples");
+  const std::size_t stride = stride_for(t.size());
+
+  // Frame displacement with the stable window shaded.
+  {
+    PlotJob j;
+    j.name = "frame_displacement";
+    j.data = columns_block("ts", {&t, &y}, stride);
+    j.commands = std::string(kCommon) +
+                 fmt::format("set title 'Frame vertical displacement'\n"
+                             "set xlabel 'time [s]'\nset ylabel 'frame vertical position y [mm]'\n"
+                             "set object 1 rect from {0}, graph 0 to {1}, graph 1 behind "
+                             "fc rgb '#cfe0f3' fs solid 0.6 noborder\n"
+                             "set key top right\n"
+                             "plot NaN with boxes fs solid 0.6 fc rgb '#cfe0f3' title {2}, "
+                             "$ts using 1:2 with lines lw 1.5 lc rgb '#1f4e9c' title 'frame y'\n",
+                             num(settle), num(duration),
+                             gq(fmt::format("stable window [{:g}, {:g}) s", settle, duration)));
+    plan.jobs.push_back(std::move(j));
+  }
+
+  // Amplitude spectrum of frame y over the stable window.
+  {
+    std::vector<double> window;
+    for (std::size_t i = 0; i < t.size(); ++i) {
+      if (t[i] >= settle - 1e-9 && t[i] < duration - 1e-9) window.push_back(y[i]);
+    }
+    double fs_Hz = 0.0;
+    if (summary.contains("inputs") && summary["inputs"].contains("sample_rate_Hz") &&
+        summary["inputs"]["sample_rate_Hz"].is_number()) {
+      fs_Hz = summary["inputs"]["sample_rate_Hz"].get<double>();
+    } else {
+      fs_Hz = static_cast<double>(t.size() - 1) / (t.back() - t.front());
+    }
+    if (window.size() < 4) throw PlotError(ts.source() + ": fewer than 4 samples in the stable window");
+    const Spectrum s = amplitude_spectrum(window, fs_Hz);
+    const SpectralPeak p = main_peak(s);
+    const double f_max = std::min(50.0, fs_Hz / 2.0);
+    std::vector<std::vector<double>> rows;
+    for (std::size_t k = 0; k < s.frequency_Hz.size() && s.frequency_Hz[k] <= f_max; ++k) {
+      rows.push_back({s.frequency_Hz[k], s.amplitude[k]});
+    }
+    PlotJob j;
+    j.name = "spectrum";
+    j.data = block("sp", rows) + block("pk", {{p.frequency_Hz, p.amplitude}});
+    j.commands = std::string(kCommon) +
+                 fmt::format("set title {0}\n"
+                             "set xlabel 'frequency [Hz]'\nset ylabel 'amplitude of frame y [mm]'\n"
+                             "set xrange [0:{1}]\nset yrange [0:*]\nset offsets 0, 0, graph 0.12, 0\n"
+                             "set label 1 {2} at {3}, {4} point pt 7 ps 1.4 lc rgb '#c0392b' offset 1.5, 0.8\n"
+                             "plot $sp using 1:2 with linespoints pt 7 ps 0.5 lw 1.5 lc rgb '#1f4e9c' title {5}, "
+                             "$pk using 1:2 with points pt 6 ps 2.2 lw 2 lc rgb '#c0392b' title 'main peak'\n",
+                             gq(fmt::format("Amplitude spectrum of frame displacement, stable window "
+                                            "[{:g}, {:g}) s",
+                                            settle, duration)),
+                             num(f_max),
+                             gq(fmt::format("main peak {:.2f} mm at {:.2f} Hz", p.amplitude, p.frequency_Hz)),
+                             num(p.frequency_Hz), num(p.amplitude),
+                             gq(fmt::format("FFT amplitude ({:g} Hz resolution)", s.resolution_Hz)));
+    plan.jobs.push_back(std::move(j));
+    plan.notes.push_back(fmt::format("main peak {:.3f} mm at {:.3f} Hz", p.amplitude, p.frequency_Hz));
+  }
+
+  // Arm angle and handle contact force, impacts marked.
+  {
+    std::vector<std::vector<double>> impacts;
+    const fs::path events_file = dir / "events.csv";
+    if (fs::exists(events_file)) {
+      const Table ev = Table::read_csv(events_file);
+      const std::vector<double> et = column_or_throw(ev, "time_s");
+      if (!ev.has_column("event")) throw PlotError(ev.source() + ": no column 'event'");
+      const std::vector<std::string> name = ev.text("event");
+      const bool has_angle = ev.has_column("arm_angle_deg");
+      const std::vector<double> ea = has_angle ? ev.numeric("arm_angle_deg") : std::vector<double>{};
+      for (std::size_t i = 0; i < et.size(); ++i) {
+        if (name[i] != "arm_reaches_handle") continue;
+        double a = 0.0;
+        if (has_angle) {
+          a = ea[i];
+        } else {  // the sample nearest the event
+          const auto it = std::lower_bound(t.begin(), t.end(), et[i]);
+          a = arm[static_cast<std::size_t>(std::min<std::ptrdiff_t>(it - t.begin(), static_cast<std::ptrdiff_t>(t.size()) - 1))];
+        }
+        impacts.push_back({et[i], a});
+      }
+    } else {
+      plan.notes.push_back("no events.csv: impacts not marked");
+    }
+    PlotJob j;
+    j.name = "arm_contact";
+    j.data = columns_block("ts", {&t, &arm, &force}, stride) + (impacts.empty() ? "" : block("imp", impacts));
+    std::string plot =
+        "plot $ts using 1:2 axes x1y1 with lines lw 1.5 lc rgb '#1f4e9c' title 'arm angle (left axis)', "
+        "$ts using 1:3 axes x1y2 with lines lw 1.2 lc rgb '#d35400' title 'handle contact force (right axis)'";
+    if (!impacts.empty()) {
+      plot += fmt::format(", $imp using 1:2 axes x1y1 with points pt 9 ps 1.6 lc rgb '#c0392b' title {}",
+                          gq(fmt::format("impacts: arm reaches handle ({})", impacts.size())));
+    }
+    j.commands = std::string(kCommon) +
+                 fmt::format("set title {}\n"
+                             "set xlabel 'time [s]'\nset ylabel 'support arm angle [deg]'\n"
+                             "set y2label 'handle contact force [N]'\nset ytics nomirror\nset y2tics\n"
+                             "set y2range [0:*]\nset key top right\n",
+                             gq(impacts.empty() ? "Support arm angle and handle contact force (no impacts)"
+                                                : "Support arm angle and handle contact force, impacts marked")) +
+                 plot + "\n";
+    plan.jobs.push_back(std::move(j));
+    plan.notes.push_back(fmt::format("{} impacts marked", impacts.size()));
+  }
+  return plan;
+}
+
+// ---------------------------------------------------------------------------------------------
+// a sweep (ntsu doe)
+
+const std::vector<std::string> kStudyResponses = {"seeding_intensity_mm", "vertical_force_N",
+                                                  "max_amplitude_mm"};
+
+/// Distinct values (to 1e-9 relative) with the mean of `y` at each, ascending.
+std::vector<std::pair<double, double>> level_means(const std::vector<double>& x, const std::vector<double>& y) {
+  std::vector<std::pair<double, std::pair<double, int>>> acc;
+  for (std::size_t i = 0; i < x.size(); ++i) {
+    auto it = std::find_if(acc.begin(), acc.end(), [&](const auto& a) {
+      return std::abs(a.first - x[i]) <= 1e-9 * std::max(1.0, std::abs(x[i]));
+    });
+    if (it == acc.end()) acc.push_back({x[i], {y[i], 1}});
+    else { it->second.first += y[i]; ++it->second.second; }
+  }
+  std::vector<std::pair<double, double>> out;
+  for (const auto& a : acc) out.push_back({a.first, a.second.first / a.second.second});
+  std::sort(out.begin(), out.end());
+  return out;
+}
+
+Plan plan_sweep(const fs::path& dir, const std::optional<fs::path>& reference_file) {
+  Plan plan;
+  const Table results = Table::read_csv(dir / "results.csv");
+
+  // Factor and response names: rsm.json, else the '# factors:' provenance line, else the columns
+  // between 'test' and the first study response.
+  std::vector<std::string> factors, responses;
+  const fs::path rsm_file = dir / "rsm.json";
+  if (fs::exists(rsm_file)) {
+    const Json r = read_json(rsm_file);
+    if (r.contains("factors") && r["factors"].is_array()) {
+      for (const auto& f : r["factors"]) {
+        if (f.is_object() && f.contains("name") && f["name"].is_string()) factors.push_back(f["name"].get<std::string>());
+      }
+    }
+    if (r.contains("responses") && r["responses"].is_array()) {
+      for (const auto& s : r["responses"]) {
+        if (s.is_string()) responses.push_back(s.get<std::string>());
+      }
+    }
+  }
+  if (factors.empty()) {
+    for (const std::string& c : results.comments()) {
+      if (!c.starts_with("factors: ")) continue;
+      try {
+        for (const auto& f : Json::parse(c.substr(9))) factors.push_back(f.at("name").get<std::string>());
+      } catch (const Json::exception&) {
+        factors.clear();
+      }
+    }
+  }
+  if (factors.empty()) {
+    bool in = false;
+    for (const std::string& c : results.columns()) {
+      if (std::find(kStudyResponses.begin(), kStudyResponses.end(), c) != kStudyResponses.end()) break;
+      if (in) factors.push_back(c);
+      if (c == "test") in = true;
+    }
+  }
+  if (responses.empty()) {
+    for (const auto& r : kStudyResponses) {
+      if (results.has_column(r)) responses.push_back(r);
+    }
+  }
+  std::erase_if(factors, [&](const std::string& f) { return !results.has_column(f); });
+  std::erase_if(responses, [&](const std::string& r) { return !results.has_column(r); });
+  if (factors.empty() || responses.empty()) {
+    throw PlotError(results.source() + ": no factor or response columns found (columns: " + results.column_list() + ")");
+  }
+
+  // The ok runs as a table of numbers (failed runs have empty metric cells).
+  std::vector<std::string> keep = {"test"};
+  keep.insert(keep.end(), factors.begin(), factors.end());
+  keep.insert(keep.end(), responses.begin(), responses.end());
+  for (const auto& k : keep) {
+    if (!results.has_column(k)) throw PlotError(results.source() + ": no column '" + k + "'");
+  }
+  std::vector<std::vector<std::string>> cells;
+  for (const auto& k : keep) cells.push_back(results.text(k));
+  const std::vector<std::string> status =
+      results.has_column("status") ? results.text("status") : std::vector<std::string>(results.rows(), "ok");
+  std::string ok_csv;
+  for (std::size_t c = 0; c < keep.size(); ++c) ok_csv += (c ? "," : "") + keep[c];
+  ok_csv += '\n';
+  std::size_t ok_runs = 0;
+  for (std::size_t r = 0; r < results.rows(); ++r) {
+    if (status[r] != "ok") continue;
+    ++ok_runs;
+    for (std::size_t c = 0; c < keep.size(); ++c) ok_csv += (c ? "," : "") + cells[c][r];
+    ok_csv += '\n';
+  }
+  if (ok_runs == 0) throw PlotError(results.source() + ": no run with status ok");
+  const Table ok = Table::parse_csv(ok_csv, results.source() + " (ok runs)");
+  if (ok_runs < results.rows()) plan.notes.push_back(fmt::format("{} of {} runs ok", ok_runs, results.rows()));
+
+  // Reference values.
+  std::optional<Table> ref;
+  try {
+    if (reference_file) {
+      ref = Table::read_csv(*reference_file);
+    } else {
+      const auto manifest = field_data::load_reference_manifest();
+      ref = Table::parse_csv(field_data::read_verified(manifest, "doe_results_calibration.csv"),
+                             (manifest.dir / "doe_results_calibration.csv").string());
+    }
+  } catch (const std::exception& e) {
+    if (reference_file) throw;
+    plan.notes.push_back(std::string("no reference values (") + e.what() + ")");
+  }
+
+  const std::vector<double> test = ok.numeric("test");
+  std::map<std::string, std::vector<double>> x, yv;
+  for (const auto& f : factors) x[f] = ok.numeric(f);
+  for (const auto& r : responses) yv[r] = ok.numeric(r);
+
+  // Main effects: one panel per factor.
+  for (const auto& resp : responses) {
+    const bool has_ref = ref && ref->has_column(resp);
+    PlotJob j;
+    j.name = "main_effects_" + resp;
+    j.width = 440 * static_cast<int>(factors.size()) + 60;
+    j.height = 480;
+    j.commands = std::string(kCommon) +
+                 fmt::format("set multiplot layout 1,{} title {} font ',13'\n", factors.size(),
+                             gq("Main effects on " + quantity(resp) + ": mean response per factor level"));
+    for (std::size_t fi = 0; fi < factors.size(); ++fi) {
+      const std::string& f = factors[fi];
+      std::vector<std::vector<double>> sim_rows;
+      for (const auto& [lv, m] : level_means(x[f], yv[resp])) sim_rows.push_back({lv, m});
+      const std::string sb = fmt::format("sim{}", fi), rb = fmt::format("ref{}", fi);
+      j.data += block(sb, sim_rows);
+      std::string plot = fmt::format("plot ${} using 1:2 with linespoints lw 2 pt 7 ps 1.2 lc rgb '#1f4e9c' title {}",
+                                     sb, gq(fmt::format("simulated ({} runs)", ok_runs)));
+      if (has_ref && ref->has_column(f)) {
+        std::vector<std::vector<double>> ref_rows;
+        for (const auto& [lv, m] : level_means(ref->numeric(f), ref->numeric(resp))) ref_rows.push_back({lv, m});
+        j.data += block(rb, ref_rows);
+        plot += fmt::format(", ${} using 1:2 with linespoints lw 2 dt 2 pt 5 ps 1.2 lc rgb '#c0392b' title {}", rb,
+                            gq(fmt::format("reference ({} runs)", ref->rows())));
+      }
+      j.commands += fmt::format("set title {}\nset xlabel {}\nset ylabel {}\nset offsets graph 0.08, graph 0.08, graph 0.1, graph 0.1\n"
+                                "set key bottom center\n",
+                                gq(quantity(f)), gq(axis_label(f)), gq(axis_label(resp))) +
+                    plot + "\n";
+    }
+    j.commands += "unset multiplot\n";
+    plan.jobs.push_back(std::move(j));
+  }
+
+  // Response surfaces of each factor pair, the others at their centre.
+  std::optional<RsmStudy> study;
+  try {
+    RsmSpec spec;
+    spec.factors = factors;
+    spec.responses = responses;
+    study = fit_rsm(ok, spec);
+  } catch (const RsmError& e) {
+    plan.notes.push_back(std::string("no response-surface contours: ") + e.what());
+  }
+  if (study) {
+    constexpr int kGrid = 41;
+    for (const ResponseSurface& s : study->surfaces) {
+      for (std::size_t a = 0; a < factors.size(); ++a) {
+        for (std::size_t b = a + 1; b < factors.size(); ++b) {
+          const FactorCoding& ca = study->coding[a];
+          const FactorCoding& cb = study->coding[b];
+          std::vector<std::vector<double>> grid;
+          for (int ia = 0; ia < kGrid; ++ia) {
+            const double xa = -1.0 + 2.0 * ia / (kGrid - 1);
+            for (int ib = 0; ib < kGrid; ++ib) {
+              const double xb = -1.0 + 2.0 * ib / (kGrid - 1);
+              std::vector<double> coded(factors.size(), 0.0);
+              coded[a] = xa;
+              coded[b] = xb;
+              grid.push_back({ca.centre + xa * ca.half_range, cb.centre + xb * cb.half_range, s.predict_coded(coded)});
+            }
+            grid.push_back({});
+          }
+          double zmin = INFINITY, zmax = -INFINITY;
+          for (const auto& g : grid) {
+            if (g.size() == 3) { zmin = std::min(zmin, g[2]); zmax = std::max(zmax, g[2]); }
+          }
+          if (!(zmax > zmin)) { zmin -= 1.0; zmax += 1.0; }
+          std::vector<std::vector<double>> pts;
+          for (std::size_t r = 0; r < test.size(); ++r) pts.push_back({x[factors[a]][r], x[factors[b]][r], yv[s.response][r]});
+          std::string others;
+          for (std::size_t c = 0; c < factors.size(); ++c) {
+            if (c == a || c == b) continue;
+            others += fmt::format("{}{} = {:g}", others.empty() ? "" : ", ", quantity(factors[c]), study->coding[c].centre);
+          }
+          PlotJob j;
+          j.name = "contour_" + s.response + "_" + factors[a] + "_" + factors[b];
+          j.width = 820;
+          j.height = 640;
+          j.data = block("grid", grid) + block("pts", pts);
+          j.commands =
+              std::string(kCommon) +
+              fmt::format("set title {}\nset xlabel {}\nset ylabel {}\nset cblabel {}\n"
+                          "set xrange [{}:{}]\nset yrange [{}:{}]\nset cbrange [{}:{}]\n"
+                          // contour lines of the grid into a data block, then a 2-D map
+                          "set contour base\nset cntrparam levels auto 10\nunset surface\n"
+                          "undefine $cont\nset table $cont\nsplot $grid using 1:2:3 with lines notitle\nunset table\n"
+                          "unset contour\nset surface\nset palette rgbformulae 33,13,10\n"
+                          "set style textbox opaque noborder\nset key below\nset bmargin 6\nset size ratio 0.85\n"
+                          "plot $grid using 1:2:3 with image notitle, "
+                          "$cont using 1:2 with lines lw 1.2 lc rgb 'black' title 'contours of the fitted quadratic', "
+                          "$cont every 80::15 using 1:2:(sprintf('%.4g', $3)) with labels boxed font ',8' notitle, "
+                          "$pts using 1:2 with points pt 7 ps 1.3 lc rgb 'black' title 'runs (projected)'\n",
+                          gq(fmt::format("{}: response surface over {} and {} ({})", quantity(s.response),
+                                         quantity(factors[a]), quantity(factors[b]),
+                                         others.empty() ? "no other factor" : others + " (centre)")),
+                          gq(axis_label(factors[a])), gq(axis_label(factors[b])), gq(axis_label(s.response)),
+                          num(ca.min), num(ca.max), num(cb.min), num(cb.max), num(zmin), num(zmax));
+          plan.jobs.push_back(std::move(j));
+        }
+      }
+    }
+  }
+
+  // Simulated against reference, joined by test (else the RSM fit against the simulated runs).
+  for (const auto& resp : responses) {
+    std::vector<std::vector<double>> pts;
+    std::string title, xl, yl, series;
+    if (ref && ref->has_column(resp) && ref->has_column("test")) {
+      const std::vector<double> rt = ref->numeric("test"), rv = ref->numeric(resp);
+      for (std::size_t i = 0; i < rt.size(); ++i) {
+        for (std::size_t k = 0; k < test.size(); ++k) {
+          if (test[k] == rt[i]) pts.push_back({rv[i], yv[resp][k], rt[i]});
+        }
+      }
+      title = quantity(resp) + ": simulated against reference (joined by test)";
+      xl = "reference (actual) " + axis_label(resp);
+      yl = "simulated (predicted) " + axis_label(resp);
+      series = fmt::format("tests ({})", pts.size());
+    }
+    if (pts.empty() && study) {
+      const auto it = std::find_if(study->surfaces.begin(), study->surfaces.end(),
+                                   [&](const ResponseSurface& s) { return s.response == resp; });
+      if (it != study->surfaces.end()) {
+        for (std::size_t k = 0; k < test.size(); ++k) pts.push_back({yv[resp][k], it->fitted[k], test[k]});
+        title = quantity(resp) + ": response-surface fit against simulated (no reference values)";
+        xl = "simulated (actual) " + axis_label(resp);
+        yl = "quadratic fit (predicted) " + axis_label(resp);
+        series = fmt::format("runs ({})", pts.size());
+      }
+    }
+    if (pts.empty()) {
+      plan.notes.push_back("no predicted-vs-actual plot of " + resp);
+      continue;
+    }
+    double lo = pts.front()[0], hi = lo;
+    for (const auto& p : pts) {
+      lo = std::min({lo, p[0], p[1]});
+      hi = std::max({hi, p[0], p[1]});
+    }
+    const double pad = 0.05 * std::max(hi - lo, 1e-9 * std::max(1.0, std::abs(hi)));
+    lo -= pad;
+    hi += pad;
+    PlotJob j;
+    j.name = "simulated_vs_reference_" + resp;
+    j.width = 700;
+    j.height = 640;
+    j.data = block("pts", pts) + block("diag", {{lo, lo}, {hi, hi}});
+    j.commands = std::string(kCommon) +
+                 fmt::format("set title {}\nset xlabel {}\nset ylabel {}\nset xrange [{}:{}]\nset yrange [{}:{}]\n"
+                             "set size ratio -1\nset key top left\n"
+                             "plot $diag using 1:2 with lines lw 1.5 dt 2 lc rgb '#555555' title '1:1', "
+                             "$pts using 1:2 with points pt 7 ps 1.3 lc rgb '#1f4e9c' title {}, "
+                             "$pts using 1:2:(sprintf('%d', int($3))) with labels offset 1.2, 0.6 font ',8' notitle\n",
+                             gq(title), gq(xl), gq(yl), num(lo), num(hi), num(lo), num(hi), gq(series));
+    plan.jobs.push_back(std::move(j));
+  }
+  plan.notes.push_back(fmt::format("{} factors, {} responses, {} ok runs{}", factors.size(), responses.size(), ok_runs,
+                                   ref ? fmt::format(", reference {}", ref->source()) : ""));
+  return plan;
+}
+
+// ---------------------------------------------------------------------------------------------
+// a cone test
+
+Plan plan_cone(const fs::path& dir) {
+  Plan plan;
+  const Table t = Table::read_csv(dir / "cone_index.csv");
+  const std::vector<double> depth = column_or_throw(t, "depth_mm");
+  const std::vector<double> raw = column_or_throw(t, "ci_MPa");
+  const bool smoothed = t.has_column("ci_smoothed_MPa");
+  const std::vector<double> sm = smoothed ? t.numeric("ci_smoothed_MPa") : std::vector<double>{};
+  std::vector<std::string> soil = t.has_column("soil") ? t.text("soil") : std::vector<std::string>(t.rows());
+  std::vector<std::string> soils;
+  for (const auto& s : soil) {
+    if (std::find(soils.begin(), soils.end(), s) == soils.end()) soils.push_back(s);
+  }
+
+  // Summary readings ci_<d>mm_MPa.
+  std::vector<std::vector<double>> readings;
+  const fs::path summary_file = dir / "summary.json";
+  if (fs::exists(summary_file)) {
+    const Json s = read_json(summary_file);
+    static const std::regex key(R"(ci_([0-9]+(\.[0-9]+)?)mm_MPa)");
+    for (const auto& [k, v] : s.items()) {
+      std::smatch m;
+      if (std::regex_match(k, m, key) && v.is_number()) readings.push_back({std::stod(m[1].str()), v.get<double>()});
+    }
+    std::sort(readings.begin(), readings.end());
+  }
+
+  PlotJob j;
+  j.name = "cone_index";
+  j.width = 860;
+  j.height = 600;
+  static const char* colours[] = {"#1f4e9c", "#d35400", "#27ae60", "#8e44ad", "#7f8c8d"};
+  std::string plot = "plot ";
+  for (std::size_t si = 0; si < soils.size(); ++si) {
+    std::vector<std::vector<double>> rows;
+    for (std::size_t i = 0; i < depth.size(); ++i) {
+      if (soil[i] == soils[si]) rows.push_back({depth[i], raw[i], smoothed ? sm[i] : NAN});
+    }
+    const std::string b = fmt::format("ci{}", si);
+    const std::string label = soils[si].empty() ? "" : soils[si] + ": ";
+    const char* colour = colours[si % std::size(colours)];
+    j.data += block(b, rows);
+    plot += fmt::format("${0} using 1:2 with points pt 7 ps 0.5 lc rgb '{1}' title {2}, ", b, colour,
+                        gq(label + "cone index (raw)"));
+    if (smoothed) {
+      plot += fmt::format("${0} using 1:3 with lines lw 2.2 lc rgb '{1}' title {2}, ", b, colour,
+                          gq(label + "cone index (smoothed)"));
+    }
+  }
+  if (!readings.empty()) {
+    j.data += block("rd", readings);
+    plot += "$rd using 1:2 with points pt 5 ps 1.4 lc rgb 'black' title 'summary readings', ";
+  }
+  const std::vector<std::pair<double, const char*>> levels = {{0.12, "#2e86c1"}, {0.18, "#28b463"}, {0.25, "#cb4335"}};
+  for (std::size_t l = 0; l < levels.size(); ++l) {
+    plot += fmt::format("{} with lines dt 2 lw 1.5 lc rgb '{}' title {}{}", num(levels[l].first), levels[l].second,
+                        gq(fmt::format("reference {:.2f} MPa (level {})", levels[l].first, l + 1)),
+                        l + 1 < levels.size() ? ", " : "\n");
+  }
+  j.commands = std::string(kCommon) +
+               "set title 'Cone index against depth, with the study''s reference levels'\n"
+               "set xlabel 'depth [mm]'\nset ylabel 'cone index [MPa]'\nset yrange [0:*]\nset offsets 0, 0, graph 0.08, 0\n"
+               "set key outside right top\nset samples 2\n" +
+               plot;
+  plan.jobs.push_back(std::move(j));
+  plan.notes.push_back(fmt::format("{} depth samples{}", depth.size(),
+                                   soils.size() > 1 ? fmt::format(", {} soils", soils.size()) : ""));
+  return plan;
+}
+
+// ---------------------------------------------------------------------------------------------
+// a field record (ntsu field)
+
+struct Peak {
+  std::string channel;
+  double amplitude = 0.0, frequency_Hz = 0.0;
+};
+
+Plan plan_field(const fs::path& dir) {
+  Plan plan;
+  std::optional<Json> field;
+  if (fs::exists(dir / "field.json")) field = read_json(dir / "field.json");
+  static const char* colours[] = {"#1f4e9c", "#d35400", "#27ae60", "#8e44ad", "#16a085", "#7f8c8d", "black"};
+
+  /// Every column but `x` (and the in_window flag) as curves.
+  auto curves = [](const Table& t, const std::string& xcol) {
+    std::vector<std::string> out;
+    for (const auto& c : t.columns()) {
+      if (c != xcol && c != "in_window") out.push_back(c);
+    }
+    return out;
+  };
+  auto label_of = [](const std::string& c) {
+    std::string s = c.ends_with("_mm") ? c.substr(0, c.size() - 3) : c;
+    return s == "mean" ? std::string("mean of channels") : "channel " + s;
+  };
+
+  if (fs::exists(dir / "displacement.csv")) {
+    const Table t = Table::read_csv(dir / "displacement.csv");
+    const std::vector<double> time = column_or_throw(t, "time_s");
+    const std::vector<std::string> cs = curves(t, "time_s");
+    if (cs.empty()) throw PlotError(t.source() + ": no channel column beside time_s");
+    std::vector<std::vector<double>> cols;
+    for (const auto& c : cs) cols.push_back(t.numeric(c));
+    std::vector<const std::vector<double>*> ptrs = {&time};
+    for (const auto& c : cols) ptrs.push_back(&c);
+    PlotJob j;
+    j.name = "field_displacement";
+    j.data = columns_block("d", ptrs, stride_for(time.size()));
+    std::string win;
+    if (field && field->contains("window") && (*field)["window"].is_object() &&
+        (*field)["window"].value("start_s", Json()).is_number() && (*field)["window"].value("end_s", Json()).is_number()) {
+      const double a = (*field)["window"]["start_s"].get<double>(), b = (*field)["window"]["end_s"].get<double>();
+      win = fmt::format("set object 1 rect from {}, graph 0 to {}, graph 1 behind fc rgb '#cfe0f3' fs solid 0.6 noborder\n",
+                        num(a), num(b));
+      win += fmt::format("plot NaN with boxes fs solid 0.6 fc rgb '#cfe0f3' title {}, ",
+                         gq(fmt::format("stable window [{:g}, {:g}) s", a, b)));
+    } else {
+      win = "plot ";
+    }
+    std::string plot;
+    for (std::size_t c = 0; c < cs.size(); ++c) {
+      plot += fmt::format("$d using 1:{} with lines lw {} lc rgb '{}' title {}{}", c + 2, cs[c] == "mean_mm" ? 2.2 : 1.2,
+                          cs[c] == "mean_mm" ? "black" : colours[c % 6], gq(label_of(cs[c])),
+                          c + 1 < cs.size() ? ", " : "\n");
+    }
+    j.commands = std::string(kCommon) +
+                 "set title 'Field record: vertical displacement from the accelerometers'\n"
+                 "set xlabel 'time [s]'\nset ylabel 'vertical displacement [mm]'\nset key top right\n" +
+                 win + plot;
+    plan.jobs.push_back(std::move(j));
+  }
+
+  if (fs::exists(dir / "spectrum.csv")) {
+    const Table t = Table::read_csv(dir / "spectrum.csv");
+    const std::vector<double> f = column_or_throw(t, "frequency_Hz");
+    const std::vector<std::string> cs = curves(t, "frequency_Hz");
+    if (cs.empty()) throw PlotError(t.source() + ": no amplitude column beside frequency_Hz");
+    std::vector<std::vector<double>> cols;
+    for (const auto& c : cs) cols.push_back(t.numeric(c));
+    std::vector<const std::vector<double>*> ptrs = {&f};
+    for (const auto& c : cols) ptrs.push_back(&c);
+
+    // Main peaks: field.json's per channel, else the largest bin of each curve.
+    std::vector<Peak> peaks;
+    if (field && field->contains("channels") && (*field)["channels"].is_array()) {
+      for (const auto& ch : (*field)["channels"]) {
+        if (ch.is_object() && ch.value("max_amplitude_mm", Json()).is_number() &&
+            ch.value("main_frequency_Hz", Json()).is_number()) {
+          peaks.push_back({ch.value("channel", std::string("?")), ch["max_amplitude_mm"].get<double>(),
+                           ch["main_frequency_Hz"].get<double>()});
+        }
+      }
+    }
+    if (peaks.empty()) {
+      for (std::size_t c = 0; c < cs.size(); ++c) {
+        if (cols[c].empty()) continue;
+        const auto it = std::max_element(cols[c].begin(), cols[c].end());
+        const auto k = static_cast<std::size_t>(it - cols[c].begin());
+        peaks.push_back({cs[c], *it, f[k]});
+      }
+    }
+    PlotJob j;
+    j.name = "field_spectrum";
+    std::vector<std::vector<double>> pk;
+    std::string labels;
+    for (std::size_t p = 0; p < peaks.size(); ++p) {
+      pk.push_back({peaks[p].frequency_Hz, peaks[p].amplitude});
+      labels += fmt::format("set label {} {} at {}, {} offset 1, {} font ',9'\n", p + 1,
+                            gq(fmt::format("{}: {:.2f} mm at {:.2f} Hz", peaks[p].channel, peaks[p].amplitude,
+                                           peaks[p].frequency_Hz)),
+                            num(peaks[p].frequency_Hz), num(peaks[p].amplitude), 0.4 + 0.9 * static_cast<double>(p));
+    }
+    j.data = columns_block("s", ptrs) + block("pk", pk);
+    std::string plot = "plot ";
+    for (std::size_t c = 0; c < cs.size(); ++c) {
+      plot += fmt::format("$s using 1:{} with linespoints pt 7 ps 0.4 lw {} lc rgb '{}' title {}, ", c + 2,
+                          cs[c] == "mean_mm" ? 2.2 : 1.2, cs[c] == "mean_mm" ? "black" : colours[c % 6],
+                          gq(label_of(cs[c])));
+    }
+    plot += "$pk using 1:2 with points pt 6 ps 2 lw 2 lc rgb '#c0392b' title 'main peaks'\n";
+    const double fmax = f.empty() ? 50.0 : std::min(50.0, f.back());
+    j.commands = std::string(kCommon) +
+                 fmt::format("set title 'Field record: amplitude spectrum of the displacement'\n"
+                             "set xlabel 'frequency [Hz]'\nset ylabel 'amplitude [mm]'\nset xrange [0:{}]\n"
+                             "set yrange [0:*]\nset offsets 0, 0, graph 0.15, 0\nset key top right\n",
+                             num(fmax)) +
+                 labels + plot;
+    plan.jobs.push_back(std::move(j));
+  }
+  return plan;
+}
+
+// ---------------------------------------------------------------------------------------------
+// running gnuplot
+
+/// Removes the listed files when it goes out of scope.
+struct TempFiles {
+  std::vector<fs::path> files;
+  TempFiles() = default;
+  TempFiles(const TempFiles&) = delete;
+  TempFiles& operator=(const TempFiles&) = delete;
+  ~TempFiles() {
+    std::error_code ec;
+    for (const auto& f : files) fs::remove(f, ec);
+  }
+};
+
+void write_text(const fs::path& file, const std::string& text) {
+  std::ofstream out(file, std::ios::binary | std::ios::trunc);
+  out << text;
+  out.close();
+  if (!out) throw PlotOutputError(file.string() + ": cannot be written");
+}
+
+std::string read_text(const fs::path& file) {
+  std::ifstream in(file, std::ios::binary);
+  return {std::istreambuf_iterator<char>(in), std::istreambuf_iterator<char>()};
+}
+
+struct Running {
+  pid_t pid = 0;
+  std::size_t job = 0;
+};
+
+pid_t spawn_gnuplot(const fs::path& gnuplot, const fs::path& script, const fs::path& err) {
+  posix_spawn_file_actions_t fa;
+  posix_spawn_file_actions_init(&fa);
+  posix_spawn_file_actions_addopen(&fa, 0, "/dev/null", O_RDONLY, 0);
+  posix_spawn_file_actions_addopen(&fa, 1, "/dev/null", O_WRONLY, 0);
+  posix_spawn_file_actions_addopen(&fa, 2, err.c_str(), O_WRONLY | O_CREAT | O_TRUNC, 0644);
+  std::string prog = gnuplot.string(), arg = script.string();
+  char* argv[] = {prog.data(), arg.data(), nullptr};
+  pid_t pid = 0;
+  const int rc = posix_spawn(&pid, prog.c_str(), &fa, nullptr, argv, environ);
+  posix_spawn_file_actions_destroy(&fa);
+  if (rc != 0) throw PlotError(fmt::format("cannot start gnuplot ({}): {}", prog, std::strerror(rc)));
+  return pid;
+}
+
+int wait_exit(pid_t pid) {
+  int st = 0;
+  while (waitpid(pid, &st, 0) < 0) {
+    if (errno != EINTR) return -1;
+  }
+  return WIFEXITED(st) ? WEXITSTATUS(st) : 128 + (WIFSIGNALED(st) ? WTERMSIG(st) : 0);
+}
+
+bool is_executable(const fs::path& p) {
+  std::error_code ec;
+  return fs::is_regular_file(p, ec) && ::access(p.c_str(), X_OK) == 0;
+}
+
+/// The study's Fig. 8: measured and simulated maximum amplitude and main frequency per speed, with
+/// the study's frequency band shaded (validation.json of ntsu validate). Without a field record the
+/// measured side is absent and the study's stated amplitude errors are drawn instead.
+Plan plan_validation(const fs::path& dir) {
+  Plan plan;
+  const fs::path file = dir / "validation.json";
+  const Json v = read_json(file);
+  if (!v.contains("rows") || !v["rows"].is_array() || v["rows"].empty()) {
+    throw PlotError(file.string() + ": no rows to plot");
+  }
+  double band_lo = 4.0, band_hi = 10.0;
+  if (v.contains("frequency_band_Hz") && v["frequency_band_Hz"].is_array() && v["frequency_band_Hz"].size() == 2) {
+    band_lo = v["frequency_band_Hz"][0].get<double>();
+    band_hi = v["frequency_band_Hz"][1].get<double>();
+  }
+  auto value = [](const Json& row, const char* key) {
+    return row.contains(key) && row[key].is_number() ? row[key].get<double>() : NAN;
+  };
+  std::vector<std::vector<double>> rows;
+  for (const Json& r : v["rows"]) {
+    rows.push_back({value(r, "velocity_m_per_s"), value(r, "measured_max_amplitude_mm"),
+                    value(r, "simulated_max_amplitude_mm"), value(r, "study_amplitude_error_mm"),
+                    value(r, "measured_main_frequency_Hz"), value(r, "simulated_main_frequency_Hz")});
+  }
+  const bool measured = std::any_of(rows.begin(), rows.end(), [](const auto& r) { return std::isfinite(r[1]); });
+  {
+    PlotJob j;
+    j.name = "validation_amplitude";
+    j.data = block("v", rows);
+    j.commands = std::string(kCommon) +
+                 "set title 'Maximum amplitude, field against simulation (cf. the study''s Fig. 8)'\n"
+                 "set xlabel 'working velocity [m/s]'\nset ylabel 'maximum amplitude [mm]'\n"
+                 "set key top left\nset offsets 0.15, 0.15, 0, 0\nset yrange [0:*]\n" +
+                 std::string(measured ? "plot $v using 1:2 with linespoints pt 7 ps 1.5 lc rgb '#b22222' title 'measured', "
+                                        "$v using 1:3 with linespoints pt 5 ps 1.5 lc rgb '#1f4e9c' title 'simulated'\n"
+                                      : "plot $v using 1:3 with linespoints pt 5 ps 1.5 lc rgb '#1f4e9c' title 'simulated', "
+                                        "$v using 1:4 with linespoints pt 9 ps 1.5 lc rgb '#777777' title 'study''s stated error |sim - meas|'\n");
+    plan.jobs.push_back(std::move(j));
+  }
+  {
+    PlotJob j;
+    j.name = "validation_frequency";
+    j.data = block("v", rows);
+    j.commands = std::string(kCommon) +
+                 fmt::format("set title 'Main frequency, field against simulation'\n"
+                             "set xlabel 'working velocity [m/s]'\nset ylabel 'main frequency [Hz]'\n"
+                             "set object 1 rect from graph 0, first {0} to graph 1, first {1} behind "
+                             "fc rgb '#e3f0d8' fs solid 0.7 noborder\n"
+                             "set key top left\nset offsets 0.15, 0.15, 0, 0\nset yrange [0:{2}]\n",
+                             num(band_lo), num(band_hi), num(1.4 * band_hi)) +
+                 fmt::format("plot NaN with boxes fs solid 0.7 fc rgb '#e3f0d8' title {}, ",
+                             gq(fmt::format("study's band {:g}-{:g} Hz", band_lo, band_hi))) +
+                 std::string(measured ? "$v using 1:5 with linespoints pt 7 ps 1.5 lc rgb '#b22222' title 'measured', " : "") +
+                 "$v using 1:6 with linespoints pt 5 ps 1.5 lc rgb '#1f4e9c' title 'simulated'\n";
+    plan.jobs.push_back(std::move(j));
+  }
+  if (!measured) plan.notes.push_back("no field record: the study's stated amplitude errors are drawn instead");
+  return plan;
+}
+
+}  // namespace
+
+// -----------------------------------------------------------------------------------------------
+
+std::string detect_plot_kind(const fs::path& dir) {
+  if (fs::exists(dir / "results.csv")) return "sweep";
+  if (fs::exists(dir / "timeseries.csv") && fs::exists(dir / "summary.json")) return "run";
+  if (fs::exists(dir / "cone_index.csv")) return "cone";
+  if (fs::exists(dir / "displacement.csv") || fs::exists(dir / "spectrum.csv")) return "field";
+  if (fs::exists(dir / "validation.json")) return "validation";
+  return {};
+}
+
+fs::path find_gnuplot(const std::string& program) {
+  std::string prog = program;
+  std::string origin = "'" + program + "'";
+  if (prog.empty()) {
+    const char* env = std::getenv("NTSU_GNUPLOT");
+    if (env && *env) {
+      prog = env;
+      origin = "NTSU_GNUPLOT='" + prog + "'";
+    } else {
+      prog = "gnuplot";
+      origin = "'gnuplot'";
+    }
+  }
+  const std::string install =
+      "; ntsu plot needs gnuplot (with the pngcairo and svg terminals): install it with "
+      "`apt-get install gnuplot-nox` (Debian/Ubuntu), or set NTSU_GNUPLOT to the gnuplot program";
+  if (prog.find('/') != std::string::npos) {
+    if (is_executable(prog)) return prog;
+    throw GnuplotNotFound("gnuplot not found: " + origin + " is not an executable program" + install);
+  }
+  const char* path = std::getenv("PATH");
+  std::stringstream dirs(path ? path : "");
+  std::string d;
+  while (std::getline(dirs, d, ':')) {
+    const fs::path candidate = fs::path(d.empty() ? "." : d) / prog;
+    if (is_executable(candidate)) return candidate;
+  }
+  throw GnuplotNotFound("gnuplot not found: " + origin + " is not on PATH" + install);
+}
+
+PlotReport run_plot(const PlotOptions& options) {
+  const fs::path& dir = options.dir;
+  if (!fs::is_directory(dir)) throw std::invalid_argument("ntsu plot: " + dir.string() + " is not a directory");
+  PlotReport report;
+  report.kind = detect_plot_kind(dir);
+  if (report.kind.empty()) {
+    throw std::invalid_argument(
+        "ntsu plot: nothing to plot in " + dir.string() +
+        " (expected results.csv of ntsu doe, timeseries.csv + summary.json of ntsu simulate, cone_index.csv of a "
+        "cone test, displacement.csv / spectrum.csv of ntsu field, or validation.json of ntsu validate)");
+  }
+
+  // Read everything before anything is written.
+  Plan plan;
+  if (report.kind == "run") plan = plan_run(dir);
+  else if (report.kind == "sweep") plan = plan_sweep(dir, options.reference);
+  else if (report.kind == "cone") plan = plan_cone(dir);
+  else if (report.kind == "validation") plan = plan_validation(dir);
+  else plan = plan_field(dir);
+  const fs::path gnuplot = find_gnuplot(options.gnuplot);
+
+  const fs::path out = options.out_dir.empty() ? dir / "plots" : options.out_dir;
+  std::error_code ec;
+  const bool existed = fs::exists(out, ec);
+  fs::create_directories(out, ec);
+  if (ec || !fs::is_directory(out)) {
+    throw PlotOutputError("ntsu plot: cannot create the output directory " + out.string() +
+                          (ec ? " (" + ec.message() + ")" : ""));
+  }
+
+  TempFiles temps;
+  std::vector<std::pair<fs::path, fs::path>> renames;  // part -> final
+  try {
+    // One script per plot: the data blocks, then the commands once per terminal.
+    std::vector<fs::path> scripts, errs;
+    for (const PlotJob& j : plan.jobs) {
+      const fs::path script = out / (".ntsu-plot-" + j.name + ".gp");
+      const fs::path err = out / (".ntsu-plot-" + j.name + ".err");
+      std::string text = "set encoding utf8\n" + j.data;
+      for (const char* ext : {"png", "svg"}) {
+        const fs::path part = out / (".ntsu-plot-" + j.name + "." + ext + ".part");
+        temps.files.push_back(part);
+        renames.push_back({part, out / (j.name + "." + ext)});
+        text += std::string(ext) == "png"
+                    ? fmt::format("set terminal pngcairo noenhanced size {},{} font 'Sans,10'\n", j.width, j.height)
+                    : fmt::format("reset\nset terminal svg noenhanced size {},{} font 'Sans,10' background '#ffffff'\n",
+                                  j.width, j.height);
+        text += "set output " + gq(part.string()) + "\n" + j.commands + "unset output\n";
+      }
+      temps.files.push_back(script);
+      temps.files.push_back(err);
+      write_text(script, text);
+      scripts.push_back(script);
+      errs.push_back(err);
+    }
+
+    // Run them, a few at a time; any failure stops with gnuplot's message.
+    const std::size_t parallel = 4;
+    std::vector<Running> running;
+    std::string failure;
+    auto reap = [&](const Running& r) {
+      const int code = wait_exit(r.pid);
+      if (code != 0 && failure.empty()) {
+        std::string msg = read_text(errs[r.job]);
+        if (msg.size() > 2000) msg = "..." + msg.substr(msg.size() - 2000);
+        failure = fmt::format("gnuplot ({}) failed with exit status {} on plot '{}': {}", gnuplot.string(), code,
+                              plan.jobs[r.job].name, msg);
+      }
+    };
+    for (std::size_t i = 0; i < scripts.size() && failure.empty(); ++i) {
+      if (running.size() >= parallel) {
+        reap(running.front());
+        running.erase(running.begin());
+      }
+      running.push_back({spawn_gnuplot(gnuplot, scripts[i], errs[i]), i});
+    }
+    for (const Running& r : running) reap(r);
+    if (!failure.empty()) throw PlotError(failure);
+    for (const auto& [part, final_name] : renames) {
+      if (!fs::is_regular_file(part) || fs::file_size(part) == 0) {
+        throw PlotError("gnuplot (" + gnuplot.string() + ") wrote no image " + final_name.filename().string());
+      }
+    }
+    for (const auto& [part, final_name] : renames) {
+      fs::rename(part, final_name);
+      report.files.push_back(final_name);
+    }
+  } catch (...) {
+    for (const auto& f : temps.files) fs::remove(f, ec);
+    if (!existed) fs::remove(out, ec);  // only when empty
+    throw;
+  }
+
+  report.summary_text = fmt::format("ntsu plot: {} in {}: {} plots ({} files) in {}\n", report.kind, dir.string(),
+                                    plan.jobs.size(), report.files.size(), out.string());
+  for (const PlotJob& j : plan.jobs) report.summary_text += "  " + j.name + ".png, .svg\n";
+  for (const auto& n : plan.notes) report.summary_text += "  note: " + n + "\n";
+  return report;
+}
+
+}  // namespace ntsu::studies

@@ -1,0 +1,49 @@
+#pragma once
+/// Files a run leaves behind: timeseries.csv, events.csv, summary.json. Every file records the
+/// ntsu version, the inputs and the seed. Files are written beside their final names and renamed
+/// only when all are complete, so an interrupted or failed write leaves no partial output.
+
+#include <filesystem>
+#include <stdexcept>
+#include <string>
+#include <utility>
+#include <vector>
+
+#include <nlohmann/json.hpp>
+
+#include "ntsu/run/run.hpp"
+
+namespace ntsu::studies {
+
+using Json = nlohmann::ordered_json;
+
+class OutputError : public std::runtime_error {
+ public:
+  using std::runtime_error::runtime_error;
+};
+
+[[nodiscard]] std::string ntsu_version();
+
+/// Throws OutputError unless `dir` exists as a writable directory or can be created; creates
+/// nothing.
+void check_output_directory(const std::filesystem::path& dir);
+
+/// The run settings as JSON (recorded in every output).
+[[nodiscard]] Json settings_json(const RunSettings& settings);
+
+/// The metrics as a flat JSON object with the names of MODEL.md section 6.
+[[nodiscard]] Json metrics_json(const RunMetrics& m);
+
+/// summary.json content: version, command, seed, inputs, metrics, solver statistics.
+[[nodiscard]] Json run_summary(const RunResult& r, const Json& inputs, std::uint64_t seed);
+
+/// Writes every (name, text) into DIR (creating it): each beside its final name first, then all
+/// renamed, so that a failure leaves no partial file. Throws OutputError.
+void write_files_atomically(const std::filesystem::path& dir,
+                            const std::vector<std::pair<std::string, std::string>>& files);
+
+/// Writes DIR/timeseries.csv, DIR/events.csv and DIR/summary.json (creating DIR).
+void write_run_outputs(const std::filesystem::path& dir, const RunResult& r, const Json& inputs,
+                       std::uint64_t seed);
+
+}  // namespace ntsu::studies

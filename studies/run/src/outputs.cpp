@@ -1,0 +1,220 @@
+#include "ntsu/run/outputs.hpp"
+
+#include <fmt/format.h>
+#include <unistd.h>
+
+#include <cstdio>
+#include <fstream>
+#include <numbers>
+#include <vector>
+
+#ifndef NTSU_VERSION
+#define NTSU_VERSION "0.0.0"
+#endif
+
+namespace ntsu::studies {
+namespace fs = std::filesystem;
+
+namespace {
+
+constexpr double kRadToDeg = 180.0 / std::numbers::pi;
+
+struct CsvColumn {
+  const char* header;
+  const std::vector<double> TimeSeries::*values;
+  double scale;
+};
+
+const std::vector<CsvColumn>& timeseries_columns() {
+  static const std::vector<CsvColumn> c{
+      {"time_s", &TimeSeries::time_s, 1.0},
+      {"frame_y_mm", &TimeSeries::frame_y_m, 1e3},
+      {"frame_vertical_acceleration_m_per_s2", &TimeSeries::frame_acceleration_m_per_s2, 1.0},
+      {"link_angle_deg", &TimeSeries::link_angle_rad, kRadToDeg},
+      {"arm_angle_deg", &TimeSeries::arm_angle_rad, kRadToDeg},
+      {"press_arm_angle_deg", &TimeSeries::press_arm_angle_rad, kRadToDeg},
+      {"gauge_wheel_bottom_y_mm", &TimeSeries::gauge_wheel_bottom_y_m, 1e3},
+      {"opener_bottom_y_mm", &TimeSeries::opener_bottom_y_m, 1e3},
+      {"furrow_depth_mm", &TimeSeries::furrow_depth_m, 1e3},
+      {"seeding_intensity_mm", &TimeSeries::seeding_intensity_m, 1e3},
+      {"handle_contact_force_N", &TimeSeries::handle_force_N, 1.0},
+      {"opener_vertical_force_N", &TimeSeries::opener_vertical_N, 1.0},
+      {"opener_draft_force_N", &TimeSeries::opener_draft_N, 1.0},
+      {"gauge_wheel_vertical_force_N", &TimeSeries::gauge_wheel_vertical_N, 1.0},
+      {"press_wheel_vertical_force_N", &TimeSeries::press_wheel_vertical_N, 1.0},
+      {"total_vertical_soil_force_N", &TimeSeries::total_vertical_N, 1.0},
+      {"total_horizontal_soil_force_N", &TimeSeries::total_horizontal_N, 1.0},
+      {"downforce_spring_force_N", &TimeSeries::spring_force_N, 1.0},
+  };
+  return c;
+}
+
+std::string provenance_lines(const Json& inputs, std::uint64_t seed) {
+  return fmt::format("# ntsu {} simulate; seed {}\n# inputs: {}\n", ntsu_version(), seed,
+                     inputs.dump());
+}
+
+std::string timeseries_csv(const RunResult& r, const Json& inputs, std::uint64_t seed) {
+  std::string out = provenance_lines(inputs, seed);
+  const auto& cols = timeseries_columns();
+  for (std::size_t j = 0; j < cols.size(); ++j) out += (j ? "," : "") + std::string(cols[j].header);
+  out += '\n';
+  const TimeSeries& s = r.series;
+  for (std::size_t i = 0; i < s.size(); ++i) {
+    for (std::size_t j = 0; j < cols.size(); ++j) {
+      if (j) out += ',';
+      fmt::format_to(std::back_inserter(out), "{:.10g}", (s.*(cols[j].values))[i] * cols[j].scale);
+    }
+    out += '\n';
+  }
+  return out;
+}
+
+std::string events_csv(const RunResult& r, const Json& inputs, std::uint64_t seed) {
+  std::string out = provenance_lines(inputs, seed);
+  out += "time_s,event,approach_velocity_m_per_s,peak_force_N,link_angle_deg,arm_angle_deg\n";
+  for (const EventRecord& e : r.events) {
+    fmt::format_to(std::back_inserter(out), "{:.10g},{},{:.6g},{:.6g},{:.6g},{:.6g}\n", e.time_s,
+                   e.name(), e.approach_velocity_m_per_s, e.peak_force_N,
+                   e.link_angle_rad * kRadToDeg, e.arm_angle_rad * kRadToDeg);
+  }
+  return out;
+}
+
+/// Nearest existing ancestor of p (p itself if it exists).
+fs::path existing_ancestor(fs::path p) {
+  std::error_code ec;
+  p = fs::absolute(p, ec);
+  while (!p.empty() && !fs::exists(p, ec)) {
+    if (p == p.parent_path()) break;
+    p = p.parent_path();
+  }
+  return p;
+}
+
+}  // namespace
+
+std::string ntsu_version() { return NTSU_VERSION; }
+
+void check_output_directory(const fs::path& dir) {
+  std::error_code ec;
+  if (fs::exists(dir, ec) && !fs::is_directory(dir, ec)) {
+    throw OutputError("output directory " + dir.string() + ": exists and is not a directory");
+  }
+  const fs::path base = existing_ancestor(dir);
+  if (base.empty() || !fs::is_directory(base, ec)) {
+    throw OutputError("output directory " + dir.string() + ": cannot be created (" +
+                      base.string() + " is not a directory)");
+  }
+  // Probe: create and remove a file where the first new component (or the files) will go.
+  const fs::path probe = base / fmt::format(".ntsu-probe-{}", static_cast<long>(::getpid()));
+  {
+    std::ofstream f(probe);
+    if (!f) {
+      throw OutputError("output directory " + dir.string() + ": not writable (" + base.string() +
+                        " does not accept new files)");
+    }
+  }
+  fs::remove(probe, ec);
+}
+
+Json settings_json(const RunSettings& s) {
+  Json j;
+  j["velocity_m_per_s"] = s.velocity_m_per_s;
+  j["ssc_N_per_mm"] = s.ssc_N_per_mm ? Json(*s.ssc_N_per_mm) : Json("unit card");
+  j["contact_law"] = s.contact_law ? Json(*s.contact_law) : Json("unit card");
+  j["duration_s"] = s.duration_s;
+  j["settle_s"] = s.settle_s;
+  j["seed"] = s.seed;
+  j["roughness"] = s.roughness;
+  j["heterogeneity"] = s.heterogeneity;
+  j["integrator"] = s.integrator;
+  j["sample_rate_Hz"] = s.sample_rate_Hz;
+  j["relative_tolerance"] = s.relative_tolerance;
+  j["max_step_s"] = s.max_step_s;
+  return j;
+}
+
+Json metrics_json(const RunMetrics& m) {
+  Json j;
+  j["seeding_intensity_mm"] = m.seeding_intensity_mm;
+  j["vertical_force_N"] = m.vertical_force_N;
+  j["max_amplitude_mm"] = m.max_amplitude_mm;
+  j["main_frequency_Hz"] = m.main_frequency_Hz;
+  j["window_length_s"] = m.window_length_s;
+  j["frequency_resolution_Hz"] = m.frequency_resolution_Hz;
+  j["max_amplitude_interp_mm"] = m.max_amplitude_interp_mm;
+  j["main_frequency_interp_Hz"] = m.main_frequency_interp_Hz;
+  j["furrow_depth_mm"] = m.furrow_depth_mm;
+  j["furrow_depth_cv"] = m.furrow_depth_cv;
+  j["vertical_force_std_N"] = m.vertical_force_std_N;
+  j["draft_force_N"] = m.draft_force_N;
+  j["opener_vertical_force_N"] = m.opener_vertical_force_N;
+  j["gauge_wheel_force_N"] = m.gauge_wheel_force_N;
+  j["press_wheel_force_N"] = m.press_wheel_force_N;
+  j["impacts"] = m.impacts;
+  j["impact_rate_per_s"] = m.impact_rate_per_s;
+  j["lower_stop_impacts"] = m.lower_stop_impacts;
+  j["peak_contact_force_N"] = m.peak_contact_force_N;
+  j["time_on_stop_fraction"] = m.time_on_stop_fraction;
+  j["gauge_wheel_contact_fraction"] = m.gauge_wheel_contact_fraction;
+  j["frame_acceleration_rms_m_per_s2"] = m.frame_acceleration_rms_m_per_s2;
+  return j;
+}
+
+Json run_summary(const RunResult& r, const Json& inputs, std::uint64_t seed) {
+  Json j;
+  j["ntsu_version"] = ntsu_version();
+  j["command"] = "simulate";
+  j["seed"] = seed;
+  j["inputs"] = inputs;
+  const Json metrics = metrics_json(r.metrics);
+  for (const auto& [k, v] : metrics.items()) j[k] = v;
+  j["events"] = r.events.size();
+  j["solver"] = {{"steps", r.solver.steps},
+                 {"rhs_evaluations", r.solver.rhs_evaluations},
+                 {"root_evaluations", r.solver.root_evaluations},
+                 {"jacobian_evaluations", r.solver.jacobian_evaluations},
+                 {"error_test_failures", r.solver.error_test_failures}};
+  return j;
+}
+
+void write_files_atomically(const fs::path& dir,
+                            const std::vector<std::pair<std::string, std::string>>& files) {
+  std::error_code ec;
+  fs::create_directories(dir, ec);
+  if (ec) throw OutputError("output directory " + dir.string() + ": " + ec.message());
+  std::vector<fs::path> temps;
+  auto cleanup = [&] {
+    for (const auto& t : temps) fs::remove(t, ec);
+  };
+  for (const auto& [name, text] : files) {
+    const fs::path tmp = dir / fmt::format(".{}.tmp-{}", name, static_cast<long>(::getpid()));
+    temps.push_back(tmp);
+    std::ofstream f(tmp, std::ios::binary | std::ios::trunc);
+    f.write(text.data(), static_cast<std::streamsize>(text.size()));
+    f.close();
+    if (!f) {
+      cleanup();
+      throw OutputError("cannot write " + (dir / name).string());
+    }
+  }
+  for (std::size_t i = 0; i < files.size(); ++i) {
+    fs::rename(temps[i], dir / files[i].first, ec);
+    if (ec) {
+      cleanup();
+      throw OutputError("cannot write " + (dir / files[i].first).string() + ": " + ec.message());
+    }
+  }
+}
+
+void write_run_outputs(const fs::path& dir, const RunResult& r, const Json& inputs,
+                       std::uint64_t seed) {
+  write_files_atomically(dir, {
+                                  {"timeseries.csv", timeseries_csv(r, inputs, seed)},
+                                  {"events.csv", events_csv(r, inputs, seed)},
+                                  {"summary.json", run_summary(r, inputs, seed).dump(2) + "\n"},
+                              });
+}
+
+}  // namespace ntsu::studies

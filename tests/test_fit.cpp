@@ -1,0 +1,158 @@
+// ntsu fit / compare / optimize (issue 3): the calibration loop on a problem with a known answer.
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <filesystem>
+#include <fstream>
+#include <sstream>
+#include <unistd.h>
+
+#include "ntsu/field_data/cards.hpp"
+#include "ntsu/field_data/parameter_keys.hpp"
+#include "ntsu/fit/fit.hpp"
+#include <nlohmann/json.hpp>
+
+using namespace ntsu;
+namespace fs = std::filesystem;
+
+namespace {
+
+studies::SimulateOptions short_runs() {
+  studies::SimulateOptions o;
+  o.settings.duration_s = 1.6;
+  o.settings.settle_s = 0.8;
+  return o;
+}
+
+/// A reference table made by the simulator itself with known soil coefficients.
+std::vector<studies::ReferenceRun> synthetic_reference(double bearing, double speed) {
+  const studies::SimulateOptions base = short_runs();
+  std::vector<studies::ReferenceRun> runs;
+  int test = 1;
+  for (double v : {1.39, 2.5}) {
+    for (double ci : {0.12, 0.18, 0.25}) {
+      auto soil = field_data::builtin_soil_for_cone_index(ci);
+      field_data::set_soil_parameter(soil, "opener.bearing_coefficient", bearing);
+      field_data::set_soil_parameter(soil, "opener.speed_coefficient_s2_per_m2", speed);
+      studies::RunSettings st = base.settings;
+      st.velocity_m_per_s = v;
+      st.ssc_N_per_mm = 6.0;
+      const auto m = studies::simulate(field_data::builtin_unit(), soil, st).metrics;
+      runs.push_back({test++, v, 6.0, ci, m.seeding_intensity_mm, m.vertical_force_N, m.max_amplitude_mm});
+    }
+  }
+  return runs;
+}
+
+}  // namespace
+
+TEST(Fit, RecoversTheParametersThatMadeTheReference) {
+  const double bearing = 2.45, speed = 0.05;  // the first-estimate cards have 2.1 and 0.02
+  const auto ref = synthetic_reference(bearing, speed);
+  studies::FitOptions o;
+  o.parameters = {"opener.bearing_coefficient", "opener.speed_coefficient_s2_per_m2"};
+  o.base = short_runs();
+  o.jobs = 2;
+  const studies::FitResult r = studies::fit_reference(ref, o);
+  ASSERT_EQ(r.parameters.size(), 2u);
+  EXPECT_NEAR(r.parameters[0].value, bearing, 0.05 * bearing);
+  EXPECT_NEAR(r.parameters[1].value, speed, 0.05 * speed);
+  EXPECT_LT(r.chi2, 1e-3 * r.chi2_initial);
+  EXPECT_LE(r.parameters[0].ci95_low, r.parameters[0].value);
+  EXPECT_GE(r.parameters[0].ci95_high, r.parameters[0].value);
+  for (const auto& run : r.runs) {
+    EXPECT_NEAR(run.seeding_intensity_mm, run.reference.seeding_intensity_mm, 0.2);
+  }
+}
+
+TEST(Fit, ReplicateScaleIsThePureErrorStandardDeviation) {
+  std::vector<studies::ReferenceRun> runs{{1, 1.94, 6, 0.18, 36.0, 1000, 0}, {2, 1.94, 6, 0.18, 38.0, 1004, 0},
+                                          {3, 2.5, 6, 0.18, 30.0, 990, 0}};
+  EXPECT_NEAR(studies::replicate_sd(runs, &studies::ReferenceRun::seeding_intensity_mm), std::sqrt(2.0), 1e-12);
+  runs.pop_back();
+  runs.pop_back();
+  EXPECT_TRUE(std::isnan(studies::replicate_sd(runs, &studies::ReferenceRun::seeding_intensity_mm)));
+}
+
+TEST(Fit, UnknownParameterKeyIsRefusedNamingIt) {
+  studies::FitOptions o;
+  o.parameters = {"opener.colour"};
+  try {
+    (void)studies::fit_reference(synthetic_reference(2.1, 0.02), o);
+    FAIL();
+  } catch (const std::invalid_argument& e) {
+    EXPECT_NE(std::string(e.what()).find("opener.colour"), std::string::npos);
+    EXPECT_NE(std::string(e.what()).find("opener.bearing_coefficient"), std::string::npos);
+  }
+}
+
+TEST(Compare, AgainstItselfAndAgainstAShiftedCopy) {
+  const fs::path dir = fs::temp_directory_path() / ("ntsu-compare-" + std::to_string(::getpid()));
+  fs::create_directories(dir);
+  const fs::path reference = NTSU_SOURCE_DIR "/field_data/reference/doe_results_calibration.csv";
+  const std::string self = studies::run_compare({reference, reference, {}});
+  EXPECT_NE(self.find("seeding_intensity_mm: MAE 0, bias +0, correlation 1.000 (n = 12)"), std::string::npos) << self;
+  EXPECT_EQ(self.find("DIFFERS"), std::string::npos);
+  // shifted copy: +2 mm on every seeding intensity -> MAE 2, bias +2, same main effects
+  std::ifstream in(reference);
+  std::ofstream out(dir / "shifted.csv");
+  std::string line;
+  std::getline(in, line);
+  out << line << "\n";
+  while (std::getline(in, line)) {
+    std::vector<std::string> cells;
+    std::stringstream ss(line);
+    for (std::string c; std::getline(ss, c, ',');) cells.push_back(c);
+    cells[4] = std::to_string(std::stod(cells[4]) + 2.0);
+    for (std::size_t i = 0; i < cells.size(); ++i) out << (i ? "," : "") << cells[i];
+    out << "\n";
+  }
+  out.close();
+  const std::string shifted = studies::run_compare({reference, dir / "shifted.csv", dir / "out"});
+  EXPECT_NE(shifted.find("seeding_intensity_mm: MAE 2, bias +2, correlation 1.000"), std::string::npos) << shifted;
+  EXPECT_TRUE(fs::exists(dir / "out" / "compare.json"));
+  fs::remove_all(dir);
+}
+
+TEST(Optimize, FindsTheLeastAmplitudeFeasiblePointAndRefusesInvertedBounds) {
+  studies::OptimizeOptions o;
+  o.cone_index_MPa = 0.18;
+  o.min_depth_mm = 38.0;
+  o.grid = 3;
+  o.refinements = 1;
+  o.base = short_runs();
+  o.jobs = 2;
+  const std::string txt = studies::run_optimize(o);
+  EXPECT_NE(txt.find("optimum: velocity"), std::string::npos) << txt;
+  EXPECT_NE(txt.find("18 runs"), std::string::npos) << txt;
+  o.velocity_min_m_per_s = 2.5;
+  o.velocity_max_m_per_s = 1.39;
+  try {
+    (void)studies::run_optimize(o);
+    FAIL();
+  } catch (const std::invalid_argument& e) {
+    EXPECT_NE(std::string(e.what()).find("bounds: velocity low 2.5 must be below high 1.39"), std::string::npos);
+  }
+}
+
+TEST(Fit, ShippedCalibratedCardsAreWhatTheFitGives) {
+  // field_data/calibrated/ is regenerated only by scripts/calibrate-cards.sh; this checks it is
+  // current: the same fit (deterministic) gives the shipped values.
+  std::ifstream in(NTSU_SOURCE_DIR "/field_data/calibrated/fit.json");
+  ASSERT_TRUE(in.good());
+  const auto shipped = nlohmann::json::parse(in);
+  studies::FitOptions o;
+  o.parameters = {"opener.bearing_coefficient", "opener.speed_coefficient_s2_per_m2", "frame.mass_kg"};
+  o.jobs = 2;
+  const auto r = studies::fit_reference(
+      studies::read_reference_runs(NTSU_SOURCE_DIR "/field_data/reference/doe_results_calibration.csv"), o);
+  ASSERT_EQ(shipped["parameters"].size(), r.parameters.size());
+  for (std::size_t j = 0; j < r.parameters.size(); ++j) {
+    EXPECT_EQ(shipped["parameters"][j]["key"], r.parameters[j].key);
+    const double v = shipped["parameters"][j]["value"];
+    EXPECT_NEAR(r.parameters[j].value, v, 1e-9 * std::abs(v)) << r.parameters[j].key;
+  }
+  const auto card = field_data::load_soil_card(NTSU_SOURCE_DIR "/field_data/calibrated/loam_ci018.toml");
+  EXPECT_EQ(card.status, "calibrated");
+  EXPECT_NEAR(card.opener.bearing_coefficient, r.parameters[0].value, 1e-8 * r.parameters[0].value);
+}
