@@ -15,7 +15,7 @@ configure_file(src/embedded_cards.cpp.in ${CMAKE_CURRENT_BINARY_DIR}/embedded_ca
 add_library(ntsu_table src/table.cpp)
 add_library(ntsu::table ALIAS ntsu_table)
 target_include_directories(ntsu_table PUBLIC include)
-target_link_libraries(ntsu_table PRIVATE fmt::fmt ntsu_warnings)
+target_link_libraries(ntsu_table PUBLIC ntsu::errors PRIVATE fmt::fmt ntsu_warnings)
 
 add_library(ntsu_field_data
   src/toml_reader.cpp

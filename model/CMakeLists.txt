@@ -1,3 +1,8 @@
+# The error hierarchy (header-only; the solvers use it without the model).
+add_library(ntsu_errors INTERFACE)
+add_library(ntsu::errors ALIAS ntsu_errors)
+target_include_directories(ntsu_errors INTERFACE include)
+
 add_library(ntsu_model
   src/unit_params.cpp
   src/contact_law.cpp
@@ -5,4 +10,4 @@ add_library(ntsu_model
 )
 add_library(ntsu::model ALIAS ntsu_model)
 target_include_directories(ntsu_model PUBLIC include)
-target_link_libraries(ntsu_model PUBLIC Eigen3::Eigen PRIVATE ntsu_warnings)
+target_link_libraries(ntsu_model PUBLIC ntsu::errors Eigen3::Eigen PRIVATE ntsu_warnings)

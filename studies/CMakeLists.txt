@@ -56,7 +56,7 @@ target_link_libraries(ntsu_studies INTERFACE ntsu::support ntsu::run ntsu::rsm n
                                              ntsu::field ntsu::plot ntsu::bench)
 
 # The thin command-line front end; kept at build/studies/ntsu.
-add_executable(ntsu cli/main.cpp)
+add_executable(ntsu cli/main.cpp cli/exit_codes.cpp)
 target_link_libraries(ntsu PRIVATE ntsu::studies CLI11::CLI11 GSL::gsl ntsu_warnings)
 target_compile_definitions(ntsu PRIVATE NTSU_VERSION="${PROJECT_VERSION}")
 set_target_properties(ntsu PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${CMAKE_CURRENT_BINARY_DIR})

@@ -5,6 +5,7 @@
 #include <fstream>
 #include <sstream>
 
+#include "ntsu/errors.hpp"
 #include "ntsu/field_data/cards.hpp"
 #include "ntsu/model/row_unit.hpp"
 
@@ -116,5 +117,5 @@ TEST(Cards, SetCardValueKeepsCommentsAndChangesOnlyThatKey) {
   EXPECT_DOUBLE_EQ(u.frame.mass_kg, 91.25);
   EXPECT_DOUBLE_EQ(u.arm.mass_kg, 4.0);  // arm.mass_kg untouched (same key, other section)
   EXPECT_NE(changed.find("# frame incl. opener"), std::string::npos);
-  EXPECT_THROW((void)field_data::set_card_value(text, "frame.colour", 1.0), std::invalid_argument);
+  EXPECT_THROW((void)field_data::set_card_value(text, "frame.colour", 1.0), ntsu::InputError);
 }

@@ -7,6 +7,7 @@
 #include <numbers>
 #include <sstream>
 
+#include "ntsu/errors.hpp"
 #include "ntsu/field_data/cards.hpp"
 #include "ntsu/field_data/dem_params.hpp"
 #include "ntsu/soil_surrogate/dem/bond_calibration.hpp"
@@ -383,7 +384,7 @@ TEST(DemParams, InvalidValuesAreRefusedNamingTheKey) {
   p = {};
   p.bond.scale = 1e6;  // bonds so stiff that 5e-5 s is unstable
   EXPECT_NE(first(p).find("unstable with these bonds"), std::string::npos) << first(p);
-  EXPECT_THROW(dem::Engine(p, dem::Box{}, 1), std::invalid_argument);
+  EXPECT_THROW(dem::Engine(p, dem::Box{}, 1), ntsu::InputError);
 
   dem::ConeTestSetup s;
   s.particles = 200000;  // more than a 300 x 300 x 600 mm bin holds
@@ -422,7 +423,7 @@ TEST(DemParams, StudySetsComeFromTheReferenceTables) {
   EXPECT_EQ(cal.bond.critical_normal_stress_Pa, 3e5);
   EXPECT_EQ(ntsu::field_data::study_dem_params("scaled_1").bond.normal_stiffness_per_area_N_per_m3, 5e5);
   EXPECT_EQ(ntsu::field_data::study_dem_params("scaled_2").bond.critical_shear_stress_Pa, 5e5);
-  EXPECT_THROW((void)ntsu::field_data::study_dem_params("softest"), std::invalid_argument);
+  EXPECT_THROW((void)ntsu::field_data::study_dem_params("softest"), ntsu::InputError);
 }
 
 TEST(DemCalibration, RecoversAKnownBondScale) {

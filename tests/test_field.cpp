@@ -16,6 +16,7 @@
 #include <string>
 #include <vector>
 
+#include "ntsu/errors.hpp"
 #include "ntsu/field_data/cards.hpp"
 #include "ntsu/field/field.hpp"
 #include "ntsu/run/outputs.hpp"
@@ -232,7 +233,7 @@ TEST(Field, SimulatedDisplacementAsAccelerationGivesBackTheRunsMetrics) {
   fs::remove_all(d);
 }
 
-// ---- errors: a FieldError (std::invalid_argument) naming file, line, column; nothing written --
+// ---- errors: a FieldError (an InputError) naming file, line, column; nothing written --
 
 namespace {
 
@@ -251,7 +252,7 @@ void expect_field_error(const FieldOptions& o, const std::vector<std::string>& p
   try {
     (void)studies::run_field(o);
     ADD_FAILURE() << "no error for " << o.input;
-  } catch (const std::invalid_argument& e) {
+  } catch (const ntsu::InputError& e) {
     EXPECT_NE(dynamic_cast<const FieldError*>(&e), nullptr);
     for (const auto& p : pieces) {
       EXPECT_NE(std::string(e.what()).find(p), std::string::npos) << e.what() << " lacks " << p;

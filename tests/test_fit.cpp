@@ -7,6 +7,7 @@
 #include <sstream>
 #include <unistd.h>
 
+#include "ntsu/errors.hpp"
 #include "ntsu/field_data/cards.hpp"
 #include "ntsu/field_data/parameter_keys.hpp"
 #include "ntsu/fit/fit.hpp"
@@ -80,7 +81,7 @@ TEST(Fit, UnknownParameterKeyIsRefusedNamingIt) {
   try {
     (void)studies::fit_reference(synthetic_reference(2.1, 0.02), o);
     FAIL();
-  } catch (const std::invalid_argument& e) {
+  } catch (const ntsu::InputError& e) {
     EXPECT_NE(std::string(e.what()).find("opener.colour"), std::string::npos);
     EXPECT_NE(std::string(e.what()).find("opener.bearing_coefficient"), std::string::npos);
   }
@@ -130,7 +131,7 @@ TEST(Optimize, FindsTheLeastAmplitudeFeasiblePointAndRefusesInvertedBounds) {
   try {
     (void)studies::run_optimize(o);
     FAIL();
-  } catch (const std::invalid_argument& e) {
+  } catch (const ntsu::InputError& e) {
     EXPECT_NE(std::string(e.what()).find("bounds: velocity low 2.5 must be below high 1.39"), std::string::npos);
   }
 }

@@ -15,6 +15,7 @@
 #include <string>
 #include <unistd.h>
 
+#include "ntsu/errors.hpp"
 #include "ntsu/run/commands.hpp"
 #include "ntsu/plot/plot.hpp"
 #include "ntsu/doe/sweep.hpp"
@@ -274,9 +275,9 @@ TEST(Plot, EmptyDirIsAClearError) {
   try {
     (void)run_plot(opts(dir));
     ADD_FAILURE() << "no error";
-  } catch (const std::invalid_argument& e) {
+  } catch (const ntsu::InputError& e) {
     EXPECT_NE(std::string(e.what()).find("nothing to plot"), std::string::npos) << e.what();
   }
   EXPECT_FALSE(fs::exists(dir / "plots"));
-  EXPECT_THROW((void)run_plot(opts(dir / "missing")), std::invalid_argument);
+  EXPECT_THROW((void)run_plot(opts(dir / "missing")), ntsu::InputError);
 }

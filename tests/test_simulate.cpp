@@ -3,6 +3,7 @@
 
 #include <cmath>
 
+#include "ntsu/errors.hpp"
 #include "ntsu/field_data/cards.hpp"
 #include "ntsu/run/outputs.hpp"
 #include "ntsu/run/run.hpp"
@@ -165,5 +166,5 @@ TEST(Simulate, InvalidSettingsAreRefusedNamingTheOption) {
   EXPECT_NE(p[0].find("velocity"), std::string::npos);
   EXPECT_NE(p[0].find("[0.1, 10]"), std::string::npos);
   EXPECT_NE(p[1].find("cvode, gsl"), std::string::npos);
-  EXPECT_THROW((void)run(s), std::invalid_argument);
+  EXPECT_THROW((void)run(s), ntsu::InputError);
 }

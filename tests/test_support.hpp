@@ -5,6 +5,7 @@
 #include <array>
 #include <vector>
 
+#include "ntsu/errors.hpp"
 #include "ntsu/field_data/cards.hpp"
 #include "ntsu/model/row_unit.hpp"
 #include "ntsu/solvers/driver.hpp"

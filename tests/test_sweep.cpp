@@ -11,6 +11,7 @@
 #include <sstream>
 #include <thread>
 
+#include "ntsu/errors.hpp"
 #include "ntsu/field_data/cards.hpp"
 #include "ntsu/doe/sweep.hpp"
 
@@ -275,7 +276,7 @@ TEST(Sweep, BadInputIsRefusedBeforeAnythingIsWritten) {
     try {
       (void)run_doe(o);
       ADD_FAILURE() << "accepted; expected: " << needle;
-    } catch (const std::invalid_argument& e) {
+    } catch (const ntsu::InputError& e) {
       EXPECT_NE(std::string(e.what()).find(needle), std::string::npos) << e.what();
     }
     EXPECT_FALSE(fs::exists(dir / "out")) << needle;

@@ -1,3 +1,4 @@
+#include "ntsu/errors.hpp"
 #include "ntsu/field_data/cards.hpp"
 
 #include <cmath>
@@ -44,7 +45,7 @@ void finish(detail::TableReader& r, std::vector<std::string>& problems,
 }  // namespace
 
 CardError::CardError(const std::string& source, const std::vector<std::string>& problems)
-    : std::runtime_error(join(source, problems)), problems_(problems) {}
+    : InputError(join(source, problems)), problems_(problems) {}
 
 model::UnitParams parse_unit_card(std::string_view text, const std::string& source) {
   const toml::table root = parse_toml(text, source);
@@ -194,7 +195,7 @@ std::string format_soil_card(const soil_surrogate::SoilCard& c, const std::strin
 
 std::string set_card_value(std::string_view text, std::string_view key, double value) {
   const auto dot = key.find('.');
-  if (dot == std::string_view::npos) throw std::invalid_argument("card key '" + std::string(key) + "' needs a section");
+  if (dot == std::string_view::npos) throw InputError("card key '" + std::string(key) + "' needs a section");
   const std::string section = "[" + std::string(key.substr(0, dot)) + "]";
   const std::string name(key.substr(dot + 1));
   std::string out;
@@ -224,7 +225,7 @@ std::string set_card_value(std::string_view text, std::string_view key, double v
     }
     out += line + "\n";
   }
-  if (!done) throw std::invalid_argument("card key '" + std::string(key) + "' not found in the card");
+  if (!done) throw InputError("card key '" + std::string(key) + "' not found in the card");
   return out;
 }
 

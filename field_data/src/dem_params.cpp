@@ -1,3 +1,4 @@
+#include "ntsu/errors.hpp"
 #include "ntsu/field_data/dem_params.hpp"
 
 #include <cmath>
@@ -156,7 +157,7 @@ dem::DemParams study_dem_params(const std::string& set) {
     p.bond.critical_shear_stress_Pa = std::stod(cells[4]);
     return p;
   }
-  throw std::invalid_argument("unknown parameter set '" + set + "' (allowed: calibrated, scaled_1, scaled_2)");
+  throw InputError("unknown parameter set '" + set + "' (allowed: calibrated, scaled_1, scaled_2)");
 }
 
 }  // namespace ntsu::field_data

@@ -1,3 +1,4 @@
+#include "ntsu/errors.hpp"
 #include "ntsu/model/unit_params.hpp"
 
 #include <cmath>
@@ -119,7 +120,7 @@ std::vector<std::string> UnitParams::validate() const {
   if (problems.empty()) {
     try {
       (void)derive_geometry(*this);
-    } catch (const std::invalid_argument& e) {
+    } catch (const InputError& e) {
       problems.emplace_back(e.what());
     }
   }
@@ -142,7 +143,7 @@ UnitGeometry derive_geometry(const UnitParams& unit) {
     msg << "handle.set_depth_mm: the arm geometry cannot reach this set depth; allowed ["
         << 1000.0 * std::max(lo, 0.0) << ", " << 1000.0 * hi << "] mm (got "
         << 1000.0 * unit.handle.set_depth_m << ")";
-    throw std::invalid_argument(msg.str());
+    throw InputError(msg.str());
   }
   g.stop_angle_rad = std::asin(sin_s);
   g.lower_stop_angle_rad = g.stop_angle_rad + unit.arm.lower_stop_travel_deg * kDeg;
@@ -153,7 +154,7 @@ UnitGeometry derive_geometry(const UnitParams& unit) {
   const double a = unit.spring.link_attachment_from_pivot_m;
   g.spring_working_length_m = std::hypot(bx + a, by);
   if (g.spring_working_length_m < 1e-6) {
-    throw std::invalid_argument("spring: bracket and link attachment coincide at working height");
+    throw InputError("spring: bracket and link attachment coincide at working height");
   }
 
   // Press arm: torque k L^2 (psi_free - psi); equals preload * L at the reference angle.

@@ -1,3 +1,4 @@
+#include "ntsu/errors.hpp"
 #include "ntsu/soil_surrogate/fft.hpp"
 
 #include <fftw3.h>
@@ -46,7 +47,7 @@ PlanCache& cache() {
 }  // namespace
 
 std::vector<std::complex<double>> forward_real_fft(const std::vector<double>& x) {
-  if (x.size() < 2) throw std::invalid_argument("forward_real_fft: need at least 2 samples");
+  if (x.size() < 2) throw InputError("forward_real_fft: need at least 2 samples");
   std::vector<double> in(x);
   std::vector<std::complex<double>> out(x.size() / 2 + 1);
   fftw_execute_dft_r2c(cache().get(x.size(), true), in.data(),
@@ -55,7 +56,7 @@ std::vector<std::complex<double>> forward_real_fft(const std::vector<double>& x)
 }
 
 std::vector<double> inverse_real_fft(const std::vector<std::complex<double>>& half, std::size_t n) {
-  if (half.size() != n / 2 + 1) throw std::invalid_argument("inverse_real_fft: size mismatch");
+  if (half.size() != n / 2 + 1) throw InputError("inverse_real_fft: size mismatch");
   std::vector<std::complex<double>> in(half);  // c2r destroys its input
   std::vector<double> out(n);
   fftw_execute_dft_c2r(cache().get(n, false), reinterpret_cast<fftw_complex*>(in.data()),

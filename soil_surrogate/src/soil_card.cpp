@@ -1,3 +1,4 @@
+#include "ntsu/errors.hpp"
 #include "ntsu/soil_surrogate/soil_card.hpp"
 
 #include <algorithm>
@@ -10,7 +11,7 @@ namespace ntsu::soil_surrogate {
 ConeIndexProfile::ConeIndexProfile(std::vector<double> depth_m, std::vector<double> cone_index_Pa)
     : depth_(std::move(depth_m)), ci_(std::move(cone_index_Pa)) {
   if (depth_.size() != ci_.size() || depth_.empty()) {
-    throw std::invalid_argument("cone_index: depth and value lists must be non-empty and equal");
+    throw InputError("cone_index: depth and value lists must be non-empty and equal");
   }
   cumulative_.assign(depth_.size(), 0.0);
   // The profile starts at depth_[0]; above it CI is constant at ci_[0].

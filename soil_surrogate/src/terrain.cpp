@@ -1,3 +1,4 @@
+#include "ntsu/errors.hpp"
 #include "ntsu/soil_surrogate/terrain.hpp"
 
 #include <cmath>
@@ -31,7 +32,7 @@ std::vector<double> synthesize(const std::vector<double>& amplitude, std::size_t
 PeriodicProfile::PeriodicProfile(double x_start_m, double spacing_m, std::vector<double> values)
     : x0_(x_start_m), spacing_(spacing_m), v_(std::move(values)) {
   if (v_.size() < 4 || !(spacing_ > 0.0)) {
-    throw std::invalid_argument("PeriodicProfile: need >= 4 samples and a positive spacing");
+    throw InputError("PeriodicProfile: need >= 4 samples and a positive spacing");
   }
   // Periodic cubic spline: second derivatives m from m[i-1] + 4 m[i] + m[i+1] = 6 d2y[i] / dx^2.
   // The system is circulant, hence diagonal in Fourier space: m_k = r_k / (4 + 2 cos(2 pi k / n)).

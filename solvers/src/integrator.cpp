@@ -1,3 +1,4 @@
+#include "ntsu/errors.hpp"
 #include "ntsu/solvers/integrator.hpp"
 
 #include <sstream>
@@ -21,7 +22,7 @@ std::string describe(const std::string& integrator, const std::string& what, dou
 
 SolverError::SolverError(const std::string& integrator, const std::string& what, double t,
                          std::vector<double> y)
-    : std::runtime_error(describe(integrator, what, t, y)), t_(t), y_(std::move(y)) {}
+    : ComputeError(describe(integrator, what, t, y)), t_(t), y_(std::move(y)) {}
 
 const std::vector<std::string>& integrator_names() {
   static const std::vector<std::string> names{"cvode", "gsl"};
@@ -32,7 +33,7 @@ std::unique_ptr<Integrator> make_integrator(std::string_view name, const OdeSyst
                                             const IntegratorSettings& settings) {
   if (name == "cvode") return detail::make_cvode(system, settings);
   if (name == "gsl") return detail::make_gsl(system, settings);
-  throw std::invalid_argument("unknown integrator '" + std::string(name) +
+  throw InputError("unknown integrator '" + std::string(name) +
                               "'; allowed: cvode, gsl");
 }
 

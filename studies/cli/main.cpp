@@ -6,6 +6,8 @@
 #include <cstdio>
 #include <iostream>
 
+#include "exit_codes.hpp"
+#include "ntsu/errors.hpp"
 #include "ntsu/field_data/cards.hpp"
 #include "ntsu/model/contact_law.hpp"
 #include "ntsu/solvers/integrator.hpp"
@@ -22,7 +24,6 @@
 
 namespace {
 
-enum Exit { kOk = 0, kBadInput = 2, kSolverFailure = 3, kOutputFailure = 4 };
 
 /// Options shared by simulate and bench.
 void add_run_options(CLI::App& cmd, ntsu::studies::SimulateOptions& o) {
@@ -311,10 +312,10 @@ int main(int argc, char** argv) {
     return app.exit(e);
   } catch (const CLI::ParseError& e) {
     std::cerr << "ntsu: error: " << e.what() << "\nRun 'ntsu --help' or 'ntsu simulate --help'.\n";
-    return kBadInput;
+    return static_cast<int>(ntsu::ExitCode::bad_input);
   }
 
-  try {
+  return cli::run_guarded([&]() -> int {
     if (simulate->parsed()) {
       const studies::SimulateReport rep = studies::run_simulate(sim);
       std::cout << rep.summary_text;
@@ -323,16 +324,16 @@ int main(int argc, char** argv) {
     } else if (bench_cmd->parsed()) {
       for (const char* dem_opt : {"--particles", "--settle-steps", "--pen-steps", "--threads", "--json"})
         if (bench_cmd->count(dem_opt) > 0)
-          throw std::invalid_argument(std::string(dem_opt) + ": a DEM option; add --dem (ntsu bench --dem " + dem_opt + " ...)");
+          throw ntsu::InputError(std::string(dem_opt) + ": a DEM option; add --dem (ntsu bench --dem " + dem_opt + " ...)");
       bench.run.write_files = false;
       std::cout << studies::run_bench(bench);
     } else if (cone_cmd->parsed()) {
       const studies::ConeReport rep = studies::run_cone(cone);
       std::cout << rep.summary_text;
-      if (rep.interrupted) return 130;
+      if (rep.interrupted) return static_cast<int>(ExitCode::interrupted);
     } else if (cal_cmd->parsed()) {
       if (cal_fixed_scale) {
-        if (!(*cal_fixed_scale > 0.0)) throw std::invalid_argument("--scale: must be > 0");
+        if (!(*cal_fixed_scale > 0.0)) throw ntsu::InputError("--scale: must be > 0");
         cal.dem.bond_scale = *cal_fixed_scale;
         cal.search.max_evaluations = 1;
         cal.fixed_scale = true;
@@ -344,15 +345,15 @@ int main(int argc, char** argv) {
       if (!doe_no_rsm && !rep.interrupted) {
         std::cout << studies::doe_response_surfaces(rep, doe.out_dir);
       }
-      if (rep.interrupted) return 130;
+      if (rep.interrupted) return static_cast<int>(ExitCode::interrupted);
     } else if (field_cmd->parsed()) {
       if (!field_window.empty()) {
         const auto colon = field_window.find(':');
-        if (colon == std::string::npos) throw std::invalid_argument("window: expected START:END in seconds (got '" + field_window + "')");
+        if (colon == std::string::npos) throw ntsu::InputError("window: expected START:END in seconds (got '" + field_window + "')");
         try {
           field.window_s = std::pair{std::stod(field_window.substr(0, colon)), std::stod(field_window.substr(colon + 1))};
         } catch (const std::exception&) {
-          throw std::invalid_argument("window: expected START:END in seconds (got '" + field_window + "')");
+          throw ntsu::InputError("window: expected START:END in seconds (got '" + field_window + "')");
         }
       }
       std::cout << studies::run_field(field);
@@ -378,39 +379,6 @@ int main(int argc, char** argv) {
       }
       std::cout << studies::run_optimize(opt);
     }
-  } catch (const studies::GnuplotNotFound& e) {
-    std::cerr << "ntsu: error: " << e.what() << "\n";
-    return kBadInput;
-  } catch (const studies::PlotOutputError& e) {
-    std::cerr << "ntsu: error: " << e.what() << "\n";
-    return kOutputFailure;
-  } catch (const studies::PlotError& e) {
-    std::cerr << "ntsu: plot failure: " << e.what() << "\n";
-    return kSolverFailure;
-  } catch (const studies::RsmOutputError& e) {
-    std::cerr << "ntsu: error: " << e.what() << "\n";
-    return kOutputFailure;
-  } catch (const studies::RsmError& e) {
-    std::cerr << "ntsu: error: " << e.what() << "\n";
-    return kBadInput;
-  } catch (const studies::TableError& e) {
-    std::cerr << "ntsu: error: " << e.what() << "\n";
-    return kBadInput;
-  } catch (const field_data::CardError& e) {
-    std::cerr << "ntsu: error: " << e.what() << "\n";
-    return kBadInput;
-  } catch (const std::invalid_argument& e) {
-    std::cerr << "ntsu: error: " << e.what() << "\n";
-    return kBadInput;
-  } catch (const solvers::SolverError& e) {
-    std::cerr << "ntsu: solver failure: " << e.what() << "\n";
-    return kSolverFailure;
-  } catch (const studies::OutputError& e) {
-    std::cerr << "ntsu: error: " << e.what() << "\n";
-    return kOutputFailure;
-  } catch (const std::exception& e) {
-    std::cerr << "ntsu: error: " << e.what() << "\n";
-    return kBadInput;
-  }
-  return kOk;
+    return 0;
+  });
 }

@@ -1,3 +1,4 @@
+#include "ntsu/errors.hpp"
 #include "ntsu/soil_surrogate/dem/bond_calibration.hpp"
 
 #include <algorithm>
@@ -50,15 +51,15 @@ CalibrationEvaluation evaluate_against(const CalibrationTarget& target, double s
 CalibrationResult calibrate_bond_scale(const CalibrationTarget& target, const ProfileFunction& profiles,
                                        const CalibrationSettings& settings) {
   if (target.depth_mm.empty() || target.depth_mm.size() != target.ci_MPa.size())
-    throw std::invalid_argument("calibration target: needs depths and cone indices of equal, non-zero length");
+    throw InputError("calibration target: needs depths and cone indices of equal, non-zero length");
   for (std::size_t k = 0; k < target.depth_mm.size(); ++k) {
     if (!(target.ci_MPa[k] > 0.0) || !std::isfinite(target.ci_MPa[k]))
-      throw std::invalid_argument("calibration target: every ci_MPa must be > 0");
+      throw InputError("calibration target: every ci_MPa must be > 0");
     if (k > 0 && !(target.depth_mm[k] > target.depth_mm[k - 1]))
-      throw std::invalid_argument("calibration target: depth_mm must increase");
+      throw InputError("calibration target: depth_mm must increase");
   }
   if (!(settings.initial_scale >= settings.min_scale && settings.initial_scale <= settings.max_scale))
-    throw std::invalid_argument("calibration: the initial scale lies outside the allowed range");
+    throw InputError("calibration: the initial scale lies outside the allowed range");
 
   CalibrationResult r;
   const auto evaluate = [&](double s) {

@@ -1,3 +1,4 @@
+#include "ntsu/errors.hpp"
 #include "ntsu/soil_surrogate/dem/cone_test.hpp"
 
 #include "text.hpp"
@@ -105,7 +106,7 @@ ConeTest::ConeTest(const DemParams& params, const ConeTestSetup& setup, int thre
   if (!problems.empty()) {
     std::string msg = "invalid cone-test set-up:";
     for (const auto& p : problems) msg += "\n  " + p;
-    throw std::invalid_argument(msg);
+    throw InputError(msg);
   }
   SplitMix rng{setup.seed};
   const Box& b = setup.box;
@@ -121,7 +122,7 @@ ConeTest::ConeTest(const DemParams& params, const ConeTestSetup& setup, int thre
   const std::uint64_t per_layer = static_cast<std::uint64_t>(nx) * static_cast<std::uint64_t>(ny);
   const std::uint64_t layers = (setup.particles + per_layer - 1) / per_layer;
   if (b.z_min_m + margin + static_cast<double>(layers) * spacing > b.z_max_m)
-    throw std::invalid_argument("test.particles: the generated lattice (" + std::to_string(layers) +
+    throw InputError("test.particles: the generated lattice (" + std::to_string(layers) +
                                 " layers) does not fit under the bin's top; use a taller bin or fewer particles");
   std::uint64_t made = 0;
   for (std::uint64_t l = 0; l < layers && made < setup.particles; ++l) {

@@ -1,3 +1,4 @@
+#include "ntsu/errors.hpp"
 #include "ntsu/soil_surrogate/dem/engine.hpp"
 
 #include "binary_io.hpp"
@@ -140,10 +141,10 @@ Engine::Engine(const DemParams& params, const Box& box, int threads) : params_(p
   if (!problems.empty()) {
     std::string msg = "invalid DEM parameters:";
     for (const auto& p : problems) msg += "\n  " + p;
-    throw std::invalid_argument(msg);
+    throw InputError(msg);
   }
   if (!(box.x_max_m > box.x_min_m && box.y_max_m > box.y_min_m && box.z_max_m > box.z_min_m))
-    throw std::invalid_argument("DEM box: every max must exceed its min");
+    throw InputError("DEM box: every max must exceed its min");
   set_threads(threads);
   e_ss_ = effective_modulus(params.soil, params.soil);
   g_ss_ = effective_shear_modulus(params.soil, params.soil);
@@ -161,12 +162,12 @@ Engine::Engine(const DemParams& params, const Box& box, int threads) : params_(p
 }
 
 void Engine::set_threads(int threads) {
-  if (threads < 1) throw std::invalid_argument("threads must be >= 1");
+  if (threads < 1) throw InputError("threads must be >= 1");
   threads_ = threads;
 }
 
 std::uint32_t Engine::add_particle(const Vec3& position_m, double radius_m) {
-  if (!(radius_m > 0.0)) throw std::invalid_argument("particle radius must be > 0");
+  if (!(radius_m > 0.0)) throw InputError("particle radius must be > 0");
   const double m = sphere_mass(params_.soil.density_kg_per_m3, radius_m);
   x_.push_back(position_m);
   v_.emplace_back();
@@ -215,7 +216,7 @@ void Engine::set_bond_params(const BondParams& bond) {
   if (!problems.empty()) {
     std::string msg = "invalid DEM parameters:";
     for (const auto& q : problems) msg += "\n  " + q;
-    throw std::invalid_argument(msg);
+    throw InputError(msg);
   }
   params_ = p;
 }

@@ -1,3 +1,4 @@
+#include "ntsu/errors.hpp"
 #include "ntsu/soil_surrogate/dem/params.hpp"
 
 #include "text.hpp"
@@ -135,7 +136,7 @@ double hertz_restitution(double damping_ratio) {
 
 double hertz_damping_ratio(double restitution) {
   if (!(restitution > 0.0 && restitution <= 1.0))
-    throw std::invalid_argument("restitution must lie in (0, 1]");
+    throw InputError("restitution must lie in (0, 1]");
   if (restitution >= 1.0) return 0.0;
   double lo = 0.0, hi = 1.0;
   while (hertz_restitution(hi) > restitution) hi *= 2.0;

@@ -1,3 +1,4 @@
+#include "ntsu/errors.hpp"
 #include "ntsu/dem_studies/cone.hpp"
 
 #include <fmt/format.h>
@@ -78,7 +79,7 @@ Json setup_json(const dem::ConeTestSetup& s) {
 }
 
 int resolve_threads(int t) {
-  if (t < 0) throw std::invalid_argument(fmt::format("threads: must be >= 1, or 0 for every core (got {})", t));
+  if (t < 0) throw InputError(fmt::format("threads: must be >= 1, or 0 for every core (got {})", t));
   if (t == 0) return static_cast<int>(std::max(1u, std::thread::hardware_concurrency()));
   return t;
 }
@@ -106,14 +107,14 @@ DemInputs resolve(const DemInputOptions& o, std::uint64_t seed) {
     for (auto at = p.find("bond.scale"); at != std::string::npos; at = p.find("bond.scale", at + 12))
       p.replace(at, 10, "--bond-scale");
   }
-  if (!problems.empty()) throw std::invalid_argument(join_problems("invalid DEM parameters (" + source + "):", problems));
+  if (!problems.empty()) throw InputError(join_problems("invalid DEM parameters (" + source + "):", problems));
 
   dem::ConeTestSetup& s = in.setup;
   s.seed = seed;
   if (o.bin_mm) {
-    if (o.bin_mm->size() != 3) throw std::invalid_argument("--bin: expected LENGTHxWIDTHxHEIGHT in mm");
+    if (o.bin_mm->size() != 3) throw InputError("--bin: expected LENGTHxWIDTHxHEIGHT in mm");
     for (double v : *o.bin_mm)
-      if (!(v > 0.0 && v <= 10000.0)) throw std::invalid_argument(fmt::format("--bin: every size must be in (0, 10000] mm (got {})", v));
+      if (!(v > 0.0 && v <= 10000.0)) throw InputError(fmt::format("--bin: every size must be in (0, 10000] mm (got {})", v));
     s.box.x_min_m = -0.5e-3 * (*o.bin_mm)[0];
     s.box.x_max_m = 0.5e-3 * (*o.bin_mm)[0];
     s.box.y_min_m = -0.5e-3 * (*o.bin_mm)[1];
@@ -123,14 +124,14 @@ DemInputs resolve(const DemInputOptions& o, std::uint64_t seed) {
   } else if (file && file->bin) {
     s.box = *file->bin;
   }
-  if (o.particles && o.bed_height_mm) throw std::invalid_argument("give either --particles or --bed-height, not both");
+  if (o.particles && o.bed_height_mm) throw InputError("give either --particles or --bed-height, not both");
   std::string count_key = "test.particles";
   if (o.particles) {
     s.particles = *o.particles;
     count_key = "--particles";
   } else if (o.bed_height_mm) {
     if (!(*o.bed_height_mm > 0.0 && *o.bed_height_mm < 1e4))
-      throw std::invalid_argument(fmt::format("--bed-height: must be in (0, 10000) mm (got {})", *o.bed_height_mm));
+      throw InputError(fmt::format("--bed-height: must be in (0, 10000) mm (got {})", *o.bed_height_mm));
     s.particles = dem::particles_for_bed_height(in.params, s.box, 1e-3 * *o.bed_height_mm);
     count_key = "--bed-height";
     in.json["bed_height_option_mm"] = *o.bed_height_mm;
@@ -139,7 +140,7 @@ DemInputs resolve(const DemInputOptions& o, std::uint64_t seed) {
   }
   if (o.max_depth_mm) {
     if (!(*o.max_depth_mm > 0.0 && *o.max_depth_mm <= 1000.0))
-      throw std::invalid_argument(fmt::format("--max-depth: must be in (0, 1000] mm (got {})", *o.max_depth_mm));
+      throw InputError(fmt::format("--max-depth: must be in (0, 1000] mm (got {})", *o.max_depth_mm));
     s.max_depth_m = 1e-3 * *o.max_depth_mm;
   }
   auto sp = s.validate(in.params);
@@ -148,7 +149,7 @@ DemInputs resolve(const DemInputOptions& o, std::uint64_t seed) {
     if (p.rfind("test.bin", 0) == 0) p = "--bin" + p.substr(8);
     if (p.rfind("test.max_depth_mm", 0) == 0) p = "--max-depth" + p.substr(17);
   }
-  if (!sp.empty()) throw std::invalid_argument(join_problems("invalid cone-test set-up:", sp));
+  if (!sp.empty()) throw InputError(join_problems("invalid cone-test set-up:", sp));
   in.json["params"] = params_json(in.params);
   in.json["test"] = setup_json(s);
   return in;
@@ -212,10 +213,10 @@ ConeReport run_cone(const ConeOptions& o) {
   std::error_code ec;
   const bool have_checkpoint = fs::exists(checkpoint, ec);
   if (o.resume && !have_checkpoint)
-    throw std::invalid_argument(fmt::format("--resume: {} holds no checkpoint to continue (no {})", o.out_dir.string(),
+    throw InputError(fmt::format("--resume: {} holds no checkpoint to continue (no {})", o.out_dir.string(),
                                             checkpoint.string()));
   if (!o.resume && have_checkpoint)
-    throw std::invalid_argument(fmt::format("{}: an unfinished cone test is saved there; add --resume to continue it, or "
+    throw InputError(fmt::format("{}: an unfinished cone test is saved there; add --resume to continue it, or "
                                             "delete {} to start again",
                                             o.out_dir.string(), checkpoint.string()));
 
@@ -226,16 +227,16 @@ ConeReport run_cone(const ConeOptions& o) {
     try {
       saved = Json::parse(ji);
     } catch (const std::exception&) {
-      throw std::invalid_argument(checkpoint_inputs.string() + ": unreadable; the checkpoint cannot be matched to the inputs");
+      throw InputError(checkpoint_inputs.string() + ": unreadable; the checkpoint cannot be matched to the inputs");
     }
     if (saved != in.json)
-      throw std::invalid_argument(fmt::format("--resume: the checkpoint in {} was made with other inputs:\n  saved: {}\n  now:   {}",
+      throw InputError(fmt::format("--resume: the checkpoint in {} was made with other inputs:\n  saved: {}\n  now:   {}",
                                               o.out_dir.string(), saved.dump(), in.json.dump()));
     std::ifstream bi(checkpoint, std::ios::binary);
     try {
       test.emplace(dem::ConeTest::load(bi, in.threads));
     } catch (const std::exception& e) {
-      throw std::invalid_argument(checkpoint.string() + ": " + e.what());
+      throw InputError(checkpoint.string() + ": " + e.what());
     }
   } else {
     test.emplace(in.params, in.setup, in.threads);
@@ -347,7 +348,7 @@ ConeReport run_cone(const ConeOptions& o) {
 
 dem::CalibrationTarget load_cone_target(const fs::path& file) {
   std::ifstream in(file);
-  if (!in) throw std::invalid_argument(file.string() + ": cannot open the target profile");
+  if (!in) throw InputError(file.string() + ": cannot open the target profile");
   dem::CalibrationTarget t;
   std::string line;
   int depth_col = -1, ci_col = -1;
@@ -364,44 +365,44 @@ dem::CalibrationTarget load_cone_target(const fs::path& file) {
         if (cells[k] == "ci_MPa") ci_col = static_cast<int>(k);
       }
       if (depth_col < 0 || ci_col < 0)
-        throw std::invalid_argument(fmt::format("{}:{}: the header needs the columns depth_mm and ci_MPa", file.string(), n));
+        throw InputError(fmt::format("{}:{}: the header needs the columns depth_mm and ci_MPa", file.string(), n));
       ncols = cells.size();
       continue;
     }
     if (cells.size() != ncols)
-      throw std::invalid_argument(fmt::format("{}:{}: expected {} values, got {}", file.string(), n, ncols, cells.size()));
+      throw InputError(fmt::format("{}:{}: expected {} values, got {}", file.string(), n, ncols, cells.size()));
     try {
       std::size_t used = 0;
       const double d = std::stod(cells[static_cast<std::size_t>(depth_col)], &used);
       const double c = std::stod(cells[static_cast<std::size_t>(ci_col)]);
       if (!(d >= 0.0 && d <= 1000.0))
-        throw std::invalid_argument(fmt::format("{}:{}: depth_mm must be in [0, 1000] (got {})", file.string(), n, d));
+        throw InputError(fmt::format("{}:{}: depth_mm must be in [0, 1000] (got {})", file.string(), n, d));
       if (!(c > 0.0 && c <= 20.0))
-        throw std::invalid_argument(fmt::format("{}:{}: ci_MPa must be in (0, 20] (got {})", file.string(), n, c));
+        throw InputError(fmt::format("{}:{}: ci_MPa must be in (0, 20] (got {})", file.string(), n, c));
       if (!t.depth_mm.empty() && !(d > t.depth_mm.back()))
-        throw std::invalid_argument(fmt::format("{}:{}: depth_mm must increase (got {} after {})", file.string(), n, d, t.depth_mm.back()));
+        throw InputError(fmt::format("{}:{}: depth_mm must increase (got {} after {})", file.string(), n, d, t.depth_mm.back()));
       t.depth_mm.push_back(d);
       t.ci_MPa.push_back(c);
-    } catch (const std::invalid_argument&) {
+    } catch (const InputError&) {
       throw;
     } catch (const std::exception&) {
-      throw std::invalid_argument(fmt::format("{}:{}: not a number in '{}'", file.string(), n, line));
+      throw InputError(fmt::format("{}:{}: not a number in '{}'", file.string(), n, line));
     }
   }
-  if (t.depth_mm.empty()) throw std::invalid_argument(file.string() + ": no rows (columns depth_mm, ci_MPa)");
+  if (t.depth_mm.empty()) throw InputError(file.string() + ": no rows (columns depth_mm, ci_MPa)");
   return t;
 }
 
 std::string run_calibrate(const CalibrateOptions& o) {
-  if (o.seeds < 1 || o.seeds > 100) throw std::invalid_argument(fmt::format("--seeds: must be in [1, 100] (got {})", o.seeds));
+  if (o.seeds < 1 || o.seeds > 100) throw InputError(fmt::format("--seeds: must be in [1, 100] (got {})", o.seeds));
   const dem::CalibrationTarget target = load_cone_target(o.target);
   DemInputs in = resolve(o.dem, o.first_seed);
   const double max_target_depth = target.depth_mm.back();
   if (max_target_depth > in.setup.max_depth_m * 1e3 + 1e-9)
-    throw std::invalid_argument(fmt::format("{}: the target goes to {} mm, deeper than the test's {} mm (--max-depth)",
+    throw InputError(fmt::format("{}: the target goes to {} mm, deeper than the test's {} mm (--max-depth)",
                                             o.target.string(), max_target_depth, in.setup.max_depth_m * 1e3));
   if (o.out_card && in.setup.max_depth_m < 0.1 - 1e-12)
-    throw std::invalid_argument(fmt::format("--out: a soil card needs the profile to 100 mm; the test goes to {} mm (--max-depth)",
+    throw InputError(fmt::format("--out: a soil card needs the profile to 100 mm; the test goes to {} mm (--max-depth)",
                                             in.setup.max_depth_m * 1e3));
   if (o.out_card) check_output_directory(o.out_card->parent_path().empty() ? fs::path(".") : o.out_card->parent_path());
   if (o.report_dir) check_output_directory(*o.report_dir);
@@ -605,15 +606,15 @@ std::string run_calibrate(const CalibrateOptions& o) {
 // ---- bench ---------------------------------------------------------------------------------
 
 std::string run_dem_bench(const DemBenchOptions& o) {
-  if (o.threads.empty()) throw std::invalid_argument("--threads: give at least one thread count");
+  if (o.threads.empty()) throw InputError("--threads: give at least one thread count");
   for (int t : o.threads)
-    if (t < 1 || t > 256) throw std::invalid_argument(fmt::format("--threads: every count must be in [1, 256] (got {})", t));
+    if (t < 1 || t > 256) throw InputError(fmt::format("--threads: every count must be in [1, 256] (got {})", t));
   dem::DemParams p;  // the study's materials, no bonds: the peer engines' unbonded bed
   p.bond.normal_stiffness_per_area_N_per_m3 = p.bond.shear_stiffness_per_area_N_per_m3 = 0.0;
   dem::ConeTestSetup s;
   s.particles = o.particles;
   if (const auto problems = s.validate(p); !problems.empty())
-    throw std::invalid_argument(join_problems("invalid bench set-up:", problems));
+    throw InputError(join_problems("invalid bench set-up:", problems));
 
   Json j;
   j["ntsu_version"] = ntsu_version();

@@ -225,7 +225,7 @@ std::string level_text(const Level& level) {
 }
 
 DesignError::DesignError(const std::vector<std::string>& problems)
-    : std::invalid_argument(join_lines(problems)), problems_(problems) {}
+    : InputError(join_lines(problems)), problems_(problems) {}
 
 std::optional<std::pair<FactorTarget, std::string>> resolve_factor_key(std::string_view key) {
   for (const RunKey& r : kRunKeys) {

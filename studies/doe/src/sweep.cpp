@@ -1,3 +1,4 @@
+#include "ntsu/errors.hpp"
 #include "ntsu/doe/sweep.hpp"
 #include "ntsu/support/interrupt.hpp"
 
@@ -99,7 +100,7 @@ soil_surrogate::SoilCard scaled_card(soil_surrogate::SoilCard card, double ci_MP
 
 void check_cone_index(double ci_MPa) {
   if (!(std::isfinite(ci_MPa) && ci_MPa > 0.0 && ci_MPa <= 5.0)) {
-    throw std::invalid_argument(fmt::format("cone_index_MPa: must be in (0, 5] MPa (got {})", ci_MPa));
+    throw InputError(fmt::format("cone_index_MPa: must be in (0, 5] MPa (got {})", ci_MPa));
   }
 }
 
@@ -295,14 +296,14 @@ std::string results_json_text(const Design& d, const Base& b, const std::vector<
 Base load_base(const DoeOptions& o) {
   const SimulateOptions& s = o.base;
   if (s.soil_card && s.cone_index_MPa) {
-    throw std::invalid_argument("soil: give either --soil FILE or --cone-index MPA, not both");
+    throw InputError("soil: give either --soil FILE or --cone-index MPA, not both");
   }
   if (s.cone_index_MPa) check_cone_index(*s.cone_index_MPa);
   Base b;
   b.settings = s.settings;
   if (s.velocity_kmh) {
     if (!(std::isfinite(*s.velocity_kmh) && *s.velocity_kmh >= 0.36 && *s.velocity_kmh <= 36.0)) {
-      throw std::invalid_argument(
+      throw InputError(
           fmt::format("velocity-kmh: must be in [0.36, 36] km/h (0.1-10 m/s) (got {})", *s.velocity_kmh));
     }
     b.settings.velocity_m_per_s = *s.velocity_kmh / 3.6;
@@ -322,7 +323,7 @@ Base load_base(const DoeOptions& o) {
   if (!problems.empty()) {
     std::string m;
     for (const auto& p : problems) m += (m.empty() ? "" : "\n") + p;
-    throw std::invalid_argument(m);
+    throw InputError(m);
   }
   Json j;
   j["unit_card"] = s.unit_card ? s.unit_card->string() : "built-in field_data/units/reference_unit.toml";

@@ -1,3 +1,4 @@
+#include "ntsu/errors.hpp"
 #include "ntsu/fit/fit.hpp"
 
 #include <fmt/format.h>
@@ -146,18 +147,18 @@ double replicate_sd(const std::vector<ReferenceRun>& runs, double ReferenceRun::
 }
 
 FitResult fit_reference(const std::vector<ReferenceRun>& runs, const FitOptions& o) {
-  if (o.parameters.empty()) throw std::invalid_argument("parameters: give at least one card key to fit");
+  if (o.parameters.empty()) throw InputError("parameters: give at least one card key to fit");
   for (const auto& k : o.parameters) {
     if (!is_unit_key(k) && !is_soil_key(k)) {
       std::string allowed;
       for (const auto& s : field_data::soil_parameter_keys()) allowed += " " + s;
-      throw std::invalid_argument("parameters: unknown card key '" + k +
+      throw InputError("parameters: unknown card key '" + k +
                                   "'; soil-card keys:" + allowed + "; or any numeric unit-card key such as frame.mass_kg");
     }
   }
   const std::size_t n = 2 * runs.size(), p = o.parameters.size();
   if (n <= p) {
-    throw std::invalid_argument(fmt::format("reference: {} runs give {} residuals, not more than the {} parameters",
+    throw InputError(fmt::format("reference: {} runs give {} residuals, not more than the {} parameters",
                                             runs.size(), n, p));
   }
   const RunFactory factory(o.base);
@@ -393,7 +394,7 @@ std::string run_compare(const CompareOptions& o) {
     }
   }
   if (matched.size() < 2) {
-    throw std::invalid_argument(fmt::format("compare: only {} test numbers of {} appear in {}", matched.size(),
+    throw InputError(fmt::format("compare: only {} test numbers of {} appear in {}", matched.size(),
                                             o.reference.string(), o.results.string()));
   }
   std::string txt = fmt::format("ntsu {} compare: {} runs matched by test number ({} vs {})\n", ntsu_version(),
@@ -496,7 +497,7 @@ std::string run_optimize(const OptimizeOptions& o) {
   if (!problems.empty()) {
     std::string s;
     for (const auto& p : problems) s += (s.empty() ? "" : "\n") + p;
-    throw std::invalid_argument(s);
+    throw InputError(s);
   }
   if (!o.out_dir.empty()) check_output_directory(o.out_dir);
   const RunFactory factory(o.base);

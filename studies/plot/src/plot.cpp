@@ -1,3 +1,4 @@
+#include "ntsu/errors.hpp"
 #include "ntsu/plot/plot.hpp"
 
 #include <fcntl.h>
@@ -921,11 +922,11 @@ fs::path find_gnuplot(const std::string& program) {
 
 PlotReport run_plot(const PlotOptions& options) {
   const fs::path& dir = options.dir;
-  if (!fs::is_directory(dir)) throw std::invalid_argument("ntsu plot: " + dir.string() + " is not a directory");
+  if (!fs::is_directory(dir)) throw InputError("ntsu plot: " + dir.string() + " is not a directory");
   PlotReport report;
   report.kind = detect_plot_kind(dir);
   if (report.kind.empty()) {
-    throw std::invalid_argument(
+    throw InputError(
         "ntsu plot: nothing to plot in " + dir.string() +
         " (expected results.csv of ntsu doe, timeseries.csv + summary.json of ntsu simulate, cone_index.csv of a "
         "cone test, displacement.csv / spectrum.csv of ntsu field, or validation.json of ntsu validate)");

@@ -1,3 +1,4 @@
+#include "ntsu/errors.hpp"
 #include "ntsu/run/commands.hpp"
 
 #include <fmt/format.h>
@@ -21,7 +22,7 @@ RunSettings effective_settings(const SimulateOptions& o) {
   RunSettings s = o.settings;
   if (o.velocity_kmh) {
     if (!(std::isfinite(*o.velocity_kmh) && *o.velocity_kmh >= 0.36 && *o.velocity_kmh <= 36.0)) {
-      throw std::invalid_argument(
+      throw InputError(
           fmt::format("velocity-kmh: must be in [0.36, 36] km/h (0.1-10 m/s) (got {})", *o.velocity_kmh));
     }
     s.velocity_m_per_s = *o.velocity_kmh / 3.6;
@@ -31,11 +32,11 @@ RunSettings effective_settings(const SimulateOptions& o) {
 
 ResolvedInputs load_inputs(const SimulateOptions& o) {
   if (o.soil_card && o.cone_index_MPa) {
-    throw std::invalid_argument("soil: give either --soil FILE or --cone-index MPA, not both");
+    throw InputError("soil: give either --soil FILE or --cone-index MPA, not both");
   }
   if (o.cone_index_MPa && !(std::isfinite(*o.cone_index_MPa) && *o.cone_index_MPa > 0.0 &&
                             *o.cone_index_MPa <= 5.0)) {
-    throw std::invalid_argument(fmt::format("cone-index: must be in (0, 5] MPa (got {})",
+    throw InputError(fmt::format("cone-index: must be in (0, 5] MPa (got {})",
                                             *o.cone_index_MPa));
   }
   ResolvedInputs in;
@@ -102,7 +103,7 @@ SimulateReport run_simulate(const SimulateOptions& o) {
   if (!problems.empty()) {
     std::string s;
     for (const auto& p : problems) s += (s.empty() ? "" : "\n") + p;
-    throw std::invalid_argument(s);
+    throw InputError(s);
   }
   if (o.write_files) check_output_directory(o.out_dir);
 

@@ -1,3 +1,4 @@
+#include "ntsu/errors.hpp"
 #include "ntsu/run/metrics.hpp"
 
 #include <algorithm>
@@ -21,7 +22,7 @@ std::vector<double> demeaned(const std::vector<double>& x) {
 }  // namespace
 
 Spectrum amplitude_spectrum(const std::vector<double>& x, double fs) {
-  if (x.size() < 4) throw std::invalid_argument("amplitude_spectrum: need at least 4 samples");
+  if (x.size() < 4) throw InputError("amplitude_spectrum: need at least 4 samples");
   const auto X = soil_surrogate::forward_real_fft(demeaned(x));
   const double n = static_cast<double>(x.size());
   Spectrum s;

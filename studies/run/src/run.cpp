@@ -1,3 +1,4 @@
+#include "ntsu/errors.hpp"
 #include "ntsu/run/run.hpp"
 
 #include <algorithm>
@@ -261,11 +262,11 @@ RunResult simulate(const model::UnitParams& unit_in, const soil_surrogate::SoilC
     for (const auto& x : v) s += (s.empty() ? "" : "\n") + x;
     return s;
   };
-  if (auto p = st.validate(); !p.empty()) throw std::invalid_argument(join(p));
+  if (auto p = st.validate(); !p.empty()) throw InputError(join(p));
   RunResult result;
   result.unit = apply_overrides(unit_in, st);
-  if (auto p = result.unit.validate(); !p.empty()) throw std::invalid_argument(join(p));
-  if (auto p = card.validate(); !p.empty()) throw std::invalid_argument(join(p));
+  if (auto p = result.unit.validate(); !p.empty()) throw InputError(join(p));
+  if (auto p = card.validate(); !p.empty()) throw InputError(join(p));
 
   const model::RowUnit m(result.unit, st.switches, st.velocity_m_per_s);
 

@@ -2,6 +2,7 @@
 /// Unit and soil cards (TOML): loading with every problem reported at once, naming the file, the
 /// line and the key with its allowed range; the shipped cards, built into the library.
 
+#include "ntsu/errors.hpp"
 #include <filesystem>
 #include <stdexcept>
 #include <string>
@@ -14,7 +15,7 @@
 namespace ntsu::field_data {
 
 /// A card could not be read or is invalid; what() lists every problem, one per line.
-class CardError : public std::runtime_error {
+class CardError : public InputError {
  public:
   CardError(const std::string& source, const std::vector<std::string>& problems);
   [[nodiscard]] const std::vector<std::string>& problems() const { return problems_; }

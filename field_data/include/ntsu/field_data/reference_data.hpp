@@ -3,6 +3,7 @@
 /// every file is checked against its SHA-256 and its column names (units in the names) before it
 /// is parsed, so a corrupted or edited copy is refused with a message naming the file.
 
+#include "ntsu/errors.hpp"
 #include <filesystem>
 #include <stdexcept>
 #include <string>
@@ -11,9 +12,9 @@
 
 namespace ntsu::field_data {
 
-class ReferenceDataError : public std::runtime_error {
+class ReferenceDataError : public InputError {
  public:
-  using std::runtime_error::runtime_error;
+  using InputError::InputError;
 };
 
 struct ManifestEntry {

@@ -12,6 +12,7 @@
 ///   "runs.csv:7: column 'cone_index_MPa': 'abc' is not a number"
 ///   "runs.csv: no column 'x' (columns: test, working_velocity_m_per_s, ...)"
 
+#include "ntsu/errors.hpp"
 #include <cstddef>
 #include <filesystem>
 #include <stdexcept>
@@ -21,9 +22,9 @@
 
 namespace ntsu::field_data {
 
-class TableError : public std::runtime_error {
+class TableError : public InputError {
  public:
-  using std::runtime_error::runtime_error;
+  using InputError::InputError;
 };
 
 class Table {

@@ -4,6 +4,7 @@
 ///
 /// The system is given as plain functions of (t, y): no model types here, no solver types there.
 
+#include "ntsu/errors.hpp"
 #include <cstddef>
 #include <functional>
 #include <memory>
@@ -51,7 +52,7 @@ struct IntegratorStatistics {
 };
 
 /// The integration failed: where, in what state, and what the integrator said.
-class SolverError : public std::runtime_error {
+class SolverError : public ComputeError {
  public:
   SolverError(const std::string& integrator, const std::string& what, double t,
               std::vector<double> y);

@@ -24,6 +24,7 @@
 /// Coded levels (paper, box-behnken): -1, 0, +1 are a factor's three `levels`, or low, (low+high)/2,
 /// high when it has only low/high (or two levels).
 
+#include "ntsu/errors.hpp"
 #include <cstdint>
 #include <filesystem>
 #include <optional>
@@ -86,8 +87,8 @@ struct Factor {
 [[nodiscard]] std::string allowed_factor_keys();
 
 /// Bad factors or design; what() lists every problem, one per line, each naming the file, line
-/// and key (or the option). Derives from std::invalid_argument (exit code 2 in the CLI).
-class DesignError : public std::invalid_argument {
+/// and key (or the option). An InputError (exit code 2).
+class DesignError : public InputError {
  public:
   explicit DesignError(const std::vector<std::string>& problems);
   [[nodiscard]] const std::vector<std::string>& problems() const { return problems_; }

@@ -40,6 +40,7 @@
 /// Every input problem throws FieldError (a std::invalid_argument) naming the file, the 1-based
 /// line and the column where one applies; nothing is written then.
 
+#include "ntsu/errors.hpp"
 #include <filesystem>
 #include <optional>
 #include <stdexcept>
@@ -51,9 +52,9 @@
 
 namespace ntsu::studies {
 
-class FieldError : public std::invalid_argument {
+class FieldError : public InputError {
  public:
-  using std::invalid_argument::invalid_argument;
+  using InputError::InputError;
 };
 
 inline constexpr double kStandardGravity_m_per_s2 = 9.80665;

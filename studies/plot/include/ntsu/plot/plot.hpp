@@ -35,6 +35,7 @@
 /// captures are removed in every case; an output directory created by the call is removed again
 /// on failure. Other files in the output directory are left alone.
 
+#include "ntsu/errors.hpp"
 #include <filesystem>
 #include <optional>
 #include <stdexcept>
@@ -43,23 +44,23 @@
 
 namespace ntsu::studies {
 
-/// gnuplot failed or a file of DIR cannot be read as expected (exit code 2 for bad DIR content).
-class PlotError : public std::runtime_error {
+/// gnuplot failed on a script ntsu wrote (exit code 3).
+class PlotError : public ComputeError {
  public:
-  using std::runtime_error::runtime_error;
+  using ComputeError::ComputeError;
 };
 
 /// gnuplot is not installed (not on PATH, or NTSU_GNUPLOT / PlotOptions::gnuplot names no
 /// executable). The message names gnuplot and `apt-get install gnuplot-nox`.
-class GnuplotNotFound : public PlotError {
+class GnuplotNotFound : public InputError {
  public:
-  using PlotError::PlotError;
+  using InputError::InputError;
 };
 
 /// The output directory cannot be created or written (exit code 4).
-class PlotOutputError : public PlotError {
+class PlotOutputError : public OutputError {
  public:
-  using PlotError::PlotError;
+  using OutputError::OutputError;
 };
 
 struct PlotOptions {

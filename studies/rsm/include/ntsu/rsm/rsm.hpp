@@ -49,6 +49,7 @@
 /// Requirements (else RsmError naming the response and the counts): after dropping aliased terms
 ///   df_E = n - p >= 2.
 
+#include "ntsu/errors.hpp"
 #include <cstddef>
 #include <filesystem>
 #include <nlohmann/json.hpp>
@@ -67,15 +68,15 @@ using field_data::Table;
 using field_data::TableError;
 
 /// Bad factor or response names, a design that cannot be fitted: the input's fault (exit code 2).
-class RsmError : public std::runtime_error {
+class RsmError : public InputError {
  public:
-  using std::runtime_error::runtime_error;
+  using InputError::InputError;
 };
 
 /// The output directory cannot be created or written (exit code 4).
-class RsmOutputError : public std::runtime_error {
+class RsmOutputError : public OutputError {
  public:
-  using std::runtime_error::runtime_error;
+  using OutputError::OutputError;
 };
 
 /// How a factor is coded: x = (X - centre) / half_range. min/max are the data's.

@@ -3,6 +3,7 @@
 /// ntsu version, the inputs and the seed. Files are written beside their final names and renamed
 /// only when all are complete, so an interrupted or failed write leaves no partial output.
 
+#include "ntsu/errors.hpp"
 #include <filesystem>
 #include <stdexcept>
 #include <string>
@@ -17,10 +18,7 @@ namespace ntsu::studies {
 
 using Json = nlohmann::ordered_json;
 
-class OutputError : public std::runtime_error {
- public:
-  using std::runtime_error::runtime_error;
-};
+using ntsu::OutputError;
 
 [[nodiscard]] std::string ntsu_version();
 
