@@ -22,6 +22,7 @@ find_package(nlohmann_json 3 REQUIRED)
 find_package(fmt REQUIRED)
 find_package(OpenSSL REQUIRED COMPONENTS Crypto)
 find_package(OpenMP REQUIRED COMPONENTS CXX)
+find_package(TBB REQUIRED)  # oneTBB: the one job pool
 
 # ---- warnings as an INTERFACE target -------------------------------------------------------
 add_library(ntsu_warnings INTERFACE)

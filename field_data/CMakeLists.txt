@@ -10,12 +10,18 @@ foreach(card units/reference_unit.toml soils/loam_ci012.toml soils/loam_ci018.to
 endforeach()
 configure_file(src/embedded_cards.cpp.in ${CMAKE_CURRENT_BINARY_DIR}/embedded_cards.cpp @ONLY)
 
-# The one CSV table reader, for every CSV input (no other dependencies: the response-surface
-# library uses it too).
+# The one file reader and the one atomic writer (POSIX; no other dependencies), and the one CSV
+# table reader, for every CSV input, on top of it: the response-surface library uses both, without
+# the rest of field_data.
+add_library(ntsu_files src/files.cpp)
+add_library(ntsu::files ALIAS ntsu_files)
+target_include_directories(ntsu_files PUBLIC include)
+target_link_libraries(ntsu_files PUBLIC ntsu::errors PRIVATE ntsu_warnings)
+
 add_library(ntsu_table src/table.cpp)
 add_library(ntsu::table ALIAS ntsu_table)
 target_include_directories(ntsu_table PUBLIC include)
-target_link_libraries(ntsu_table PUBLIC ntsu::errors PRIVATE fmt::fmt ntsu_warnings)
+target_link_libraries(ntsu_table PUBLIC ntsu::errors ntsu::files PRIVATE fmt::fmt ntsu_warnings)
 
 add_library(ntsu_field_data
   src/toml_reader.cpp
@@ -23,11 +29,13 @@ add_library(ntsu_field_data
   src/parameter_keys.cpp
   src/reference_data.cpp
   src/dem_params.cpp
+  src/cone_target.cpp
+  src/accelerometer.cpp
   ${CMAKE_CURRENT_BINARY_DIR}/embedded_cards.cpp
 )
 add_library(ntsu::field_data ALIAS ntsu_field_data)
 target_include_directories(ntsu_field_data PUBLIC include PRIVATE src)
 target_link_libraries(ntsu_field_data
-  PUBLIC ntsu::model ntsu::soil_surrogate ntsu::table
-  PRIVATE tomlplusplus::tomlplusplus OpenSSL::Crypto ntsu_warnings)
+  PUBLIC ntsu::model ntsu::soil_surrogate ntsu::table ntsu::files
+  PRIVATE tomlplusplus::tomlplusplus OpenSSL::Crypto fmt::fmt ntsu_warnings)
 target_compile_definitions(ntsu_field_data PUBLIC NTSU_SOURCE_DIR="${PROJECT_SOURCE_DIR}")

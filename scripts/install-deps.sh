@@ -10,6 +10,7 @@ packages=(
   libfftw3-dev         # roughness/heterogeneity synthesis, amplitude spectra
   libcli11-dev libtomlplusplus-dev nlohmann-json3-dev libfmt-dev
   libssl-dev           # SHA-256 of the reference files (OpenSSL)
+  libtbb-dev           # oneTBB: the one job pool (sweeps, fits, grids)
   libgtest-dev         # tests
   gnuplot-nox          # ntsu plot (PNG through cairo, SVG)
 )

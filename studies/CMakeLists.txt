@@ -21,10 +21,10 @@ function(ntsu_studies_library name)
   target_compile_definitions(ntsu_${name} PRIVATE NTSU_VERSION="${PROJECT_VERSION}")
 endfunction()
 
-ntsu_studies_library(support support/src/interrupt.cpp)
-target_link_libraries(ntsu_support PUBLIC Threads::Threads)
+ntsu_studies_library(support support/src/interrupt.cpp support/src/progress.cpp support/src/jobs.cpp)
+target_link_libraries(ntsu_support PUBLIC Threads::Threads PRIVATE TBB::tbb)
 
-ntsu_studies_library(run run/src/metrics.cpp run/src/run.cpp run/src/outputs.cpp run/src/commands.cpp)
+ntsu_studies_library(run run/src/metrics.cpp run/src/channels.cpp run/src/resolve.cpp run/src/run.cpp run/src/outputs.cpp run/src/commands.cpp)
 target_link_libraries(ntsu_run PUBLIC ntsu::model ntsu::solvers ntsu::soil_surrogate ntsu::field_data
                                       ntsu::support nlohmann_json::nlohmann_json)
 
@@ -56,7 +56,9 @@ target_link_libraries(ntsu_studies INTERFACE ntsu::support ntsu::run ntsu::rsm n
                                              ntsu::field ntsu::plot ntsu::bench)
 
 # The thin command-line front end; kept at build/studies/ntsu.
-add_executable(ntsu cli/main.cpp cli/exit_codes.cpp)
+add_executable(ntsu cli/main.cpp cli/exit_codes.cpp cli/options.cpp
+  cli/simulate.cpp cli/bench.cpp cli/doe.cpp cli/rsm.cpp cli/fit.cpp cli/compare.cpp cli/optimize.cpp
+  cli/field.cpp cli/validate.cpp cli/plot.cpp cli/cone.cpp cli/calibrate.cpp)
 target_link_libraries(ntsu PRIVATE ntsu::studies CLI11::CLI11 GSL::gsl ntsu_warnings)
 target_compile_definitions(ntsu PRIVATE NTSU_VERSION="${PROJECT_VERSION}")
 set_target_properties(ntsu PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${CMAKE_CURRENT_BINARY_DIR})

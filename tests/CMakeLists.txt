@@ -13,12 +13,13 @@ include(GoogleTest)
 ntsu_test(test_model test_contact_law.cpp test_kinematics.cpp test_energy.cpp test_reductions.cpp
           test_impacts.cpp)
 ntsu_test(test_soil test_soil_surrogate.cpp test_terrain.cpp)
-ntsu_test(test_run test_metrics.cpp test_simulate.cpp test_cards.cpp test_fit.cpp
+ntsu_test(test_run test_metrics.cpp test_simulate.cpp test_seam.cpp test_cards.cpp test_fit.cpp
           test_reference_data.cpp)
 ntsu_test(test_doe test_design.cpp test_sweep.cpp)
 ntsu_test(test_field test_field.cpp)
 ntsu_test(test_plot test_plot.cpp)
 ntsu_test(test_dem test_dem.cpp)
+ntsu_test(test_io test_io.cpp)
 
 # Tables, response surfaces and ANOVA (no simulation)
 add_executable(test_rsm test_table.cpp test_rsm.cpp)

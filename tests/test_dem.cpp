@@ -6,9 +6,12 @@
 #include <cmath>
 #include <numbers>
 #include <sstream>
+#include <string>
+#include <vector>
 
 #include "ntsu/errors.hpp"
 #include "ntsu/field_data/cards.hpp"
+#include "ntsu/field_data/cone_target.hpp"
 #include "ntsu/field_data/dem_params.hpp"
 #include "ntsu/soil_surrogate/dem/bond_calibration.hpp"
 #include "ntsu/soil_surrogate/dem/cone_test.hpp"
@@ -424,6 +427,32 @@ TEST(DemParams, StudySetsComeFromTheReferenceTables) {
   EXPECT_EQ(ntsu::field_data::study_dem_params("scaled_1").bond.normal_stiffness_per_area_N_per_m3, 5e5);
   EXPECT_EQ(ntsu::field_data::study_dem_params("scaled_2").bond.critical_shear_stress_Pa, 5e5);
   EXPECT_THROW((void)ntsu::field_data::study_dem_params("softest"), ntsu::InputError);
+}
+
+TEST(DemCalibration, TargetProfileIsReadWithFileAndLine) {
+  using ntsu::field_data::parse_cone_target;
+  const auto t = parse_cone_target("# measured\nsite,depth_mm,ci_MPa\nA,0,0.1\nA, 50 ,\"0.2\"\nA,100,0.3\n", "t.csv");
+  EXPECT_EQ(t.depth_mm, (std::vector<double>{0.0, 50.0, 100.0}));
+  EXPECT_EQ(t.ci_MPa, (std::vector<double>{0.1, 0.2, 0.3}));
+  const auto message = [](const std::string& text) {
+    try {
+      (void)parse_cone_target(text, "t.csv");
+    } catch (const ntsu::InputError& e) {
+      return std::string(e.what());
+    }
+    return std::string("accepted");
+  };
+  EXPECT_NE(message("depth,ci\n0,0.1\n").find("t.csv:1: the header needs the columns depth_mm and ci_MPa"),
+            std::string::npos);
+  EXPECT_NE(message("depth_mm,ci_MPa\n0,0.1\n25,-1\n").find("t.csv:3: ci_MPa must be in (0, 20] (got -1)"),
+            std::string::npos);
+  EXPECT_NE(message("depth_mm,ci_MPa\n0,0.1\n2000,1\n").find("t.csv:3: depth_mm must be in [0, 1000]"),
+            std::string::npos);
+  EXPECT_NE(message("depth_mm,ci_MPa\n10,0.1\n10,1\n").find("t.csv:3: depth_mm must increase (got 10 after 10)"),
+            std::string::npos);
+  EXPECT_NE(message("depth_mm,ci_MPa\n0,0.1\n5,x\n").find("t.csv:3: column 'ci_MPa': 'x' is not a number"),
+            std::string::npos);
+  EXPECT_NE(message("depth_mm,ci_MPa\n").find("t.csv: empty table"), std::string::npos);
 }
 
 TEST(DemCalibration, RecoversAKnownBondScale) {

@@ -270,7 +270,7 @@ TEST(Design, CsvDesignTakesFactorNamesAndKeys) {
   });
   EXPECT_NE(bad.find("runs.csv:2: column 'velocity_m_per_s' (velocity_m_per_s): must be a number (got 'fast')"),
             std::string::npos) << bad;
-  EXPECT_NE(bad.find("runs.csv:3: expected 3 cells"), std::string::npos) << bad;
+  EXPECT_NE(bad.find("runs.csv:3: 4 cells, the header has 3 columns"), std::string::npos) << bad;
   const std::string unknown = expect_design_error([] { (void)csv_design("velocty\n1\n", "runs.csv", {}, false); });
   EXPECT_NE(unknown.find("runs.csv:1: column 'velocty'"), std::string::npos) << unknown;
   EXPECT_NE(unknown.find("velocity_m_per_s"), std::string::npos) << unknown;

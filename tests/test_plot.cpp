@@ -13,6 +13,8 @@
 #include <numbers>
 #include <set>
 #include <string>
+#include <utility>
+#include <vector>
 #include <unistd.h>
 
 #include "ntsu/errors.hpp"
@@ -266,7 +268,51 @@ TEST(Plot, FailingGnuplotLeavesNothing) {
   const fs::path dir = fresh_dir("badgnuplot");
   write(dir / "cone_index.csv", "depth_mm,ci_MPa\n0,0.1\n50,0.2\n100,0.3\n");
   EXPECT_THROW((void)run_plot(opts(dir, {}, "/bin/false")), PlotError);
+  // gnuplot's failure is a computation failure (exit 3), not bad input
+  try {
+    (void)run_plot(opts(dir, {}, "/bin/false"));
+  } catch (const ntsu::Error& e) {
+    EXPECT_EQ(e.exit_code(), ntsu::ExitCode::compute_failure) << e.what();
+  }
   EXPECT_FALSE(fs::exists(dir / "plots"));
+}
+
+TEST(Plot, BadContentOfDirIsBadInputNotAGnuplotFailure) {
+  // /bin/false as gnuplot: had the content been accepted, the failure would be a PlotError.
+  struct Case {
+    std::string name;
+    std::vector<std::pair<std::string, std::string>> files;
+    std::vector<std::string> pieces;  ///< every one in the message
+  };
+  const std::string ts4 = "time_s,frame_y_mm,arm_angle_deg,handle_contact_force_N\n0,1,2,3\n0.1,1,2,3\n0.2,1,2,3\n0.3,1,2,3\n";
+  const std::vector<Case> cases{
+      {"nocolumn", {{"cone_index.csv", "depth_mm,ci\n0,0.1\n50,0.2\n"}}, {"cone_index.csv", "no column 'ci_MPa'"}},
+      {"cell", {{"cone_index.csv", "depth_mm,ci_MPa\n0,0.1\n50,abc\n"}}, {"cone_index.csv:3", "ci_MPa", "abc"}},
+      {"nokey", {{"summary.json", R"({"inputs": {"settle_s": 0.5}})"}, {"timeseries.csv", ts4}},
+       {"summary.json", "no key 'inputs.duration_s'"}},
+      {"badjson", {{"summary.json", "{not json"}, {"timeseries.csv", ts4}}, {"summary.json", "not valid JSON"}},
+      {"few", {{"summary.json", R"({"inputs": {"settle_s": 0, "duration_s": 1}})"},
+               {"timeseries.csv", "time_s,frame_y_mm,arm_angle_deg,handle_contact_force_N\n0,1,2,3\n0.1,1,2,3\n"}},
+       {"timeseries.csv", "fewer than 4 samples"}},
+      {"norows", {{"validation.json", R"({"rows": []})"}}, {"validation.json", "no rows to plot"}},
+      {"nook", {{"results.csv", "test,velocity_m_per_s,seeding_intensity_mm,status\n1,1.5,,failed\n"}},
+       {"results.csv", "no run with status ok"}},
+  };
+  for (const Case& c : cases) {
+    const fs::path dir = fresh_dir("content-" + c.name);
+    for (const auto& [name, text] : c.files) write(dir / name, text);
+    try {
+      (void)run_plot(opts(dir, {}, "/bin/false"));
+      ADD_FAILURE() << c.name << ": accepted";
+    } catch (const ntsu::InputError& e) {
+      for (const auto& piece : c.pieces) {
+        EXPECT_NE(std::string(e.what()).find(piece), std::string::npos) << c.name << ": " << e.what();
+      }
+    } catch (const std::exception& e) {
+      ADD_FAILURE() << c.name << ": not an InputError: " << e.what();
+    }
+    EXPECT_FALSE(fs::exists(dir / "plots")) << c.name;
+  }
 }
 
 TEST(Plot, EmptyDirIsAClearError) {

@@ -74,12 +74,18 @@ namespace {
 class LinearTestSoil final : public model::SoilEnvironment {
  public:
   double surface = 0.0, k = 2e5, c = 500.0, mu = 0.1;
+  model::SoilBodyGeometry gauge_wheels{};  ///< the unit's, for the wheel's penetration
   double surface_height_m(double) const override { return surface; }
   double surface_slope(double) const override { return 0.0; }
-  model::SoilReaction reaction(const model::SoilContactQuery& q) const override {
-    if (q.part != model::SoilPart::gauge_wheel) return {};
-    const double fv = std::max(0.0, k * q.depth_m + c * q.depth_rate_m_per_s);
-    return {fv, mu * fv};
+  double highest_surface_m() const override { return surface; }
+  model::BodyLoads loads(double, const model::BodyStates& states) const override {
+    constexpr auto gw = static_cast<std::size_t>(model::SoilBody::gauge_wheels);
+    const model::Penetration p = model::penetration(*this, states[gw], gauge_wheels);
+    model::BodyLoads out{};
+    if (p.depth_m <= 0.0) return out;
+    const double fv = std::max(0.0, k * p.depth_m + c * p.depth_rate_m_per_s);
+    out[gw] = {-mu * fv, fv, 0.0};
+    return out;
   }
 };
 
@@ -91,6 +97,7 @@ TEST(Reductions, LinkageLockedArmFollowsTheStudySingleDofEquation) {
   sw.locked[model::kLink] = true;
   const model::RowUnit u(p, sw, 1.94);
   LinearTestSoil soil;
+  soil.gauge_wheels = u.soil_bodies[static_cast<std::size_t>(model::SoilBody::gauge_wheels)];
 
   const double phi = 0.02;  // linkage held here
   const double g = p.gravity_m_per_s2, L = p.linkage.link_length_m, L0 = p.arm.length_m;

@@ -28,11 +28,11 @@ namespace {
 soil_surrogate::SurrogateSoil flat(const soil_surrogate::SoilCard& card) {
   soil_surrogate::TerrainSettings f;
   f.heterogeneity = false;
-  return {card, f};
+  return {card, f, {}, 0.0};  // the law itself: reaction() and the fields, no bodies
 }
-model::SoilContactQuery opener(double d, double rate, double v) {
-  model::SoilContactQuery q;
-  q.part = model::SoilPart::opener;
+soil_surrogate::SoilContactQuery opener(double d, double rate, double v) {
+  soil_surrogate::SoilContactQuery q;
+  q.part = soil_surrogate::SoilPart::opener;
   q.depth_m = d;
   q.depth_rate_m_per_s = rate;
   q.forward_speed_m_per_s = v;
@@ -87,8 +87,8 @@ TEST(SoilLaw, StaticOpenerDepthsOrderedByConeIndex) {
 TEST(SoilLaw, WheelSoilInSeriesWithTheTyre) {
   const auto card = field_data::builtin_soil_for_cone_index(0.18);
   const auto soil = flat(card);
-  model::SoilContactQuery q;
-  q.part = model::SoilPart::gauge_wheel;
+  soil_surrogate::SoilContactQuery q;
+  q.part = soil_surrogate::SoilPart::gauge_wheel;
   q.radius_m = 0.203;
   q.width_m = 0.228;
   q.depth_m = 0.004;
@@ -117,8 +117,8 @@ TEST(SoilLaw, WheelSeriesSolveOnAGradedProfile) {
   for (bool graded : {true, false}) {
     if (graded) card.cone_index = ConeIndexProfile({0.0, 0.02, 0.1}, {0.05e6, 0.3e6, 0.6e6});
     const auto soil = flat(card);
-    model::SoilContactQuery q;
-    q.part = model::SoilPart::gauge_wheel;
+    soil_surrogate::SoilContactQuery q;
+    q.part = soil_surrogate::SoilPart::gauge_wheel;
     q.radius_m = 0.203;
     q.width_m = 0.228;
     q.tyre_stiffness_N_per_m = 2e5;
@@ -139,7 +139,7 @@ TEST(SoilLaw, HeterogeneityMultiplierHasTheCardStatistics) {
   soil_surrogate::TerrainSettings f;
   f.length_m = 2000.0;  // many correlation lengths
   f.seed = 3;
-  const soil_surrogate::SurrogateSoil soil(card, f);
+  const soil_surrogate::SurrogateSoil soil(card, f, {}, 0.0);
   double s = 0, s2 = 0;
   const int n = 200000;
   for (int i = 0; i < n; ++i) {
@@ -152,9 +152,9 @@ TEST(SoilLaw, HeterogeneityMultiplierHasTheCardStatistics) {
   EXPECT_NEAR(mean, 1.0, 0.01);
   EXPECT_NEAR(cv, 0.2, 0.02);
   // reproducible from the seed
-  const soil_surrogate::SurrogateSoil again(card, f);
+  const soil_surrogate::SurrogateSoil again(card, f, {}, 0.0);
   EXPECT_EQ(again.heterogeneity(12.345), soil.heterogeneity(12.345));
   f.seed = 4;
-  const soil_surrogate::SurrogateSoil other(card, f);
+  const soil_surrogate::SurrogateSoil other(card, f, {}, 0.0);
   EXPECT_NE(other.heterogeneity(12.345), soil.heterogeneity(12.345));
 }

@@ -5,6 +5,7 @@
 #include <filesystem>
 #include <fstream>
 #include <string>
+#include <vector>
 
 #include "ntsu/field_data/table.hpp"
 
@@ -122,6 +123,34 @@ TEST(Table, WrongCellCountNamesTheLine) {
                   "w.csv:2: 1 cells, the header has 2");
 }
 
+TEST(Table, RaggedRowsCanBeCollectedForTheReadersOwnReport) {
+  const Table t = Table::parse_csv("# c\na,b\n1,2\n1,2,3\n\n4,5\n6\n", "r.csv", ntsu::field_data::RaggedRows::collect);
+  EXPECT_EQ(t.header_line(), 2u);
+  ASSERT_EQ(t.rows(), 2u);  // the good rows, lines 3 and 6
+  EXPECT_EQ(t.line_of(1), 6u);
+  EXPECT_EQ(t.numeric("b"), (std::vector<double>{2.0, 5.0}));
+  ASSERT_EQ(t.ragged_rows().size(), 2u);
+  EXPECT_EQ(t.ragged_rows()[0].line, 4u);
+  EXPECT_CONTAINS(t.ragged_rows()[0].message, "r.csv:4: 3 cells, the header has 2 columns (a, b)");
+  EXPECT_EQ(t.ragged_rows()[1].line, 7u);
+  // Only ragged rows: no data rows, but no "empty table" either: the reader reports them.
+  const Table only = Table::parse_csv("a,b\n1\n", "o.csv", ntsu::field_data::RaggedRows::collect);
+  EXPECT_EQ(only.rows(), 0u);
+  EXPECT_EQ(only.ragged_rows().size(), 1u);
+  // Refused by default.
+  EXPECT_CONTAINS(error_of([] { (void)Table::parse_csv("a,b\n1,2\n1,2,3\n", "w.csv"); }), "w.csv:3: 3 cells");
+}
+
+TEST(Table, ParseNumberIsTheRuleOfNumeric) {
+  using ntsu::field_data::parse_number;
+  EXPECT_EQ(parse_number("1.5e3"), 1500.0);
+  EXPECT_EQ(parse_number("+2"), 2.0);
+  EXPECT_EQ(parse_number("-0.25"), -0.25);
+  for (const char* bad : {"", "+", "1.5 mm", " 1", "nan", "inf", "1e999", "0x10"}) {
+    EXPECT_FALSE(parse_number(bad).has_value()) << bad;
+  }
+}
+
 TEST(Table, QuoteAndHeaderErrors) {
   EXPECT_CONTAINS(error_of([] { (void)Table::parse_csv("a,b\n1,\"open\n", "q.csv"); }),
                   "q.csv:2: cell 2: unterminated quote");
@@ -145,7 +174,7 @@ TEST(Table, EmptyTablesAreErrors) {
 TEST(Table, UnreadableFileNamesThePath) {
   const std::filesystem::path missing = "/nonexistent-ntsu-dir/results.csv";
   const std::string e = error_of([&] { (void)Table::read_csv(missing); });
-  EXPECT_CONTAINS(e, "/nonexistent-ntsu-dir/results.csv: cannot read");
+  EXPECT_CONTAINS(e, "/nonexistent-ntsu-dir/results.csv: cannot open CSV file for reading");
   const std::filesystem::path dir = std::filesystem::temp_directory_path();
   EXPECT_CONTAINS(error_of([&] { (void)Table::read_csv(dir); }), "is a directory");
 }

@@ -113,7 +113,7 @@ model::UnitParams parse_unit_card(std::string_view text, const std::string& sour
     h.contact.law = *parsed;
   } else if (problems.empty()) {
     problems.push_back(r.locate("handle.contact_law: unknown contact law '" + law +
-                                "'; allowed: linear-damped, hunt-crossley, lankarani-nikravesh, flores"));
+                                "'; allowed: " + model::contact_law_name_list()));
   }
   h.contact.linear_stiffness_N_per_m = r.number("handle", "linear_stiffness_N_per_m");
   h.contact.linear_damping_N_s_per_m = r.number("handle", "linear_damping_N_s_per_m");

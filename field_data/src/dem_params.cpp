@@ -2,7 +2,6 @@
 #include "ntsu/field_data/dem_params.hpp"
 
 #include <cmath>
-#include <fstream>
 #include <sstream>
 
 #include "ntsu/field_data/cards.hpp"
@@ -15,17 +14,18 @@ namespace {
 
 const auto g = detail::toml_float;
 
-/// One "property,unit,value" table of the reference study as a map.
-std::map<std::string, double> property_table(const std::string& csv) {
-  std::map<std::string, double> out;
-  std::istringstream in(csv);
-  std::string line;
-  std::getline(in, line);  // header
-  while (std::getline(in, line)) {
-    if (line.empty()) continue;
-    const auto a = line.find(','), b = line.find(',', a + 1);
-    out[line.substr(0, a)] = std::stod(line.substr(b + 1));
+/// One "property,unit,value" table of the reference study (checksum and header verified) as a map.
+std::map<std::string, double> property_table(const ReferenceManifest& manifest, std::string_view name) {
+  const Table t = read_verified_table(manifest, name);
+  const std::vector<std::string> property = t.text("property");
+  std::vector<double> value;
+  try {
+    value = t.numeric("value");
+  } catch (const TableError& e) {
+    throw ReferenceDataError(e.what());
   }
+  std::map<std::string, double> out;
+  for (std::size_t i = 0; i < t.rows(); ++i) out[property[i]] = value[i];
   return out;
 }
 
@@ -121,7 +121,7 @@ std::string format_dem_params(const dem::DemParams& p, const std::string& header
 
 dem::DemParams study_dem_params(const std::string& set) {
   const auto manifest = load_reference_manifest();
-  const auto t2 = property_table(read_verified(manifest, "dem_soil_params.csv"));
+  const auto t2 = property_table(manifest, "dem_soil_params.csv");
   const auto at = [&](const char* key) {
     const auto it = t2.find(key);
     if (it == t2.end()) throw ReferenceDataError(std::string("dem_soil_params.csv: missing property ") + key);
@@ -142,19 +142,19 @@ dem::DemParams study_dem_params(const std::string& set) {
   p.bond.critical_normal_stress_Pa = at("bond_critical_normal_stress");
   p.bond.critical_shear_stress_Pa = at("bond_critical_shear_stress");
   if (set == "calibrated") return p;
-  // Table 3: soil_set,kn,kt,sigma_c,tau_c,note
-  std::istringstream in(read_verified(manifest, "dem_scaled_params.csv"));
-  std::string line;
-  std::getline(in, line);
-  while (std::getline(in, line)) {
-    std::vector<std::string> cells;
-    std::stringstream ls(line);
-    for (std::string c; std::getline(ls, c, ',');) cells.push_back(c);
-    if (cells.size() < 5 || cells[0] != set) continue;
-    p.bond.normal_stiffness_per_area_N_per_m3 = std::stod(cells[1]);
-    p.bond.shear_stiffness_per_area_N_per_m3 = std::stod(cells[2]);
-    p.bond.critical_normal_stress_Pa = std::stod(cells[3]);
-    p.bond.critical_shear_stress_Pa = std::stod(cells[4]);
+  // Table 3: soil_set, kn, kt, sigma_c, tau_c, note
+  const Table t3 = read_verified_table(manifest, "dem_scaled_params.csv");
+  const std::vector<std::string> sets = t3.text("soil_set");
+  for (std::size_t i = 0; i < t3.rows(); ++i) {
+    if (sets[i] != set) continue;
+    try {
+      p.bond.normal_stiffness_per_area_N_per_m3 = t3.numeric("bond_normal_stiffness_per_area_N_per_m3")[i];
+      p.bond.shear_stiffness_per_area_N_per_m3 = t3.numeric("bond_shear_stiffness_per_area_N_per_m3")[i];
+      p.bond.critical_normal_stress_Pa = t3.numeric("bond_critical_normal_stress_Pa")[i];
+      p.bond.critical_shear_stress_Pa = t3.numeric("bond_critical_shear_stress_Pa")[i];
+    } catch (const TableError& e) {
+      throw ReferenceDataError(e.what());
+    }
     return p;
   }
   throw InputError("unknown parameter set '" + set + "' (allowed: calibrated, scaled_1, scaled_2)");

@@ -15,8 +15,10 @@ struct KeyEntry {
   double card_to_si;
 };
 
-// The tables below are the single source of the key lists, the setters and the getters.
-// Order and spelling follow field_data/units/reference_unit.toml and field_data/soils/*.toml.
+// The tables below give the numeric keys that designs, fits and set_card_value() address, with
+// their setters and getters. The card loaders (cards.cpp) read the same keys on their own; tests
+// (test_design ParameterKeys.*) check that these tables list exactly the numeric keys of the shipped
+// cards, in the cards' order, and read back what the cards hold.
 #define NTSU_UNIT_KEY(key, member, scale) \
   KeyEntry<model::UnitParams> { key, [](model::UnitParams& u) -> double& { return u.member; }, scale }
 #define NTSU_SOIL_KEY(key, member, scale)                                                      \

@@ -3,71 +3,62 @@
 #include <openssl/evp.h>
 #include <toml++/toml.h>
 
-#include <cerrno>
-#include <cstdlib>
-#include <fstream>
-#include <sstream>
+#include <optional>
+#include <utility>
+
+#include "ntsu/field_data/files.hpp"
 
 namespace ntsu::field_data {
 namespace {
 
 std::string read_bytes(const std::filesystem::path& file) {
-  std::error_code ec;
-  if (!std::filesystem::is_regular_file(file, ec)) {
-    throw ReferenceDataError(file.string() + ": missing or not a regular file");
+  try {
+    return read_text_file(file, "reference file");
+  } catch (const InputError& e) {
+    throw ReferenceDataError(e.what());
   }
-  std::ifstream in(file, std::ios::binary);
-  std::ostringstream s;
-  s << in.rdbuf();
-  if (!in && !in.eof()) throw ReferenceDataError(file.string() + ": cannot read file");
-  return s.str();
 }
 
-std::vector<std::string> split(const std::string& line) {
-  std::vector<std::string> cells;
-  std::string cell;
-  std::istringstream s(line);
-  while (std::getline(s, cell, ',')) {
-    if (!cell.empty() && cell.back() == '\r') cell.pop_back();
-    cells.push_back(cell);
-  }
-  return cells;
-}
-
-/// Data rows of a verified CSV (comment lines and the header skipped), with their line numbers.
-struct Rows {
-  std::vector<std::vector<std::string>> cells;
-  std::vector<long> lines;
+/// The file's text after its checksum was verified, and for a CSV (columns in the manifest) its
+/// table, whose header was verified too.
+struct Verified {
+  std::string text;
+  std::optional<Table> table;
 };
-Rows data_rows(const std::string& text) {
-  Rows r;
-  std::istringstream in(text);
-  bool header = true;
-  long n = 0;
-  for (std::string line; std::getline(in, line);) {
-    ++n;
-    if (line.empty() || line[0] == '#') continue;
-    if (header) {
-      header = false;
-      continue;
-    }
-    r.cells.push_back(split(line));
-    r.lines.push_back(n);
-  }
-  return r;
-}
 
-double number(const Rows& r, std::size_t row, std::size_t col, const ManifestEntry& e) {
-  const std::string& cell = col < r.cells[row].size() ? r.cells[row][col] : std::string();
-  const char* b = cell.c_str();
-  char* end = nullptr;
-  errno = 0;
-  const double v = std::strtod(b, &end);
-  if (cell.empty() || *end != '\0' || errno == ERANGE) {
-    throw ReferenceDataError(e.name + ":" + std::to_string(r.lines[row]) + ": column '" + e.columns.at(col) +
-                             "': '" + cell + "' is not a number");
+Verified verify(const ReferenceManifest& m, std::string_view name) {
+  const ManifestEntry& e = m.entry(name);
+  const std::filesystem::path file = m.dir / e.name;
+  Verified v{read_bytes(file), std::nullopt};
+  const std::string sum = sha256_hex(v.text);
+  if (sum != e.sha256) {
+    throw ReferenceDataError(file.string() + ": checksum mismatch: SHA-256 " + sum + ", manifest says " + e.sha256 +
+                             " (the file was changed or corrupted; scripts/update-manifest.sh after an intended change)");
+  }
+  if (!e.columns.empty()) {
+    try {
+      v.table = Table::parse_csv(v.text, file.string());
+    } catch (const TableError& err) {
+      throw ReferenceDataError(err.what());
+    }
+    if (v.table->columns() != e.columns) {
+      std::string expected;
+      for (const auto& c : e.columns) expected += (expected.empty() ? "" : ", ") + c;
+      throw ReferenceDataError(file.string() + ": columns '" + v.table->column_list() + "' differ from the manifest's (" +
+                               expected + ")");
+    }
   }
   return v;
+}
+
+/// A column of a verified table as numbers; a bad cell is a ReferenceDataError naming file, line
+/// and column.
+std::vector<double> numbers(const Table& t, std::string_view column) {
+  try {
+    return t.numeric(column);
+  } catch (const TableError& e) {
+    throw ReferenceDataError(e.what());
+  }
 }
 
 }  // namespace
@@ -139,26 +130,14 @@ std::string sha256_hex(std::string_view bytes) {
   return out;
 }
 
-std::string read_verified(const ReferenceManifest& m, std::string_view name) {
-  const ManifestEntry& e = m.entry(name);
-  const std::filesystem::path file = m.dir / e.name;
-  std::string text = read_bytes(file);
-  const std::string sum = sha256_hex(text);
-  if (sum != e.sha256) {
-    throw ReferenceDataError(file.string() + ": checksum mismatch: SHA-256 " + sum + ", manifest says " + e.sha256 +
-                             " (the file was changed or corrupted; scripts/update-manifest.sh after an intended change)");
+std::string read_verified(const ReferenceManifest& m, std::string_view name) { return verify(m, name).text; }
+
+Table read_verified_table(const ReferenceManifest& m, std::string_view name) {
+  Verified v = verify(m, name);
+  if (!v.table) {
+    throw ReferenceDataError((m.dir / m.entry(name).name).string() + ": not a table (the manifest lists no columns for it)");
   }
-  if (!e.columns.empty()) {
-    std::istringstream in(text);
-    for (std::string line; std::getline(in, line);) {
-      if (line.empty() || line[0] == '#') continue;
-      if (split(line) != e.columns) {
-        throw ReferenceDataError(file.string() + ": columns '" + line + "' differ from the manifest's");
-      }
-      break;
-    }
-  }
-  return text;
+  return std::move(*v.table);
 }
 
 std::vector<std::string> verify_all(const ReferenceManifest& m) {
@@ -174,22 +153,23 @@ std::vector<std::string> verify_all(const ReferenceManifest& m) {
 }
 
 std::vector<DoeLevel> load_doe_levels(const ReferenceManifest& m) {
-  const ManifestEntry& e = m.entry("doe_levels.csv");
-  const Rows r = data_rows(read_verified(m, e.name));
+  const Table t = read_verified_table(m, "doe_levels.csv");
+  const auto level = numbers(t, "level"), v = numbers(t, "working_velocity_m_per_s");
+  const auto ssc = numbers(t, "spring_stiffness_N_per_mm"), ci = numbers(t, "cone_index_MPa");
   std::vector<DoeLevel> out;
-  for (std::size_t i = 0; i < r.cells.size(); ++i) {
-    out.push_back({static_cast<int>(number(r, i, 0, e)), number(r, i, 1, e), number(r, i, 2, e), number(r, i, 3, e)});
-  }
+  for (std::size_t i = 0; i < t.rows(); ++i) out.push_back({static_cast<int>(level[i]), v[i], ssc[i], ci[i]});
   return out;
 }
 
 std::vector<PublishedRun> load_published_runs(const ReferenceManifest& m) {
-  const ManifestEntry& e = m.entry("doe_results_calibration.csv");
-  const Rows r = data_rows(read_verified(m, e.name));
+  const Table t = read_verified_table(m, "doe_results_calibration.csv");
+  const auto test = numbers(t, "test"), v = numbers(t, "working_velocity_m_per_s");
+  const auto ssc = numbers(t, "spring_stiffness_N_per_mm"), ci = numbers(t, "cone_index_MPa");
+  const auto si = numbers(t, "seeding_intensity_mm"), f = numbers(t, "vertical_force_N");
+  const auto a = numbers(t, "max_amplitude_mm");
   std::vector<PublishedRun> out;
-  for (std::size_t i = 0; i < r.cells.size(); ++i) {
-    out.push_back({static_cast<int>(number(r, i, 0, e)), number(r, i, 1, e), number(r, i, 2, e), number(r, i, 3, e),
-                   number(r, i, 4, e), number(r, i, 5, e), number(r, i, 6, e)});
+  for (std::size_t i = 0; i < t.rows(); ++i) {
+    out.push_back({static_cast<int>(test[i]), v[i], ssc[i], ci[i], si[i], f[i], a[i]});
   }
   return out;
 }
@@ -197,7 +177,13 @@ std::vector<PublishedRun> load_published_runs(const ReferenceManifest& m) {
 FieldTest load_field_test(const ReferenceManifest& m) {
   const ManifestEntry& e = m.entry("field_test.toml");
   const std::string text = read_verified(m, e.name);
-  const toml::table t = toml::parse(text, e.name);
+  toml::table t;
+  try {
+    t = toml::parse(text, e.name);
+  } catch (const toml::parse_error& err) {
+    throw ReferenceDataError(e.name + ":" + std::to_string(err.source().begin.line) + ": not valid TOML: " +
+                             std::string(err.description()));
+  }
   FieldTest f;
   f.sample_rate_Hz = t["record"]["sample_rate_Hz"].value_or(0.0);
   f.channels = t["record"]["channels"].value_or(0);

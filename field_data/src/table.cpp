@@ -1,13 +1,11 @@
 #include "ntsu/field_data/table.hpp"
 
+#include "ntsu/field_data/files.hpp"
+
 #include <fmt/format.h>
 
-#include <cerrno>
 #include <charconv>
 #include <cmath>
-#include <cstring>
-#include <fstream>
-#include <sstream>
 #include <system_error>
 
 namespace ntsu::field_data {
@@ -72,30 +70,28 @@ std::vector<std::string> split_cells(std::string_view line, const std::string& w
   return cells;
 }
 
-bool parse_double(std::string_view s, double& value) {
-  if (!s.empty() && s.front() == '+') s.remove_prefix(1);
-  if (s.empty()) return false;
-  const auto [end, ec] = std::from_chars(s.data(), s.data() + s.size(), value);
-  return ec == std::errc() && end == s.data() + s.size() && std::isfinite(value);
-}
-
 }  // namespace
 
-Table Table::read_csv(const std::filesystem::path& file) {
-  const std::string name = file.string();
-  std::error_code ec;
-  if (std::filesystem::is_directory(file, ec)) {
-    throw TableError(fmt::format("{}: cannot read: is a directory", name));
-  }
-  std::ifstream in(file, std::ios::binary);
-  if (!in) throw TableError(fmt::format("{}: cannot read: {}", name, std::strerror(errno)));
-  std::ostringstream buffer;
-  buffer << in.rdbuf();
-  if (in.bad()) throw TableError(fmt::format("{}: read error", name));
-  return parse_csv(buffer.str(), name);
+std::optional<double> parse_number(std::string_view s) {
+  if (!s.empty() && s.front() == '+') s.remove_prefix(1);
+  if (s.empty()) return std::nullopt;
+  double value = 0.0;
+  const auto [end, ec] = std::from_chars(s.data(), s.data() + s.size(), value);
+  if (ec != std::errc() || end != s.data() + s.size() || !std::isfinite(value)) return std::nullopt;
+  return value;
 }
 
-Table Table::parse_csv(std::string_view text, std::string source) {
+Table Table::read_csv(const std::filesystem::path& file, RaggedRows ragged) {
+  std::string text;
+  try {
+    text = read_text_file(file, "CSV file");
+  } catch (const InputError& e) {
+    throw TableError(e.what());
+  }
+  return parse_csv(text, file.string(), ragged);
+}
+
+Table Table::parse_csv(std::string_view text, std::string source, RaggedRows ragged) {
   Table t;
   t.source_ = std::move(source);
   bool have_header = false;
@@ -133,18 +129,22 @@ Table Table::parse_csv(std::string_view text, std::string source) {
         }
       }
       t.columns_ = std::move(cells);
+      t.header_line_ = line_no;
       have_header = true;
       continue;
     }
     if (cells.size() != t.columns_.size()) {
-      throw TableError(fmt::format("{}: {} cells, the header has {} columns ({})", where,
-                                   cells.size(), t.columns_.size(), t.column_list()));
+      std::string message = fmt::format("{}: {} cells, the header has {} columns ({})", where,
+                                        cells.size(), t.columns_.size(), t.column_list());
+      if (ragged == RaggedRows::refuse) throw TableError(message);
+      t.ragged_.push_back({line_no, std::move(message)});
+      continue;
     }
     t.cells_.push_back(std::move(cells));
     t.lines_.push_back(line_no);
   }
   if (!have_header) throw TableError(fmt::format("{}: empty table: no header line", t.source_));
-  if (t.cells_.empty()) {
+  if (t.cells_.empty() && t.ragged_.empty()) {
     throw TableError(
         fmt::format("{}: empty table: a header ({}) but no data rows", t.source_, t.column_list()));
   }
@@ -180,10 +180,12 @@ std::vector<double> Table::numeric(std::string_view column) const {
       throw TableError(fmt::format("{}:{}: column '{}': empty cell, a number is needed", source_,
                                    lines_[r], column));
     }
-    if (!parse_double(cell, values[r])) {
+    const std::optional<double> v = parse_number(cell);
+    if (!v) {
       throw TableError(fmt::format("{}:{}: column '{}': '{}' is not a number", source_, lines_[r],
                                    column, cell));
     }
+    values[r] = *v;
   }
   return values;
 }

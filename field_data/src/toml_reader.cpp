@@ -1,10 +1,10 @@
 #include "toml_reader.hpp"
 
 #include <cstdlib>
-#include <fstream>
 #include <sstream>
 
 #include "ntsu/field_data/cards.hpp"
+#include "ntsu/field_data/files.hpp"
 
 #include <algorithm>
 #include <cmath>
@@ -12,18 +12,11 @@
 namespace ntsu::field_data::detail {
 
 std::string read_card_file(const std::filesystem::path& file, const std::string& what) {
-  std::error_code ec;
-  if (std::filesystem::is_directory(file, ec)) {
-    throw CardError(file.string(), {file.string() + ": is a directory, not a " + what});
+  try {
+    return read_text_file(file, what);
+  } catch (const InputError& e) {
+    throw CardError(file.string(), {e.what()});
   }
-  std::ifstream in(file, std::ios::binary);
-  if (!in) {
-    throw CardError(file.string(), {file.string() + ": cannot open file for reading"});
-  }
-  std::ostringstream ss;
-  ss << in.rdbuf();
-  if (in.bad() || ss.fail()) throw CardError(file.string(), {file.string() + ": cannot read file"});
-  return ss.str();
 }
 
 toml::table parse_toml_text(std::string_view text, const std::string& source) {

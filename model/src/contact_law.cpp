@@ -5,27 +5,45 @@
 
 namespace ntsu::model {
 
+namespace {
+/// The one list of the contact laws and their names.
+struct NamedLaw {
+  ContactLaw law;
+  std::string_view name;
+};
+constexpr NamedLaw kLaws[] = {{ContactLaw::linear_damped, "linear-damped"},
+                              {ContactLaw::hunt_crossley, "hunt-crossley"},
+                              {ContactLaw::lankarani_nikravesh, "lankarani-nikravesh"},
+                              {ContactLaw::flores, "flores"}};
+}  // namespace
+
 const std::vector<std::string>& contact_law_names() {
-  static const std::vector<std::string> names{"linear-damped", "hunt-crossley",
-                                              "lankarani-nikravesh", "flores"};
+  static const std::vector<std::string> names = [] {
+    std::vector<std::string> v;
+    for (const NamedLaw& l : kLaws) v.emplace_back(l.name);
+    return v;
+  }();
   return names;
 }
 
+const std::string& contact_law_name_list() {
+  static const std::string list = [] {
+    std::string s;
+    for (const NamedLaw& l : kLaws) s += (s.empty() ? "" : ", ") + std::string(l.name);
+    return s;
+  }();
+  return list;
+}
+
 std::optional<ContactLaw> contact_law_from_name(std::string_view name) {
-  if (name == "linear-damped") return ContactLaw::linear_damped;
-  if (name == "hunt-crossley") return ContactLaw::hunt_crossley;
-  if (name == "lankarani-nikravesh") return ContactLaw::lankarani_nikravesh;
-  if (name == "flores") return ContactLaw::flores;
+  for (const NamedLaw& l : kLaws)
+    if (l.name == name) return l.law;
   return std::nullopt;
 }
 
 std::string_view contact_law_name(ContactLaw law) {
-  switch (law) {
-    case ContactLaw::linear_damped: return "linear-damped";
-    case ContactLaw::hunt_crossley: return "hunt-crossley";
-    case ContactLaw::lankarani_nikravesh: return "lankarani-nikravesh";
-    case ContactLaw::flores: return "flores";
-  }
+  for (const NamedLaw& l : kLaws)
+    if (l.law == law) return l.name;
   return "unknown";
 }
 

@@ -152,38 +152,31 @@ SpringState downforce_spring(const RowUnit& m, const Kinematics& k) {
   return st;
 }
 
-/// A soil-engaging point: its kinematics, penetration and the reaction on it.
-struct SoilContact {
-  PointKin point;
-  double depth_m = 0.0;
-  double depth_rate_m_per_s = 0.0;
-  SoilReaction reaction{};
-};
+/// Reference points of the soil-engaging bodies (BodyState's points): the opener's lowest point,
+/// the gauge-wheel axle, the press-wheel axle (the press-arm pivot when there is no press wheel).
+std::array<PointKin, kSoilBodies> soil_body_points(const RowUnit& m, const Kinematics& k) {
+  const UnitParams& p = m.params;
+  return {k.frame_point(p.frame.opener_bottom_from_link_pivot),
+          k.arm_point(p.frame.arm_pivot_from_link_pivot, p.arm.length_m, kArm),
+          p.press_wheel.enabled
+              ? k.arm_point(p.frame.press_pivot_from_link_pivot, p.press_wheel.arm_length_m, kPressArm)
+              : k.frame_point(p.frame.press_pivot_from_link_pivot)};
+}
 
-SoilContact soil_contact(const RowUnit& m, const SoilEnvironment& soil, const Kinematics& k,
-                         PointKin point, SoilPart part, double radius, double width,
-                         double tyre_stiffness) {
-  SoilContact c;
-  c.point = point;
-  const Vec2 v = k.velocity(point);
-  const double x = point.r.x();
-  double h = 0.0, dh = 0.0;
-  soil.surface(x, h, dh);
-  c.depth_m = h - point.r.y();
-  c.depth_rate_m_per_s = dh * v.x() - v.y();
-  if (m.switches.soil && c.depth_m > 0.0) {
-    SoilContactQuery q;
-    q.part = part;
-    q.x_m = x;
-    q.depth_m = c.depth_m;
-    q.depth_rate_m_per_s = c.depth_rate_m_per_s;
-    q.forward_speed_m_per_s = m.forward_speed_m_per_s;
-    q.radius_m = radius;
-    q.width_m = width;
-    q.tyre_stiffness_N_per_m = tyre_stiffness;
-    c.reaction = soil.reaction(q);
+BodyStates body_states(const RowUnit& m, const Kinematics& k,
+                       const std::array<PointKin, kSoilBodies>& points) {
+  BodyStates states{};
+  for (std::size_t b = 0; b < kSoilBodies; ++b) {
+    const Vec2 v = k.velocity(points[b]);
+    BodyState& st = states[b];
+    st.x_m = points[b].r.x();
+    st.y_m = points[b].r.y();
+    st.vx_m_per_s = v.x();
+    st.vy_m_per_s = v.y();
+    const double r = m.soil_bodies[b].radius_m;
+    st.angular_velocity_rad_per_s = r > 0.0 ? -v.x() / r : 0.0;  // rolling without slip
   }
-  return c;
+  return states;
 }
 
 PointKin gauge_wheel_bottom(const RowUnit& m, const Kinematics& k) {
@@ -210,8 +203,10 @@ StopState stops(const RowUnit& m, const Kinematics& k) {
 }
 
 /// Full evaluation at one state: forces, mass matrix and accelerations.
+/// `full`: also the derived quantities of the observation (depths, bottoms); the right-hand side
+/// needs only the accelerations.
 Observation evaluate(const RowUnit& m, const SoilEnvironment& soil, const ContactLatch& latch,
-                     double t, std::span<const double> y) {
+                     double t, std::span<const double> y, bool full) {
   const UnitParams& p = m.params;
   const Kinematics k(m, t, y);
   const Vec3 qd = k.qdot();
@@ -255,24 +250,15 @@ Observation evaluate(const RowUnit& m, const SoilEnvironment& soil, const Contac
     Q(kArm) += (o.handle_force_N - o.lower_stop_force_N) * L1;
   }
 
-  // Soil reactions: vertical up, horizontal against the travel, through each point's Jacobian.
-  const SoilContact opener =
-      soil_contact(m, soil, k, k.frame_point(p.frame.opener_bottom_from_link_pivot),
-                   SoilPart::opener, p.frame.opener_disc_radius_m, p.frame.opener_bearing_width_m, 0.0);
-  const SoilContact gw = soil_contact(m, soil, k, gauge_wheel_bottom(m, k), SoilPart::gauge_wheel,
-                                      p.gauge_wheel.radius_m, p.gauge_wheel.width_m,
-                                      p.gauge_wheel.tyre_stiffness_N_per_m);
-  SoilContact pw;
-  if (p.press_wheel.enabled) {
-    pw = soil_contact(m, soil, k, press_wheel_bottom(m, k), SoilPart::press_wheel,
-                      p.press_wheel.radius_m, p.press_wheel.width_m,
-                      p.press_wheel.tyre_stiffness_N_per_m);
-  } else {
-    pw.point = k.frame_point(p.frame.press_pivot_from_link_pivot);
-  }
-  for (const SoilContact* c : std::array<const SoilContact*, 3>{&opener, &gw, &pw}) {
-    const Vec2 f(-c->reaction.horizontal_N, c->reaction.vertical_N);
-    Q.noalias() += c->point.J.transpose() * f;
+  // Soil loads through the seam: each body's state out, its load back, the force mapped through
+  // the Jacobian of the body's reference point. The moments need no mapping: the frame translates
+  // (the linkage takes the opener's moment) and the wheels spin freely on their axles.
+  const auto points = soil_body_points(m, k);
+  const BodyStates states = body_states(m, k, points);
+  const BodyLoads loads = m.switches.soil ? soil.loads(t, states) : BodyLoads{};
+  for (std::size_t i = 0; i < kSoilBodies; ++i) {
+    const Vec2 f(loads[i].fx_N, loads[i].fy_N);
+    Q.noalias() += points[i].J.transpose() * f;
   }
 
   // Locked coordinates: q'' = 0 (row and column replaced by the identity).
@@ -287,6 +273,12 @@ Observation evaluate(const RowUnit& m, const SoilEnvironment& soil, const Contac
     }
   }
   const Vec3 qdd = M.llt().solve(rhs);
+  if (!full) {
+    for (std::size_t i = 0; i < kCoordinates; ++i) o.acceleration[i] = qdd(i);
+    return o;
+  }
+  std::array<Penetration, kSoilBodies> pen{};
+  for (std::size_t i = 0; i < kSoilBodies; ++i) pen[i] = penetration(soil, states[i], m.soil_bodies[i]);
 
   // Observation
   const PointKin frame_com = k.frame_point(p.frame.com_from_link_pivot);
@@ -296,20 +288,23 @@ Observation evaluate(const RowUnit& m, const SoilEnvironment& soil, const Contac
   o.link_angle_rad = k.q(kLink);
   o.arm_angle_rad = k.q(kArm);
   o.press_arm_angle_rad = k.q(kPressArm);
-  o.opener_bottom_x_m = opener.point.r.x();
-  o.opener_bottom_y_m = opener.point.r.y();
-  o.gauge_wheel_bottom_y_m = gw.point.r.y();
-  o.press_wheel_bottom_y_m = pw.point.r.y();
-  o.furrow_depth_m = opener.depth_m;
-  o.gauge_wheel_sinkage_m = gw.depth_m;
+  constexpr auto kOpener = static_cast<std::size_t>(SoilBody::opener);
+  constexpr auto kGauge = static_cast<std::size_t>(SoilBody::gauge_wheels);
+  constexpr auto kPress = static_cast<std::size_t>(SoilBody::press_wheel);
+  auto bottom_y = [&](std::size_t i) { return states[i].y_m - m.soil_bodies[i].reference_above_bottom_m; };
+  o.opener_bottom_x_m = states[kOpener].x_m;
+  o.opener_bottom_y_m = bottom_y(kOpener);
+  o.gauge_wheel_bottom_y_m = bottom_y(kGauge);
+  o.press_wheel_bottom_y_m = bottom_y(kPress);
+  o.furrow_depth_m = pen[kOpener].depth_m;
+  o.gauge_wheel_sinkage_m = pen[kGauge].depth_m;
   o.seeding_intensity_m = o.gauge_wheel_bottom_y_m - o.opener_bottom_y_m;
-  o.opener = opener.reaction;
-  o.gauge_wheel = gw.reaction;
-  o.press_wheel = pw.reaction;
+  o.soil_loads = loads;
+  o.soil_bodies = states;
   o.total_vertical_soil_force_N =
-      opener.reaction.vertical_N + gw.reaction.vertical_N + pw.reaction.vertical_N;
+      loads[kOpener].vertical_N() + loads[kGauge].vertical_N() + loads[kPress].vertical_N();
   o.total_horizontal_soil_force_N =
-      opener.reaction.horizontal_N + gw.reaction.horizontal_N + pw.reaction.horizontal_N;
+      loads[kOpener].draft_N() + loads[kGauge].draft_N() + loads[kPress].draft_N();
   o.spring_force_N = spring.force_N;
   for (std::size_t i = 0; i < kCoordinates; ++i) o.acceleration[i] = qdd(i);
   return o;
@@ -318,12 +313,51 @@ Observation evaluate(const RowUnit& m, const SoilEnvironment& soil, const Contac
 }  // namespace
 
 RowUnit::RowUnit(const UnitParams& unit, const ModelSwitches& sw, double forward_speed)
-    : params(unit), geometry(derive_geometry(unit)), switches(sw),
-      forward_speed_m_per_s(forward_speed) {}
+    : params(unit), geometry(derive_geometry(unit)), soil_bodies(soil_body_geometry(unit)),
+      switches(sw), forward_speed_m_per_s(forward_speed) {}
+
+std::string_view soil_body_name(SoilBody body) {
+  switch (body) {
+    case SoilBody::opener: return "opener";
+    case SoilBody::gauge_wheels: return "gauge_wheels";
+    case SoilBody::press_wheel: return "press_wheel";
+  }
+  return "?";
+}
+
+Penetration penetration(const Terrain& terrain, const BodyState& st, const SoilBodyGeometry& g) {
+  Penetration p;
+  p.x_m = st.x_m;
+  double h = 0.0, dh = 0.0;
+  terrain.surface(st.x_m, h, dh);
+  p.depth_m = h - (st.y_m - g.reference_above_bottom_m);
+  p.depth_rate_m_per_s = dh * st.vx_m_per_s - st.vy_m_per_s;
+  return p;
+}
+
+SoilBodies soil_body_geometry(const UnitParams& p) {
+  SoilBodies b{};
+  b[static_cast<std::size_t>(SoilBody::opener)] = {true, p.frame.opener_disc_radius_m,
+                                                    p.frame.opener_bearing_width_m, 0.0, 0.0};
+  b[static_cast<std::size_t>(SoilBody::gauge_wheels)] = {
+      true, p.gauge_wheel.radius_m, p.gauge_wheel.width_m, p.gauge_wheel.radius_m,
+      p.gauge_wheel.tyre_stiffness_N_per_m};
+  b[static_cast<std::size_t>(SoilBody::press_wheel)] =
+      p.press_wheel.enabled
+          ? SoilBodyGeometry{true, p.press_wheel.radius_m, p.press_wheel.width_m,
+                             p.press_wheel.radius_m, p.press_wheel.tyre_stiffness_N_per_m}
+          : SoilBodyGeometry{false, 0.0, 0.0, 0.0, 0.0};
+  return b;
+}
+
+BodyStates soil_body_states(const RowUnit& model, double t, std::span<const double> y) {
+  const Kinematics k(model, t, y);
+  return body_states(model, k, soil_body_points(model, k));
+}
 
 void derivatives(const RowUnit& model, const SoilEnvironment& soil, const ContactLatch& latch,
                  double t, std::span<const double> y, std::span<double> ydot) {
-  const Observation o = evaluate(model, soil, latch, t, y);
+  const Observation o = evaluate(model, soil, latch, t, y, false);
   for (std::size_t i = 0; i < kCoordinates; ++i) {
     ydot[i] = y[kCoordinates + i];
     ydot[kCoordinates + i] = o.acceleration[i];
@@ -332,7 +366,7 @@ void derivatives(const RowUnit& model, const SoilEnvironment& soil, const Contac
 
 Observation observe(const RowUnit& model, const SoilEnvironment& soil, const ContactLatch& latch,
                     double t, std::span<const double> y) {
-  return evaluate(model, soil, latch, t, y);
+  return evaluate(model, soil, latch, t, y, true);
 }
 
 const std::array<EventSpec, kEventCount>& event_specs() {
@@ -346,7 +380,7 @@ const std::array<EventSpec, kEventCount>& event_specs() {
   return specs;
 }
 
-void event_functions(const RowUnit& model, const SoilEnvironment& soil, double t,
+void event_functions(const RowUnit& model, const Terrain& soil, double t,
                      std::span<const double> y, std::span<double> g) {
   const Kinematics k(model, t, y);
   const StopState st = stops(model, k);
@@ -364,7 +398,7 @@ void event_functions(const RowUnit& model, const SoilEnvironment& soil, double t
   }
 }
 
-double approach_velocity(const RowUnit& model, const SoilEnvironment& soil, EventKind kind,
+double approach_velocity(const RowUnit& model, const Terrain& soil, EventKind kind,
                          double t, std::span<const double> y) {
   const Kinematics k(model, t, y);
   auto soil_rate = [&](const PointKin& p) {

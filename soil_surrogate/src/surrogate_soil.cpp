@@ -17,7 +17,9 @@ double footprint(double r, double d) {
 
 }  // namespace
 
-SurrogateSoil::SurrogateSoil(const SoilCard& card, const TerrainSettings& fields) : card_(card) {
+SurrogateSoil::SurrogateSoil(const SoilCard& card, const TerrainSettings& fields,
+                             const model::SoilBodies& bodies, double working_velocity_m_per_s)
+    : card_(card), bodies_(bodies), working_velocity_m_per_s_(working_velocity_m_per_s) {
   const FieldGrid grid =
       grid_covering(fields.x_start_m, fields.length_m, fields.grid_spacing_m, 1024);
   if (fields.roughness) {
@@ -26,6 +28,7 @@ SurrogateSoil::SurrogateSoil(const SoilCard& card, const TerrainSettings& fields
     roughness_ = synthesize_roughness(spec, grid,
                                       derive_seed(fields.seed, kRoughnessStream));
   }
+  for (double h : roughness_.samples()) highest_surface_m_ = std::max(highest_surface_m_, h);
   const double cv = card.heterogeneity.coefficient_of_variation;
   if (fields.heterogeneity && cv > 0.0) {
     sigma_ = std::sqrt(std::log1p(cv * cv));
@@ -33,6 +36,34 @@ SurrogateSoil::SurrogateSoil(const SoilCard& card, const TerrainSettings& fields
                                            fields.max_wavenumber_cycles_per_m, grid,
                                            derive_seed(fields.seed, kHeterogeneityStream));
   }
+}
+
+double SurrogateSoil::highest_surface_m() const { return highest_surface_m_; }
+
+model::BodyLoads SurrogateSoil::loads(double /*t*/, const model::BodyStates& states) const {
+  static constexpr SoilPart kParts[model::kSoilBodies] = {SoilPart::opener, SoilPart::gauge_wheel,
+                                                          SoilPart::press_wheel};
+  model::BodyLoads out{};
+  for (std::size_t b = 0; b < model::kSoilBodies; ++b) {
+    const model::SoilBodyGeometry& g = bodies_[b];
+    if (!g.present) continue;
+    const model::Penetration p = model::penetration(*this, states[b], g);
+    SoilReaction r{};
+    if (p.depth_m > 0.0) {
+      SoilContactQuery q;
+      q.part = kParts[b];
+      q.x_m = p.x_m;
+      q.depth_m = p.depth_m;
+      q.depth_rate_m_per_s = p.depth_rate_m_per_s;
+      q.forward_speed_m_per_s = working_velocity_m_per_s_;
+      q.radius_m = g.radius_m;
+      q.width_m = g.width_m;
+      q.tyre_stiffness_N_per_m = g.tyre_stiffness_N_per_m;
+      r = reaction(q);
+    }
+    out[b] = {-r.horizontal_N, r.vertical_N, -g.reference_above_bottom_m * r.horizontal_N};
+  }
+  return out;
 }
 
 double SurrogateSoil::surface_height_m(double x) const { return roughness_.value(x); }
@@ -50,13 +81,13 @@ double SurrogateSoil::wheel_bearing_force(double z, double r, double b, double m
          footprint(r, z);
 }
 
-model::SoilReaction SurrogateSoil::reaction(const model::SoilContactQuery& q) const {
-  model::SoilReaction out;
+SoilReaction SurrogateSoil::reaction(const SoilContactQuery& q) const {
+  SoilReaction out;
   if (q.depth_m <= 0.0) return out;
   const double H = heterogeneity(q.x_m);
   const double v2 = q.forward_speed_m_per_s * q.forward_speed_m_per_s;
 
-  if (q.part == model::SoilPart::opener) {
+  if (q.part == SoilPart::opener) {
     const OpenerLawParams& o = card_.opener;
     const double d = q.depth_m;
     const double ci = card_.cone_index.mean_to(d) * H;

@@ -1,5 +1,6 @@
 #include "ntsu/solvers/driver.hpp"
 
+#include <algorithm>
 #include <cmath>
 #include <string>
 #include <vector>
@@ -7,7 +8,8 @@
 namespace ntsu::solvers {
 
 DriveResult drive(Integrator& integrator, double t0, std::span<const double> y0, double t_end,
-                  double sample_period, IntegrationObserver& observer, long max_steps) {
+                  double sample_period, IntegrationObserver& observer, long max_steps,
+                  double exchange_period) {
   DriveResult result;
   const std::size_t n = y0.size();
   std::vector<double> y(y0.begin(), y0.end());
@@ -22,6 +24,11 @@ DriveResult drive(Integrator& integrator, double t0, std::span<const double> y0,
   ++k;
   ++result.samples;
 
+  // Exchange point j is at t0 + j * exchange_period, likewise from j.
+  const bool exchanging = exchange_period > 0.0;
+  long j = 1;
+  auto exchange_time = [&](long i) { return t0 + static_cast<double>(i) * exchange_period; };
+
   long steps = 0;
   while (true) {
     if (max_steps > 0 && ++steps > max_steps) {
@@ -32,7 +39,8 @@ DriveResult drive(Integrator& integrator, double t0, std::span<const double> y0,
                             " s (the system is too stiff or discontinuous for the tolerances)",
                         integrator.time(), std::vector<double>(state.begin(), state.end()));
     }
-    const StepResult r = integrator.step(t_end);
+    const double stop = exchanging ? std::min(t_end, exchange_time(j)) : t_end;
+    const StepResult r = integrator.step(stop);
     const double t = r.t;
     while (k <= last_sample && sample_time(k) <= t) {
       integrator.interpolate(sample_time(k), ys);
@@ -41,13 +49,21 @@ DriveResult drive(Integrator& integrator, double t0, std::span<const double> y0,
       ++result.samples;
     }
     const auto state = integrator.state();
-    observer.on_step(t, state);
+    observer.on_step(t, state, integrator);
+    bool reinitialize = false;
     if (r.status == StepStatus::root) {
       ++result.roots;
       y.assign(state.begin(), state.end());
-      if (observer.on_root(t, y, r.root_directions)) integrator.initialize(t, y);
+      reinitialize = observer.on_root(t, y, r.root_directions);
     }
-    if (r.status == StepStatus::end || t >= t_end) break;
+    if (exchanging && t >= exchange_time(j)) {
+      if (!reinitialize) y.assign(state.begin(), state.end());
+      reinitialize = observer.on_exchange(t, y) || reinitialize;
+      ++result.exchanges;
+      ++j;
+    }
+    if (reinitialize) integrator.initialize(t, y);
+    if (t >= t_end || (!exchanging && r.status == StepStatus::end)) break;
   }
   return result;
 }

@@ -16,8 +16,8 @@ using Clock = std::chrono::steady_clock;
 }  // namespace
 
 std::string run_bench(const BenchOptions& b) {
-  const ResolvedInputs in = load_inputs(b.run);
-  const RunSettings base = effective_settings(b.run);
+  const RunBase in = resolve_run_base(b.run);
+  const RunSettings& base = in.settings;
   auto time_runs = [&](const std::string& integrator, int repeats, RunResult* last) {
     RunSettings st = base;
     st.integrator = integrator;
@@ -65,15 +65,8 @@ std::string run_bench(const BenchOptions& b) {
   // Where the time goes: cost of one right-hand side evaluation on a state of the run.
   const model::UnitParams unit = apply_overrides(in.unit, base);
   const model::RowUnit m(unit, base.switches, base.velocity_m_per_s);
-  soil_surrogate::TerrainSettings fs;  // the fields of the timed run
-  if (base.roughness != "none") {
-    soil_surrogate::RoughnessSpec spec;
-    spec.psd_at_n0_m3 = *soil_surrogate::iso8608_class_psd(base.roughness);
-    fs.roughness = spec;
-  }
-  fs.heterogeneity = base.heterogeneity;
-  fs.seed = base.seed;
-  const soil_surrogate::SurrogateSoil soil(in.soil, fs);
+  const soil_surrogate::SurrogateSoil soil(in.soil, terrain_settings(base), m.soil_bodies,
+                                           base.velocity_m_per_s);  // the timed run's soil
   const std::size_t mid = r.series.size() / 2;
   std::array<double, model::kStateSize> y{r.series.link_angle_rad[mid], r.series.arm_angle_rad[mid],
                                           r.series.press_arm_angle_rad[mid], 0.0, 0.0, 0.0};

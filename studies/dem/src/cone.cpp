@@ -2,19 +2,20 @@
 #include "ntsu/dem_studies/cone.hpp"
 
 #include <fmt/format.h>
-#include <unistd.h>
 
 #include <chrono>
 #include <cmath>
-#include <cstdio>
-#include <fstream>
 #include <sstream>
 #include <thread>
 
 #include "ntsu/field_data/cards.hpp"
+#include "ntsu/field_data/cone_target.hpp"
 #include "ntsu/field_data/dem_params.hpp"
+#include "ntsu/field_data/files.hpp"
+#include "ntsu/field_data/reference_data.hpp"
 #include "ntsu/soil_surrogate/dem/vtk.hpp"
 #include "ntsu/support/interrupt.hpp"
+#include "ntsu/support/progress.hpp"
 #include "ntsu/run/outputs.hpp"
 
 namespace ntsu::studies {
@@ -155,23 +156,6 @@ DemInputs resolve(const DemInputOptions& o, std::uint64_t seed) {
   return in;
 }
 
-/// "[=====>    ]  43%  label  eta" on one terminal line.
-void draw_bar(double fraction, const std::string& label, double elapsed_s, bool final) {
-  const int width = 30;
-  const int filled = static_cast<int>(fraction * width);
-  std::string bar(static_cast<std::size_t>(filled), '=');
-  if (filled < width) bar += '>';
-  bar.resize(static_cast<std::size_t>(width), ' ');
-  std::string eta;
-  if (fraction > 0.01 && !final) {
-    const double left = elapsed_s * (1.0 - fraction) / fraction;
-    eta = fmt::format("  {}m{:02d}s left", static_cast<int>(left) / 60, static_cast<int>(left) % 60);
-  }
-  std::fprintf(stderr, "\r[%s] %3d%%  %s%s\033[K%s", bar.c_str(), static_cast<int>(100.0 * fraction), label.c_str(),
-               eta.c_str(), final ? "\n" : "");
-  std::fflush(stderr);
-}
-
 std::string phase_label(const dem::ConeTest& t) {
   if (t.phase() == dem::ConePhase::settling) return fmt::format("settling {:.2f} s", t.engine().time_s());
   const auto& s = t.samples();
@@ -222,35 +206,51 @@ ConeReport run_cone(const ConeOptions& o) {
 
   std::optional<dem::ConeTest> test;
   if (o.resume) {
-    std::ifstream ji(checkpoint_inputs);
+    // checkpoint.json records the inputs and the SHA-256 of checkpoint.bin: a damaged or foreign
+    // state is refused, never trusted.
     Json saved;
     try {
-      saved = Json::parse(ji);
-    } catch (const std::exception&) {
-      throw InputError(checkpoint_inputs.string() + ": unreadable; the checkpoint cannot be matched to the inputs");
+      saved = Json::parse(field_data::read_text_file(checkpoint_inputs, "checkpoint record"));
+    } catch (const std::exception&) {  // missing or not JSON: refused just below, naming the file
     }
-    if (saved != in.json)
+    if (!saved.is_object() || !saved.contains("inputs") || !saved.contains("checkpoint_bin_sha256") ||
+        !saved["checkpoint_bin_sha256"].is_string())
+      throw InputError(fmt::format("{}: unreadable or incomplete; the checkpoint cannot be matched to the inputs "
+                                   "(delete {} and {} to start again)",
+                                   checkpoint_inputs.string(), checkpoint_inputs.string(), checkpoint.string()));
+    if (saved["inputs"] != in.json)
       throw InputError(fmt::format("--resume: the checkpoint in {} was made with other inputs:\n  saved: {}\n  now:   {}",
-                                              o.out_dir.string(), saved.dump(), in.json.dump()));
-    std::ifstream bi(checkpoint, std::ios::binary);
+                                              o.out_dir.string(), saved["inputs"].dump(), in.json.dump()));
+    const std::string bytes = field_data::read_text_file(checkpoint, "checkpoint");
+    if (field_data::sha256_hex(bytes) != saved["checkpoint_bin_sha256"].get<std::string>())
+      throw InputError(fmt::format("{}: damaged: its SHA-256 differs from the one {} recorded (delete both to start "
+                                   "again)",
+                                   checkpoint.string(), checkpoint_inputs.filename().string()));
+    std::istringstream bi(bytes, std::ios::binary);
     try {
       test.emplace(dem::ConeTest::load(bi, in.threads));
     } catch (const std::exception& e) {
       throw InputError(checkpoint.string() + ": " + e.what());
     }
+    if (bi.peek() != std::char_traits<char>::eof())
+      throw InputError(checkpoint.string() + ": damaged: bytes after the saved state");
   } else {
     test.emplace(in.params, in.setup, in.threads);
   }
   dem::ConeTest& t = *test;
 
   const SignalGuard signals(o.handle_signals);
-  const bool show = o.progress && ::isatty(STDERR_FILENO);
+  ProgressBar bar("ntsu cone", o.progress);
   const auto t0 = Clock::now();
   auto last_checkpoint = t0;
   const std::uint64_t start_steps = t.engine().counters().steps;
   bool interrupted = false;
   const auto save_checkpoint = [&] {
-    write_files_atomically(o.out_dir, {{"checkpoint.json", in.json.dump(1) + "\n"}, {"checkpoint.bin", checkpoint_bytes(t)}});
+    std::string bytes = checkpoint_bytes(t);
+    Json record;
+    record["inputs"] = in.json;
+    record["checkpoint_bin_sha256"] = field_data::sha256_hex(bytes);
+    write_files_atomically(o.out_dir, {{"checkpoint.json", record.dump(1) + "\n"}, {"checkpoint.bin", std::move(bytes)}});
   };
   const auto snapshot = [&] {
     const std::uint64_t step = t.engine().counters().steps;
@@ -271,7 +271,7 @@ ConeReport run_cone(const ConeOptions& o) {
     if (chunk > 0) t.advance(chunk);
     const std::uint64_t now = t.engine().counters().steps;
     if (o.vtk_every > 0 && now % o.vtk_every == 0) snapshot();
-    if (show) draw_bar(t.progress(), phase_label(t), seconds_since(t0), false);
+    if (bar.enabled()) bar.update(t.progress(), phase_label(t));
     if (t.phase() == dem::ConePhase::done) break;
     if (signals.triggered() || (o.stop_after_steps && now - start_steps >= *o.stop_after_steps)) {
       interrupted = true;
@@ -285,7 +285,8 @@ ConeReport run_cone(const ConeOptions& o) {
   const double wall = seconds_since(t0);
   const std::uint64_t steps = t.engine().counters().steps - start_steps;
   const double pss = wall > 0 ? static_cast<double>(steps) * static_cast<double>(t.engine().particle_count()) / wall : 0.0;
-  if (show) draw_bar(t.progress(), phase_label(t), wall, true);
+  if (bar.enabled()) bar.update(t.progress(), phase_label(t));
+  bar.finish();
 
   ConeReport rep;
   if (interrupted) {
@@ -346,56 +347,9 @@ ConeReport run_cone(const ConeOptions& o) {
 
 // ---- calibrate -----------------------------------------------------------------------------
 
-dem::CalibrationTarget load_cone_target(const fs::path& file) {
-  std::ifstream in(file);
-  if (!in) throw InputError(file.string() + ": cannot open the target profile");
-  dem::CalibrationTarget t;
-  std::string line;
-  int depth_col = -1, ci_col = -1;
-  std::size_t ncols = 0;
-  for (int n = 1; std::getline(in, line); ++n) {
-    if (!line.empty() && line.back() == '\r') line.pop_back();
-    if (line.empty() || line[0] == '#') continue;
-    std::vector<std::string> cells;
-    std::stringstream ls(line);
-    for (std::string c; std::getline(ls, c, ',');) cells.push_back(c);
-    if (depth_col < 0) {
-      for (std::size_t k = 0; k < cells.size(); ++k) {
-        if (cells[k] == "depth_mm") depth_col = static_cast<int>(k);
-        if (cells[k] == "ci_MPa") ci_col = static_cast<int>(k);
-      }
-      if (depth_col < 0 || ci_col < 0)
-        throw InputError(fmt::format("{}:{}: the header needs the columns depth_mm and ci_MPa", file.string(), n));
-      ncols = cells.size();
-      continue;
-    }
-    if (cells.size() != ncols)
-      throw InputError(fmt::format("{}:{}: expected {} values, got {}", file.string(), n, ncols, cells.size()));
-    try {
-      std::size_t used = 0;
-      const double d = std::stod(cells[static_cast<std::size_t>(depth_col)], &used);
-      const double c = std::stod(cells[static_cast<std::size_t>(ci_col)]);
-      if (!(d >= 0.0 && d <= 1000.0))
-        throw InputError(fmt::format("{}:{}: depth_mm must be in [0, 1000] (got {})", file.string(), n, d));
-      if (!(c > 0.0 && c <= 20.0))
-        throw InputError(fmt::format("{}:{}: ci_MPa must be in (0, 20] (got {})", file.string(), n, c));
-      if (!t.depth_mm.empty() && !(d > t.depth_mm.back()))
-        throw InputError(fmt::format("{}:{}: depth_mm must increase (got {} after {})", file.string(), n, d, t.depth_mm.back()));
-      t.depth_mm.push_back(d);
-      t.ci_MPa.push_back(c);
-    } catch (const InputError&) {
-      throw;
-    } catch (const std::exception&) {
-      throw InputError(fmt::format("{}:{}: not a number in '{}'", file.string(), n, line));
-    }
-  }
-  if (t.depth_mm.empty()) throw InputError(file.string() + ": no rows (columns depth_mm, ci_MPa)");
-  return t;
-}
-
 std::string run_calibrate(const CalibrateOptions& o) {
   if (o.seeds < 1 || o.seeds > 100) throw InputError(fmt::format("--seeds: must be in [1, 100] (got {})", o.seeds));
-  const dem::CalibrationTarget target = load_cone_target(o.target);
+  const dem::CalibrationTarget target = field_data::load_cone_target(o.target);
   DemInputs in = resolve(o.dem, o.first_seed);
   const double max_target_depth = target.depth_mm.back();
   if (max_target_depth > in.setup.max_depth_m * 1e3 + 1e-9)
@@ -424,7 +378,7 @@ std::string run_calibrate(const CalibrateOptions& o) {
 
   // one settled, unbonded packing per seed, reused for every scale
   const SignalGuard signals(o.handle_signals);
-  const bool show = o.progress && ::isatty(STDERR_FILENO);
+  ProgressBar bar("ntsu calibrate", o.progress);
   const auto t0 = Clock::now();
   dem::DemParams unbonded = in.params;
   unbonded.bond.normal_stiffness_per_area_N_per_m3 = unbonded.bond.shear_stiffness_per_area_N_per_m3 = 0.0;
@@ -435,7 +389,7 @@ std::string run_calibrate(const CalibrateOptions& o) {
     beds.emplace_back(unbonded, s, in.threads);
     while (beds.back().phase() == dem::ConePhase::settling) {
       beds.back().advance(200);
-      if (show) draw_bar(0.0, fmt::format("packing {} of {}: {}", k + 1, o.seeds, phase_label(beds.back())), seconds_since(t0), false);
+      if (bar.enabled()) bar.update(0.0, fmt::format("packing {} of {}: {}", k + 1, o.seeds, phase_label(beds.back())));
       if (signals.triggered()) throw std::runtime_error("interrupted while packing; nothing was written");
     }
   }
@@ -450,12 +404,11 @@ std::string run_calibrate(const CalibrateOptions& o) {
       dem::ConeTest t(beds[k], bond);
       while (t.phase() != dem::ConePhase::done) {
         t.advance(200);
-        if (show) {
+        if (bar.enabled()) {
           const double frac = (static_cast<double>(evaluation - 1) + (static_cast<double>(k) + t.progress()) / static_cast<double>(beds.size())) /
                               static_cast<double>(search.max_evaluations);
-          draw_bar(std::min(1.0, frac), fmt::format("evaluation {} (scale {:.4g}), seed {}: {}", evaluation, scale,
-                                                     t.setup().seed, phase_label(t)),
-                   seconds_since(t0), false);
+          bar.update(std::min(1.0, frac), fmt::format("evaluation {} (scale {:.4g}), seed {}: {}", evaluation, scale,
+                                                      t.setup().seed, phase_label(t)));
         }
         if (signals.triggered()) {
           interrupted = true;
@@ -468,7 +421,8 @@ std::string run_calibrate(const CalibrateOptions& o) {
     return curves;
   };
   const dem::CalibrationResult r = dem::calibrate_bond_scale(target, profiles, search);
-  if (show) draw_bar(1.0, "done", seconds_since(t0), true);
+  bar.update(1.0, "done");
+  bar.finish();
   if (interrupted || r.evaluations.empty())
     throw std::runtime_error(fmt::format("interrupted after {} evaluations; nothing was written", r.evaluations.size()));
 

@@ -7,16 +7,15 @@
 
 #include <algorithm>
 #include <array>
-#include <charconv>
 #include <cmath>
-#include <fstream>
 #include <limits>
 #include <map>
 #include <random>
 #include <set>
-#include <sstream>
 
+#include "ntsu/field_data/files.hpp"
 #include "ntsu/field_data/parameter_keys.hpp"
+#include "ntsu/field_data/table.hpp"
 #include "ntsu/model/contact_law.hpp"
 #include "ntsu/soil_surrogate/terrain.hpp"
 #include "ntsu/run/outputs.hpp"
@@ -74,84 +73,26 @@ const std::vector<std::string>& reserved_names() {
   return names;
 }
 
-std::string trim(std::string_view s) {
-  std::size_t a = 0, b = s.size();
-  while (a < b && (s[a] == ' ' || s[a] == '\t' || s[a] == '\r')) ++a;
-  while (b > a && (s[b - 1] == ' ' || s[b - 1] == '\t' || s[b - 1] == '\r')) --b;
-  return std::string(s.substr(a, b - a));
-}
+using field_data::parse_number;
+using field_data::Table;
 
-/// A whole cell as a number (no trailing characters).
-std::optional<double> parse_number(std::string_view s) {
-  if (!s.empty() && s.front() == '+') s.remove_prefix(1);
-  if (s.empty()) return std::nullopt;
-  double v = 0.0;
-  const auto [end, ec] = std::from_chars(s.data(), s.data() + s.size(), v);
-  if (ec != std::errc() || end != s.data() + s.size()) return std::nullopt;
-  return v;
-}
-
-/// One CSV line into trimmed cells; double quotes group, "" is a quote.
-std::vector<std::string> split_csv(std::string_view line) {
-  std::vector<std::string> cells;
-  std::string cell;
-  bool quoted = false;
-  for (std::size_t i = 0; i < line.size(); ++i) {
-    const char c = line[i];
-    if (quoted) {
-      if (c == '"' && i + 1 < line.size() && line[i + 1] == '"') {
-        cell += '"';
-        ++i;
-      } else if (c == '"') {
-        quoted = false;
-      } else {
-        cell += c;
-      }
-    } else if (c == '"') {
-      quoted = true;
-    } else if (c == ',') {
-      cells.push_back(trim(cell));
-      cell.clear();
-    } else {
-      cell += c;
-    }
+/// A table of the design's inputs; a problem of its format (header, quoting, empty) as a
+/// DesignError naming the file and line.
+Table parse_table(std::string_view text, const std::string& source, field_data::RaggedRows ragged) {
+  try {
+    return Table::parse_csv(text, source, ragged);
+  } catch (const field_data::TableError& e) {
+    throw DesignError({e.what()});
   }
-  cells.push_back(trim(cell));
-  return cells;
 }
 
-struct CsvLine {
-  long line = 0;
-  std::vector<std::string> cells;
-};
-
-/// Non-blank lines that are not '#' comments, split into cells.
-std::vector<CsvLine> read_csv(std::string_view text) {
-  std::vector<CsvLine> out;
-  long number = 0;
-  std::size_t at = 0;
-  while (at <= text.size()) {
-    const std::size_t end = std::min(text.find('\n', at), text.size());
-    const std::string line = trim(text.substr(at, end - at));
-    ++number;
-    if (!line.empty() && line.front() != '#') out.push_back({number, split_csv(line)});
-    if (end == text.size()) break;
-    at = end + 1;
+/// A whole input file; a problem reading it as a DesignError naming the file.
+std::string read_input_file(const std::filesystem::path& file, const char* what) {
+  try {
+    return field_data::read_text_file(file, what);
+  } catch (const InputError& e) {
+    throw DesignError({e.what()});
   }
-  return out;
-}
-
-std::string read_text_file(const std::filesystem::path& file, const char* what) {
-  std::error_code ec;
-  if (std::filesystem::is_directory(file, ec)) {
-    throw DesignError({file.string() + ": is a directory, not a " + what});
-  }
-  std::ifstream in(file, std::ios::binary);
-  if (!in) throw DesignError({file.string() + ": cannot open " + what + " for reading"});
-  std::ostringstream ss;
-  ss << in.rdbuf();
-  if (in.bad()) throw DesignError({file.string() + ": cannot read " + what});
-  return ss.str();
 }
 
 /// Levels -1, 0, +1 of a factor for the coded designs; error text when it has none.
@@ -206,13 +147,14 @@ void check_rows(const Design& d) {
 
 /// Column name -> its three Table 5 levels (-1, 0, +1).
 std::map<std::string, std::array<double, 3>> table5_levels() {
+  const Table t = Table::parse_csv(kDoeLevelsCsv, "field_data/reference/doe_levels.csv (built in)");
+  if (t.rows() != 3 || t.columns().empty() || t.columns()[0] != "level") {
+    throw std::logic_error("built-in doe_levels.csv: expected a level column and 3 levels");
+  }
   std::map<std::string, std::array<double, 3>> out;
-  const auto lines = read_csv(kDoeLevelsCsv);
-  if (lines.size() != 4) throw std::logic_error("built-in doe_levels.csv: expected 3 levels");
-  for (std::size_t c = 1; c < lines[0].cells.size(); ++c) {
-    std::array<double, 3> v{};
-    for (std::size_t i = 0; i < 3; ++i) v[i] = parse_number(lines[i + 1].cells.at(c)).value();
-    out[lines[0].cells[c]] = v;
+  for (std::size_t c = 1; c < t.columns().size(); ++c) {
+    const std::vector<double> v = t.numeric(t.columns()[c]);
+    out[t.columns()[c]] = {v[0], v[1], v[2]};
   }
   return out;
 }
@@ -284,7 +226,7 @@ std::string check_level(const Factor& f, const Level& level) {
   if (target == FactorTarget::contact_law) {
     const auto* s = std::get_if<std::string>(&level);
     if (!s || !model::contact_law_from_name(*s)) {
-      return "must be a contact law: linear-damped, hunt-crossley, lankarani-nikravesh or flores (got " +
+      return "must be a contact law: " + model::contact_law_name_list() + " (got " +
              (s ? "'" + *s + "'" : level_text(level)) + ")";
     }
     return "";
@@ -487,7 +429,7 @@ std::vector<Factor> parse_factors(std::string_view text, const std::string& sour
 }
 
 std::vector<Factor> load_factors(const std::filesystem::path& file) {
-  return parse_factors(read_text_file(file, "factors file"), file.string());
+  return parse_factors(read_input_file(file, "factors file"), file.string());
 }
 
 const std::vector<std::string>& design_names() {
@@ -522,47 +464,42 @@ Design paper_design(const std::vector<Factor>& factors, std::string_view csv_tex
   }
   if (!p.empty()) throw DesignError(p);
 
-  const auto lines = read_csv(csv_text);
+  const Table t = parse_table(csv_text, source, field_data::RaggedRows::refuse);
   const std::vector<std::string> header{"test", kTable5Columns[0].first, kTable5Columns[1].first,
                                         kTable5Columns[2].first, "source"};
-  if (lines.empty() || lines[0].cells != header) {
-    throw DesignError({source + ": header must be test," + std::string(kTable5Columns[0].first) + "," +
-                       kTable5Columns[1].first + "," + kTable5Columns[2].first + ",source"});
+  if (t.columns() != header) {
+    throw DesignError({fmt::format("{}:{}: header must be test,{},{},{},source (got {})", source, t.header_line(),
+                                   kTable5Columns[0].first, kTable5Columns[1].first, kTable5Columns[2].first,
+                                   t.column_list())});
   }
   const auto levels = table5_levels();
+  const std::vector<std::string> tests = t.text("test"), sources = t.text("source");
+  std::vector<std::vector<std::string>> settings;
+  for (const auto& [column, key] : kTable5Columns) settings.push_back(t.text(column));
   Design d;
   d.name = "paper";
   d.factors = factors;
-  for (std::size_t i = 1; i < lines.size(); ++i) {
-    const CsvLine& l = lines[i];
-    // The source text may itself contain commas: everything after the fourth comma.
-    std::vector<std::string> cells = l.cells;
-    while (cells.size() > 5) {
-      cells[4] += "," + cells.back();
-      cells.pop_back();
-    }
-    if (cells.size() != 5) {
-      p.push_back(fmt::format("{}:{}: expected 5 cells (got {})", source, l.line, cells.size()));
-      continue;
-    }
+  for (std::size_t i = 0; i < t.rows(); ++i) {
+    const std::size_t line = t.line_of(i);
     DesignRow row;
-    const auto test = parse_number(cells[0]);
+    const auto test = parse_number(tests[i]);
     if (!test || *test < 1 || std::floor(*test) != *test) {
-      p.push_back(fmt::format("{}:{}: test: must be a positive integer (got '{}')", source, l.line, cells[0]));
+      p.push_back(fmt::format("{}:{}: test: must be a positive integer (got '{}')", source, line, tests[i]));
       continue;
     }
     row.test = static_cast<int>(*test);
-    row.source = cells[4];
+    row.source = sources[i];
     for (std::size_t j = 0; j < 3; ++j) {
-      const auto v = parse_number(cells[j + 1]);
+      const std::string& cell = settings[j][i];
+      const auto v = parse_number(cell);
       const auto& lv = levels.at(kTable5Columns[j].first);
       int code = -2;
       for (int c = 0; c < 3 && v; ++c) {
         if (std::abs(*v - lv[static_cast<std::size_t>(c)]) <= 1e-9 * std::max(1.0, std::abs(*v))) code = c;
       }
       if (code < 0) {
-        p.push_back(fmt::format("{}:{}: {}: '{}' is not one of the Table 5 levels {}, {}, {}", source,
-                                l.line, kTable5Columns[j].first, cells[j + 1], lv[0], lv[1], lv[2]));
+        p.push_back(fmt::format("{}:{}: {}: '{}' is not one of the Table 5 levels {}, {}, {}", source, line,
+                                kTable5Columns[j].first, cell, lv[0], lv[1], lv[2]));
         continue;
       }
       row.values.push_back(coded[j][static_cast<std::size_t>(code)]);
@@ -757,28 +694,26 @@ Design latin_hypercube_design(const std::vector<Factor>& factors, int samples, s
   return d;
 }
 
-Design csv_design(std::string_view text, const std::string& source, const std::vector<Factor>& factors,
-                  bool factors_given) {
-  if (factors_given) validate_factor_list(factors);
-  const auto lines = read_csv(text);
-  std::vector<std::string> p;
-  if (lines.empty()) throw DesignError({source + ": no header line (columns: factor names or keys, optional test)"});
-  const std::vector<std::string>& header = lines[0].cells;
-  const std::string at_header = fmt::format("{}:{}", source, lines[0].line);
+namespace {
 
-  // Columns: factors by name, else factor keys; `test` optional.
-  std::optional<std::size_t> test_col;
+/// The user's runs from their table; every problem at once, in line order (rows whose cell count
+/// differs from the header's, which the table left out, among them).
+Design design_from_table(const Table& t, const std::vector<Factor>& factors, bool factors_given) {
+  if (factors_given) validate_factor_list(factors);
+  const std::string& source = t.source();
+  std::vector<std::pair<std::size_t, std::string>> p;  // (line, problem)
+  const std::vector<std::string>& header = t.columns();
+  const std::size_t header_line = t.header_line();
+  const std::string at_header = fmt::format("{}:{}", source, header_line);
+
+  // Columns: factors by name, else factor keys; `test` optional (the table refuses a column
+  // named twice).
+  std::optional<std::string> test_col;
   std::vector<Factor> used;
-  std::vector<std::size_t> columns;  // cell index of each used factor
-  std::set<std::string> seen;
-  for (std::size_t c = 0; c < header.size(); ++c) {
-    const std::string& h = header[c];
-    if (!seen.insert(h).second) {
-      p.push_back(at_header + ": column '" + h + "': appears twice");
-      continue;
-    }
+  std::vector<std::string> columns;  // the column of each used factor
+  for (const std::string& h : header) {
     if (h == "test") {
-      test_col = c;
+      test_col = h;
       continue;
     }
     const auto it = std::find_if(factors.begin(), factors.end(), [&](const Factor& f) { return f.name == h; });
@@ -790,56 +725,63 @@ Design csv_design(std::string_view text, const std::string& source, const std::v
     } else {
       std::string names;
       for (const Factor& f : factors) names += (names.empty() ? "" : ", ") + f.name;
-      p.push_back(at_header + ": column '" + h + "': neither a factor name (" + names +
-                  ") nor a factor key; allowed keys: " + allowed_factor_keys());
+      p.emplace_back(header_line, at_header + ": column '" + h + "': neither a factor name (" + names +
+                                      ") nor a factor key; allowed keys: " + allowed_factor_keys());
       continue;
     }
-    columns.push_back(c);
+    columns.push_back(h);
   }
   if (factors_given) {
     for (const Factor& f : factors) {
-      if (!seen.contains(f.name)) p.push_back(at_header + ": factor '" + f.name + "' has no column");
+      if (!t.has_column(f.name)) p.emplace_back(header_line, at_header + ": factor '" + f.name + "' has no column");
     }
   }
-  if (used.empty() && p.empty()) p.push_back(at_header + ": no factor columns");
-  if (!p.empty()) throw DesignError(p);
+  if (used.empty() && p.empty()) p.emplace_back(header_line, at_header + ": no factor columns");
+  const auto throw_problems = [&] {
+    for (const auto& r : t.ragged_rows()) p.emplace_back(r.line, r.message);
+    std::stable_sort(p.begin(), p.end(), [](const auto& a, const auto& b) { return a.first < b.first; });
+    std::vector<std::string> messages;
+    for (auto& [line, m] : p) messages.push_back(std::move(m));
+    throw DesignError(messages);
+  };
+  if (!p.empty()) throw_problems();
 
+  const std::vector<std::string> tests = test_col ? t.text(*test_col) : std::vector<std::string>(t.rows());
+  std::vector<std::vector<std::string>> cells;
+  for (const std::string& c : columns) cells.push_back(t.text(c));
   Design d;
   d.name = source;
-  std::set<int> tests;
-  for (std::size_t i = 1; i < lines.size(); ++i) {
-    const CsvLine& l = lines[i];
-    const std::string at = fmt::format("{}:{}", source, l.line);
-    if (l.cells.size() != header.size()) {
-      p.push_back(fmt::format("{}: expected {} cells like the header (got {})", at, header.size(), l.cells.size()));
-      continue;
-    }
+  std::set<int> seen_tests;
+  for (std::size_t i = 0; i < t.rows(); ++i) {
+    const std::size_t line = t.line_of(i);
+    const std::string at = fmt::format("{}:{}", source, line);
     DesignRow r;
-    r.test = static_cast<int>(i);
+    r.test = static_cast<int>(i + 1);
     if (test_col) {
-      const auto t = parse_number(l.cells[*test_col]);
-      if (!t || *t < 1 || *t > 1e9 || std::floor(*t) != *t) {
-        p.push_back(at + ": column 'test': must be a positive integer (got '" + l.cells[*test_col] + "')");
+      const auto n = parse_number(tests[i]);
+      if (!n || *n < 1 || *n > 1e9 || std::floor(*n) != *n) {
+        p.emplace_back(line, at + ": column 'test': must be a positive integer (got '" + tests[i] + "')");
         continue;
       }
-      r.test = static_cast<int>(*t);
+      r.test = static_cast<int>(*n);
     }
-    if (!tests.insert(r.test).second) {
-      p.push_back(fmt::format("{}: column 'test': test {} appears twice", at, r.test));
+    if (!seen_tests.insert(r.test).second) {
+      p.emplace_back(line, fmt::format("{}: column 'test': test {} appears twice", at, r.test));
     }
     for (std::size_t j = 0; j < used.size(); ++j) {
-      const std::string& cell = l.cells[columns[j]];
+      const std::string& cell = cells[j][i];
       Level v;
       if (used[j].text_levels()) {
         v = cell;
       } else if (auto x = parse_number(cell)) {
         v = *x;
       } else {
-        p.push_back(at + ": column '" + used[j].name + "' (" + used[j].key + "): must be a number (got '" + cell + "')");
+        p.emplace_back(line, at + ": column '" + used[j].name + "' (" + used[j].key + "): must be a number (got '" +
+                                 cell + "')");
         continue;
       }
       if (const std::string m = check_level(used[j], v); !m.empty()) {
-        p.push_back(at + ": column '" + used[j].name + "' (" + used[j].key + "): " + m);
+        p.emplace_back(line, at + ": column '" + used[j].name + "' (" + used[j].key + "): " + m);
         continue;
       }
       r.values.push_back(v);
@@ -850,18 +792,25 @@ Design csv_design(std::string_view text, const std::string& source, const std::v
     r.source = "user design";
     d.rows.push_back(r);
   }
-  if (d.rows.empty() && p.empty()) p.push_back(source + ": no runs (one row per run after the header)");
-  if (d.rows.size() > kMaxRuns) p.push_back(fmt::format("{}: more than {} runs", source, kMaxRuns));
-  if (!p.empty()) throw DesignError(p);
+  if (d.rows.size() > kMaxRuns) p.emplace_back(header_line, fmt::format("{}: more than {} runs", source, kMaxRuns));
+  if (!p.empty() || !t.ragged_rows().empty()) throw_problems();
   d.factors = used;
   validate_factor_list(d.factors);
   d.notes.push_back(fmt::format("user design {}: {} runs", source, d.rows.size()));
   return d;
 }
 
+}  // namespace
+
+Design csv_design(std::string_view text, const std::string& source, const std::vector<Factor>& factors,
+                  bool factors_given) {
+  return design_from_table(parse_table(text, source, field_data::RaggedRows::collect), factors, factors_given);
+}
+
 Design load_csv_design(const std::filesystem::path& file, const std::vector<Factor>& factors,
                        bool factors_given) {
-  return csv_design(read_text_file(file, "design file"), file.string(), factors, factors_given);
+  // Read as a whole first, so that an unreadable file says "cannot open design file".
+  return csv_design(read_input_file(file, "design file"), file.string(), factors, factors_given);
 }
 
 Design make_design(const DesignSpec& spec, const std::vector<Factor>& factors, bool factors_given) {

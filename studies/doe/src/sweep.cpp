@@ -1,22 +1,19 @@
 #include "ntsu/errors.hpp"
 #include "ntsu/doe/sweep.hpp"
 #include "ntsu/support/interrupt.hpp"
+#include "ntsu/support/jobs.hpp"
+#include "ntsu/support/progress.hpp"
 
 #include <fmt/format.h>
 #include <unistd.h>
 
+#include <atomic>
 #include <chrono>
 #include <cmath>
-#include <condition_variable>
-#include <csignal>
-#include <cstdio>
-#include <fstream>
 #include <functional>
-#include <mutex>
-#include <sstream>
-#include <thread>
 
 #include "ntsu/field_data/cards.hpp"
+#include "ntsu/field_data/files.hpp"
 #include "ntsu/field_data/parameter_keys.hpp"
 
 namespace ntsu::studies {
@@ -26,14 +23,9 @@ namespace {
 
 using Clock = std::chrono::steady_clock;
 
-/// What every run starts from (read-only while the sweep runs).
-struct Base {
-  model::UnitParams unit;
-  std::optional<soil_surrogate::SoilCard> soil_card;  ///< given with --soil
-  soil_surrogate::SoilCard soil;                      ///< the base run's soil
-  RunSettings settings;
+/// What every run starts from (read-only while the sweep runs): the resolved base runs.
+struct Base : RunBase {
   bool seed_per_run = false;
-  Json json;  ///< the base inputs, for the outputs
 };
 
 /// One run's inputs, with its factor values applied.
@@ -93,17 +85,6 @@ Json row_factors_json(const Design& d, const std::vector<Level>& values) {
   return j;
 }
 
-/// The soil card with its cone-index profile scaled to a 0-100 mm mean of ci_MPa.
-soil_surrogate::SoilCard scaled_card(soil_surrogate::SoilCard card, double ci_MPa) {
-  return field_data::scaled_to_cone_index(std::move(card), ci_MPa);
-}
-
-void check_cone_index(double ci_MPa) {
-  if (!(std::isfinite(ci_MPa) && ci_MPa > 0.0 && ci_MPa <= 5.0)) {
-    throw InputError(fmt::format("cone_index_MPa: must be in (0, 5] MPa (got {})", ci_MPa));
-  }
-}
-
 RunInputs resolve_run(const Base& b, const Design& d, const DesignRow& row) {
   RunInputs in{b.unit, b.soil, b.settings};
   if (b.seed_per_run) in.settings.seed = b.settings.seed + static_cast<std::uint64_t>(row.test - 1);
@@ -123,8 +104,8 @@ RunInputs resolve_run(const Base& b, const Design& d, const DesignRow& row) {
     }
   }
   if (ci) {
-    check_cone_index(*ci);
-    in.soil = b.soil_card ? scaled_card(*b.soil_card, *ci) : field_data::builtin_soil_for_cone_index(*ci);
+    check_cone_index(*ci, "cone_index_MPa");
+    in.soil = b.soil_for(*ci);
   }
   for (std::size_t j = 0; j < d.factors.size(); ++j) {
     const Factor& f = d.factors[j];
@@ -148,38 +129,13 @@ Json run_inputs_json(const Design& d, const DesignRow& row, const RunInputs* in)
   return j;
 }
 
-void write_atomically(const fs::path& file, const std::string& text) {
-  const fs::path tmp = file.parent_path() /
-                       fmt::format(".{}.tmp-{}", file.filename().string(), static_cast<long>(::getpid()));
-  {
-    std::ofstream f(tmp, std::ios::binary | std::ios::trunc);
-    f.write(text.data(), static_cast<std::streamsize>(text.size()));
-    f.close();
-    if (!f) {
-      std::error_code ec;
-      fs::remove(tmp, ec);
-      throw OutputError("cannot write " + file.string());
-    }
-  }
-  std::error_code ec;
-  fs::rename(tmp, file, ec);
-  if (ec) {
-    fs::remove(tmp, ec);
-    throw OutputError("cannot write " + file.string() + ": " + ec.message());
-  }
-}
-
 std::optional<Json> read_record(const fs::path& file) {
   std::error_code ec;
   if (!fs::is_regular_file(file, ec)) return std::nullopt;
-  std::ifstream in(file, std::ios::binary);
-  if (!in) return std::nullopt;
-  std::ostringstream ss;
-  ss << in.rdbuf();
   try {
-    return Json::parse(ss.str());
-  } catch (const Json::exception&) {
-    return std::nullopt;  // a damaged file is rerun and replaced
+    return Json::parse(field_data::read_text_file(file, "run record"));
+  } catch (const std::exception&) {
+    return std::nullopt;  // an unreadable or damaged file is rerun and replaced
   }
 }
 
@@ -292,39 +248,13 @@ std::string results_json_text(const Design& d, const Base& b, const std::vector<
   return j.dump(2) + "\n";
 }
 
-/// Cards and settings of the base run, checked; throws for bad input.
+/// Cards and settings of the base run, resolved and checked; throws for bad input.
 Base load_base(const DoeOptions& o) {
-  const SimulateOptions& s = o.base;
-  if (s.soil_card && s.cone_index_MPa) {
-    throw InputError("soil: give either --soil FILE or --cone-index MPA, not both");
-  }
-  if (s.cone_index_MPa) check_cone_index(*s.cone_index_MPa);
+  if (o.jobs < 0 || o.jobs > 4096) throw InputError(fmt::format("jobs: must be in [0, 4096], 0 = all cores (got {})", o.jobs));
   Base b;
-  b.settings = s.settings;
-  if (s.velocity_kmh) {
-    if (!(std::isfinite(*s.velocity_kmh) && *s.velocity_kmh >= 0.36 && *s.velocity_kmh <= 36.0)) {
-      throw InputError(
-          fmt::format("velocity-kmh: must be in [0.36, 36] km/h (0.1-10 m/s) (got {})", *s.velocity_kmh));
-    }
-    b.settings.velocity_m_per_s = *s.velocity_kmh / 3.6;
-  }
+  static_cast<RunBase&>(b) = resolve_run_base(o.base);
   b.seed_per_run = o.seed_per_run;
-  b.unit = s.unit_card ? field_data::load_unit_card(*s.unit_card) : field_data::builtin_unit();
-  if (s.soil_card) {
-    b.soil_card = field_data::load_soil_card(*s.soil_card);
-    b.soil = *b.soil_card;
-  } else {
-    b.soil = field_data::builtin_soil_for_cone_index(s.cone_index_MPa.value_or(0.18));
-  }
-  std::vector<std::string> problems = b.settings.validate();
-  if (problems.empty()) problems = apply_overrides(b.unit, b.settings).validate();
-  for (const auto& p : b.soil.validate()) problems.push_back(p);
-  if (o.jobs < 0 || o.jobs > 4096) problems.push_back(fmt::format("jobs: must be in [0, 4096], 0 = all cores (got {})", o.jobs));
-  if (!problems.empty()) {
-    std::string m;
-    for (const auto& p : problems) m += (m.empty() ? "" : "\n") + p;
-    throw InputError(m);
-  }
+  const SimulateOptions& s = o.base;
   Json j;
   j["unit_card"] = s.unit_card ? s.unit_card->string() : "built-in field_data/units/reference_unit.toml";
   j["soil_card"] = s.soil_card ? s.soil_card->string()
@@ -337,6 +267,38 @@ Base load_base(const DoeOptions& o) {
   j["soil"] = soil_json(b.soil);
   b.json = j;
   return b;
+}
+
+/// The base options that the design's factors set for every run: given anyway, they are refused.
+void refuse_factor_options(const DoeOptions& o, const Design& d) {
+  std::vector<std::pair<std::string, std::string>> cannot;
+  for (const Factor& f : d.factors) {
+    const std::string why = "the design's factor '" + f.name + "' sets it for every run";
+    switch (f.target) {
+      case FactorTarget::velocity:
+        cannot.emplace_back("--velocity", why);
+        cannot.emplace_back("--velocity-kmh", why);
+        break;
+      case FactorTarget::ssc: cannot.emplace_back("--ssc", why); break;
+      case FactorTarget::cone_index: cannot.emplace_back("--cone-index", why + " (--soil chooses the card it scales)"); break;
+      case FactorTarget::seed: cannot.emplace_back("--seed", why); break;
+      case FactorTarget::roughness_class: cannot.emplace_back("--roughness", why); break;
+      case FactorTarget::contact_law: cannot.emplace_back("--contact-law", why); break;
+      default: break;
+    }
+  }
+  refuse_options(o.base, cannot);
+}
+
+/// A record's metrics are trusted only when every metric is there as a number (a torn or edited
+/// file is rerun and replaced).
+bool complete_metrics(const Json& rec) {
+  if (!rec.contains("metrics") || !rec["metrics"].is_object()) return false;
+  const Json& m = rec["metrics"];
+  for (const auto& name : metric_columns()) {
+    if (!m.contains(name) || !m[name].is_number()) return false;
+  }
+  return true;
 }
 
 struct Outcome {
@@ -366,7 +328,7 @@ Outcome run_row(const Base& b, const Design& d, const DesignRow& row, const fs::
   }
   if (in) {
     if (auto rec = read_record(record_file)) {
-      if (rec->value("status", std::string()) == "ok" && rec->contains("inputs") && rec->contains("metrics") &&
+      if (rec->value("status", std::string()) == "ok" && rec->contains("inputs") && complete_metrics(*rec) &&
           (*rec)["inputs"].dump() == inputs.dump()) {
         out.status = "ok";
         out.metrics = (*rec)["metrics"];
@@ -408,26 +370,8 @@ Outcome run_row(const Base& b, const Design& d, const DesignRow& row, const fs::
   rec["inputs"] = inputs;
   rec["metrics"] = out.metrics;
   rec["solver"] = solver;
-  write_atomically(record_file, rec.dump(2) + "\n");
+  write_file_atomically(record_file, rec.dump(2) + "\n");
   return out;
-}
-
-void draw_progress(std::size_t done, std::size_t total, double elapsed_s, bool final) {
-  constexpr int kWidth = 30;
-  const double f = total ? static_cast<double>(done) / static_cast<double>(total) : 1.0;
-  const int filled = static_cast<int>(f * kWidth);
-  std::string bar(static_cast<std::size_t>(filled), '=');
-  if (filled < kWidth) bar += '>';
-  bar.resize(kWidth, ' ');
-  std::string eta = "--";
-  if (done > 0 && done < total) {
-    eta = fmt::format("{:.1f} s", elapsed_s * static_cast<double>(total - done) / static_cast<double>(done));
-  } else if (done == total) {
-    eta = "0 s";
-  }
-  std::fprintf(stderr, "\rntsu doe [%s] %zu/%zu runs, ETA %s   %s", bar.c_str(), done, total, eta.c_str(),
-               final ? "\n" : "");
-  std::fflush(stderr);
 }
 
 }  // namespace
@@ -454,6 +398,7 @@ DoeReport run_doe(const DoeOptions& o) {
   DoeReport rep;
   rep.design = make_design(spec, factors, factors_given);
   const Design& d = rep.design;
+  refuse_factor_options(o, d);
   check_output_directory(o.out_dir);
 
   const fs::path runs_dir = o.out_dir / "runs";
@@ -462,21 +407,15 @@ DoeReport run_doe(const DoeOptions& o) {
   if (ec) throw OutputError("output directory " + runs_dir.string() + ": " + ec.message());
 
   const std::size_t n = d.rows.size();
-  unsigned hw = std::thread::hardware_concurrency();
-  std::size_t jobs = o.jobs > 0 ? static_cast<std::size_t>(o.jobs) : std::max(1u, hw);
-  jobs = std::max<std::size_t>(1, std::min(jobs, n));
+  const std::size_t jobs = std::max<std::size_t>(1, std::min<std::size_t>(static_cast<std::size_t>(resolve_jobs(o.jobs)), n));
   rep.jobs = static_cast<int>(jobs);
 
-  // The sweep: workers take rows in order from a shared counter; each writes only its own rows'
-  // outcomes and record files. Base and design are read-only.
+  // The sweep on the job pool: each run writes only its own outcome and record file; base and
+  // design are read-only. A run's failure stays in its row; an output error stops the sweep.
   SignalGuard signals(o.handle_signals);
   std::vector<Outcome> outcomes(n);
-  std::atomic<std::size_t> next{0}, done{0}, computing{0};
+  std::atomic<std::size_t> done{0}, computing{0};
   std::atomic<bool> hook_stop{false};
-  std::mutex mutex;
-  std::condition_variable cv;
-  std::size_t workers_left = jobs;
-  std::string output_error;
   auto stopping = [&] {
     return hook_stop.load() || signals.triggered() || (o.stop && o.stop->load());
   };
@@ -488,41 +427,15 @@ DoeReport run_doe(const DoeOptions& o) {
     }
     return true;
   };
-  auto worker = [&] {
-    while (!stopping()) {
-      const std::size_t i = next.fetch_add(1);
-      if (i >= n) break;
-      const DesignRow& row = d.rows[i];
-      try {
-        outcomes[i] = run_row(base, d, row, runs_dir / fmt::format("run_{}.json", row.test), may_compute);
-      } catch (const std::exception& e) {
-        std::lock_guard lock(mutex);
-        if (output_error.empty()) output_error = e.what();
-        hook_stop.store(true);
-      }
-      done.fetch_add(1);
-      cv.notify_all();
-    }
-    std::lock_guard lock(mutex);
-    --workers_left;
-    cv.notify_all();
-  };
-  std::vector<std::thread> pool;
-  pool.reserve(jobs);
-  for (std::size_t t = 0; t < jobs; ++t) pool.emplace_back(worker);
-  const bool show = o.progress && ::isatty(STDERR_FILENO);
-  {
-    std::unique_lock lock(mutex);
-    while (workers_left > 0) {
-      cv.wait_for(lock, std::chrono::milliseconds(100), [&] { return workers_left == 0; });
-      if (show && workers_left > 0) {
-        draw_progress(done.load(), n, std::chrono::duration<double>(Clock::now() - t0).count(), false);
-      }
-    }
-  }
-  for (auto& t : pool) t.join();
-  if (show) draw_progress(done.load(), n, std::chrono::duration<double>(Clock::now() - t0).count(), true);
-  if (!output_error.empty()) throw OutputError(output_error);
+  ProgressBar bar("ntsu doe", o.progress);
+  parallel_for(n, static_cast<int>(jobs), [&](std::size_t i) {
+    if (stopping()) return;
+    const DesignRow& row = d.rows[i];
+    outcomes[i] = run_row(base, d, row, runs_dir / fmt::format("run_{}.json", row.test), may_compute);
+    const std::size_t k = done.fetch_add(1) + 1;
+    bar.update(static_cast<double>(k) / static_cast<double>(n), fmt::format("{}/{} runs", k, n));
+  });
+  bar.finish();
 
   // The table, in design order.
   for (std::size_t i = 0; i < n; ++i) {
@@ -560,8 +473,8 @@ DoeReport run_doe(const DoeOptions& o) {
   summary["complete"] = rep.not_run == 0;
   rep.results_csv = o.out_dir / "results.csv";
   rep.results_json = o.out_dir / "results.json";
-  write_atomically(rep.results_csv, results_csv_text(d, base, rep.rows, summary));
-  write_atomically(rep.results_json, results_json_text(d, base, rep.rows, summary));
+  write_file_atomically(rep.results_csv, results_csv_text(d, base, rep.rows, summary));
+  write_file_atomically(rep.results_json, results_json_text(d, base, rep.rows, summary));
   rep.wall_time_s = std::chrono::duration<double>(Clock::now() - t0).count();
 
   std::string text = fmt::format(

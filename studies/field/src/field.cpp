@@ -6,30 +6,25 @@
 #include <algorithm>
 #include <cmath>
 #include <complex>
-#include <fstream>
 #include <numbers>
 #include <numeric>
-#include <sstream>
 
 #include "ntsu/soil_surrogate/fft.hpp"
 #include "ntsu/run/metrics.hpp"
-#include "ntsu/field_data/table.hpp"
+#include "ntsu/field_data/accelerometer.hpp"
+#include "ntsu/field_data/files.hpp"
 
 #ifndef NTSU_SOURCE_DIR
 #define NTSU_SOURCE_DIR "."
 #endif
 
 namespace ntsu::studies {
-using field_data::Table;
-using field_data::TableError;
 namespace fs = std::filesystem;
 
 namespace {
 
 constexpr std::size_t kMinRecordSamples = 64;
 constexpr std::size_t kMinWindowSamples = 16;
-constexpr double kRateTolerance = 0.01;      ///< --rate against the time column
-constexpr double kUniformTolerance = 0.10;   ///< each time step against the mean step
 constexpr double kStableBand = 0.5;          ///< moving RMS within +-50 % of its median
 constexpr double kMovingRmsWindow_s = 0.5;
 
@@ -61,96 +56,23 @@ void check_options(const FieldOptions& o) {
 
 // ---- reading ------------------------------------------------------------------------------
 
-struct Record {
-  std::vector<double> time_s;
-  std::vector<std::string> channels;
-  std::vector<std::vector<double>> acceleration;  ///< [channel][sample], m/s^2
-  double rate_Hz = 0.0;
-  std::string rate_source;
-};
-
-Record read_record(const FieldOptions& o) {
+/// The record (field_data's reader), its problems as FieldErrors; then the checks that depend on
+/// the filters.
+field_data::AccelerometerRecord read_record(const FieldOptions& o) {
   const std::string src = o.input.string();
-  Table t;
+  field_data::AccelerometerRecordSpec spec;
+  spec.time_column = o.time_column;
+  spec.channels = o.columns;
+  spec.scale_to_m_per_s2 = o.unit == "g" ? kStandardGravity_m_per_s2 : 1.0;
+  spec.rate_Hz = o.rate_Hz;
+  spec.min_samples = kMinRecordSamples;
+  field_data::AccelerometerRecord r;
   try {
-    t = Table::read_csv(o.input);
-  } catch (const TableError& e) {
-    throw FieldError(e.what());
-  } catch (const std::runtime_error& e) {
-    throw FieldError(src + ": " + e.what());
-  }
-  const bool has_time = t.has_column(o.time_column);
-  Record r;
-  r.channels = o.columns;
-  if (r.channels.empty()) {
-    for (const auto& c : t.columns()) {
-      if (c != o.time_column) r.channels.push_back(c);
-    }
-    if (r.channels.empty()) throw FieldError(src + ": no channel columns (columns: " + t.column_list() + ")");
-  }
-  for (const auto& c : r.channels) {
-    if (!t.has_column(c)) {
-      throw FieldError(src + ": no column '" + c + "' (columns: " + t.column_list() + ")");
-    }
-    if (has_time && c == o.time_column) {
-      throw FieldError(src + ": column '" + c + "' is the time column, not a channel");
-    }
-  }
-  const std::size_t n = t.rows();
-  if (n < kMinRecordSamples) {
-    throw FieldError(fmt::format("{}: record too short: {} samples (need at least {})", src, n,
-                                 kMinRecordSamples));
-  }
-  try {
-    const double scale = o.unit == "g" ? kStandardGravity_m_per_s2 : 1.0;
-    for (const auto& c : r.channels) {
-      std::vector<double> a = t.numeric(c);
-      for (double& v : a) v *= scale;
-      r.acceleration.push_back(std::move(a));
-    }
-    if (has_time) r.time_s = t.numeric(o.time_column);
-  } catch (const TableError& e) {
+    r = field_data::load_accelerometer_record(o.input, spec);
+  } catch (const InputError& e) {
     throw FieldError(e.what());
   }
-
-  if (has_time) {
-    const auto& ts = r.time_s;
-    for (std::size_t i = 1; i < n; ++i) {
-      if (!(ts[i] > ts[i - 1])) {
-        throw FieldError(fmt::format(
-            "{}:{}: column '{}': time {} s does not follow {} s (time must increase)", src,
-            t.line_of(i), o.time_column, ts[i], ts[i - 1]));
-      }
-    }
-    const double dt = (ts.back() - ts.front()) / static_cast<double>(n - 1);
-    for (std::size_t i = 1; i < n; ++i) {
-      if (std::abs(ts[i] - ts[i - 1] - dt) > kUniformTolerance * dt) {
-        throw FieldError(fmt::format(
-            "{}:{}: column '{}': step {} s from {} s, but the record's mean step is {} s (a "
-            "record must be uniformly sampled)",
-            src, t.line_of(i), o.time_column, ts[i] - ts[i - 1], ts[i - 1], dt));
-      }
-    }
-    r.rate_Hz = 1.0 / dt;
-    r.rate_source = "time column";
-    if (o.rate_Hz) {
-      if (std::abs(*o.rate_Hz - r.rate_Hz) > kRateTolerance * r.rate_Hz) {
-        throw FieldError(fmt::format(
-            "{}: column '{}': the time column gives {:.6g} Hz, which contradicts the rate {:.6g} Hz",
-            src, o.time_column, r.rate_Hz, *o.rate_Hz));
-      }
-      r.rate_source = "time column (agrees with the rate given)";
-    }
-  } else {
-    if (!o.rate_Hz) {
-      throw FieldError(src + ": no time column '" + o.time_column +
-                       "' and no sample rate given (columns: " + t.column_list() + ")");
-    }
-    r.rate_Hz = *o.rate_Hz;
-    r.rate_source = "rate given";
-    r.time_s.resize(n);
-    for (std::size_t i = 0; i < n; ++i) r.time_s[i] = static_cast<double>(i) / r.rate_Hz;
-  }
+  const std::size_t n = r.time_s.size();
   const double duration = static_cast<double>(n) / r.rate_Hz;
   if (duration < 1.0 / o.highpass_Hz) {
     throw FieldError(fmt::format(
@@ -316,7 +238,7 @@ constexpr const char* kProcessing =
 
 FieldResult process_field(const FieldOptions& o) {
   check_options(o);
-  Record rec = read_record(o);
+  field_data::AccelerometerRecord rec = read_record(o);
   const std::string src = o.input.string();
   const std::size_t n = rec.time_s.size();
   const double fs = rec.rate_Hz, dt = 1.0 / fs;
@@ -334,7 +256,7 @@ FieldResult process_field(const FieldOptions& o) {
   const std::size_t nc = rec.channels.size();
   std::vector<double> mean_d(n, 0.0), mean_a(n, 0.0);
   for (std::size_t c = 0; c < nc; ++c) {
-    Filtered f = filter_and_integrate(std::move(rec.acceleration[c]), fs, o.lowpass_Hz, o.highpass_Hz);
+    Filtered f = filter_and_integrate(std::move(rec.acceleration_m_per_s2[c]), fs, o.lowpass_Hz, o.highpass_Hz);
     for (std::size_t i = 0; i < n; ++i) {
       mean_d[i] += f.displacement[i] / static_cast<double>(nc);
       mean_a[i] += f.acceleration[i] / static_cast<double>(nc);
@@ -505,11 +427,19 @@ struct Side {
   double max_amplitude_mm = 0.0, main_frequency_Hz = 0.0;
 };
 
-Json read_json_file(const fs::path& file) {
-  std::ifstream in(file);
-  if (!in) throw FieldError(file.string() + ": cannot be read");
+/// The text of an input file; its problem as a FieldError naming it.
+std::string read_input(const fs::path& file) {
   try {
-    return Json::parse(in);
+    return field_data::read_text_file(file);
+  } catch (const InputError& e) {
+    throw FieldError(e.what());
+  }
+}
+
+Json read_json_file(const fs::path& file) {
+  const std::string text = read_input(file);
+  try {
+    return Json::parse(text);
   } catch (const Json::parse_error& e) {
     throw FieldError(file.string() + ": not valid JSON: " + e.what());
   }
@@ -556,7 +486,7 @@ struct StudyFigures {
 StudyFigures read_field_test(const fs::path& file) {
   toml::table t;
   try {
-    t = toml::parse_file(file.string());
+    t = toml::parse(read_input(file), file.string());
   } catch (const toml::parse_error& e) {
     throw FieldError(fmt::format("{}:{}: {}", file.string(), e.source().begin.line, e.description()));
   }

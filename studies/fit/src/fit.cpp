@@ -2,6 +2,7 @@
 #include "ntsu/fit/fit.hpp"
 
 #include <fmt/format.h>
+#include <fmt/ranges.h>
 #include <gsl/gsl_blas.h>
 #include <gsl/gsl_cdf.h>
 #include <gsl/gsl_multifit_nlinear.h>
@@ -21,7 +22,9 @@
 #include <thread>
 
 #include "ntsu/field_data/cards.hpp"
+#include "ntsu/field_data/files.hpp"
 #include "ntsu/field_data/parameter_keys.hpp"
+#include "ntsu/support/jobs.hpp"
 #include "ntsu/run/outputs.hpp"
 #include "ntsu/rsm/rsm.hpp"
 #include "ntsu/doe/sweep.hpp"
@@ -29,25 +32,6 @@
 
 namespace ntsu::studies {
 namespace {
-
-/// Runs fn(i) for i in [0, n) on `jobs` threads; results go by index, so the outcome does not
-/// depend on the thread count.
-void parallel_for(std::size_t n, int jobs, const std::function<void(std::size_t)>& fn) {
-  const unsigned hw = std::max(1u, std::thread::hardware_concurrency());
-  const std::size_t workers = std::min<std::size_t>(n, jobs > 0 ? static_cast<std::size_t>(jobs) : hw);
-  if (workers <= 1) {
-    for (std::size_t i = 0; i < n; ++i) fn(i);
-    return;
-  }
-  std::atomic<std::size_t> next{0};
-  std::vector<std::thread> pool;
-  for (std::size_t w = 0; w < workers; ++w) {
-    pool.emplace_back([&] {
-      for (std::size_t i = next++; i < n; i = next++) fn(i);
-    });
-  }
-  for (auto& t : pool) t.join();
-}
 
 bool is_unit_key(const std::string& key) {
   const auto& k = field_data::unit_parameter_keys();
@@ -58,32 +42,23 @@ bool is_soil_key(const std::string& key) {
   return std::find(k.begin(), k.end(), key) != k.end();
 }
 
-/// Base cards and settings of the runs; one run per reference row with parameters applied.
+/// The resolved base of the runs; one run per reference row with parameters applied.
 struct RunFactory {
-  model::UnitParams unit;
-  std::optional<soil_surrogate::SoilCard> soil;  ///< --soil, else the built-in cards
-  RunSettings settings;
+  RunBase base;
 
-  explicit RunFactory(const SimulateOptions& o)
-      : unit(o.unit_card ? field_data::load_unit_card(*o.unit_card) : field_data::builtin_unit()),
-        settings(o.settings) {
-    if (o.soil_card) soil = field_data::load_soil_card(*o.soil_card);
-  }
+  explicit RunFactory(const SimulateOptions& o) : base(resolve_run_base(o)) {}
 
-  [[nodiscard]] soil_surrogate::SoilCard soil_for(double ci_MPa) const {
-    if (!soil) return field_data::builtin_soil_for_cone_index(ci_MPa);
-    return field_data::scaled_to_cone_index(*soil, ci_MPa);
-  }
+  [[nodiscard]] soil_surrogate::SoilCard soil_for(double ci_MPa) const { return base.soil_for(ci_MPa); }
 
   [[nodiscard]] RunMetrics run(double v, double ssc, double ci, const std::vector<std::string>& keys,
                                const std::vector<double>& values) const {
-    model::UnitParams u = unit;
+    model::UnitParams u = base.unit;
     soil_surrogate::SoilCard s = soil_for(ci);
     for (std::size_t j = 0; j < keys.size(); ++j) {
       if (is_unit_key(keys[j])) field_data::set_unit_parameter(u, keys[j], values[j]);
       else field_data::set_soil_parameter(s, keys[j], values[j]);
     }
-    RunSettings st = settings;
+    RunSettings st = base.settings;
     st.velocity_m_per_s = v;
     st.ssc_N_per_mm = ssc;
     return simulate(u, s, st).metrics;
@@ -91,7 +66,7 @@ struct RunFactory {
 };
 
 double get_parameter(const RunFactory& f, const std::string& key) {
-  if (is_unit_key(key)) return field_data::get_unit_parameter(f.unit, key);
+  if (is_unit_key(key)) return field_data::get_unit_parameter(f.base.unit, key);
   return field_data::get_soil_parameter(f.soil_for(0.18), key);
 }
 
@@ -271,6 +246,19 @@ FitResult fit_reference(const std::vector<ReferenceRun>& runs, const FitOptions&
 }
 
 std::string run_fit(const FitOptions& o) {
+  // Every option checked before the first run and before anything is written.
+  const std::string from_table = "fit takes each run's {} from the reference table";
+  refuse_options(o.base, {{"--velocity", fmt::format(fmt::runtime(from_table), "velocity")},
+                          {"--velocity-kmh", fmt::format(fmt::runtime(from_table), "velocity")},
+                          {"--ssc", fmt::format(fmt::runtime(from_table), "SSC")},
+                          {"--cone-index", fmt::format(fmt::runtime(from_table), "cone index") +
+                                               " (--soil chooses the card it scales)"}});
+  std::vector<std::string> problems;
+  if (o.jobs < 0 || o.jobs > 4096) problems.push_back(fmt::format("jobs: must be in [0, 4096], 0 = all cores (got {})", o.jobs));
+  if (o.max_iterations < 1 || o.max_iterations > 1000)
+    problems.push_back(fmt::format("max-iterations: must be in [1, 1000] (got {})", o.max_iterations));
+  if (!problems.empty()) throw InputError(fmt::format("{}", fmt::join(problems, "\n")));
+  (void)resolve_run_base(o.base);
   const auto runs = read_reference_runs(o.reference);
   check_output_directory(o.out_dir);
   const FitResult r = fit_reference(runs, o);
@@ -351,11 +339,8 @@ std::string run_fit(const FitOptions& o) {
     }
   }
   if (any_unit) {
-    std::string text = o.base.unit_card ? std::string() : std::string(field_data::builtin_unit_card_text());
-    if (text.empty()) {
-      std::ifstream in(*o.base.unit_card);
-      text.assign(std::istreambuf_iterator<char>(in), {});
-    }
+    std::string text = o.base.unit_card ? field_data::read_text_file(*o.base.unit_card, "unit card")
+                                        : std::string(field_data::builtin_unit_card_text());
     for (const auto& p : r.parameters) {
       if (is_unit_key(p.key)) text = field_data::set_card_value(text, p.key, p.value);
     }
@@ -483,7 +468,14 @@ std::string run_compare(const CompareOptions& o) {
 }
 
 std::string run_optimize(const OptimizeOptions& o) {
+  const std::string searched = "optimize searches the {} within --{}-bounds";
+  refuse_options(o.base, {{"--velocity", fmt::format(fmt::runtime(searched), "velocity", "velocity")},
+                          {"--velocity-kmh", fmt::format(fmt::runtime(searched), "velocity", "velocity")},
+                          {"--ssc", fmt::format(fmt::runtime(searched), "SSC", "ssc")}});
   std::vector<std::string> problems;
+  if (o.jobs < 0 || o.jobs > 4096) problems.push_back(fmt::format("jobs: must be in [0, 4096], 0 = all cores (got {})", o.jobs));
+  if (o.refinements < 0 || o.refinements > 10)
+    problems.push_back(fmt::format("refinements: must be in [0, 10] (got {})", o.refinements));
   if (!(o.velocity_min_m_per_s < o.velocity_max_m_per_s)) {
     problems.push_back(fmt::format("bounds: velocity low {} must be below high {} m/s", o.velocity_min_m_per_s, o.velocity_max_m_per_s));
   }
@@ -499,8 +491,8 @@ std::string run_optimize(const OptimizeOptions& o) {
     for (const auto& p : problems) s += (s.empty() ? "" : "\n") + p;
     throw InputError(s);
   }
+  const RunFactory factory(o.base);  // resolves and checks the run options
   if (!o.out_dir.empty()) check_output_directory(o.out_dir);
-  const RunFactory factory(o.base);
   struct Point {
     double v, ssc;
     RunMetrics m;

@@ -12,8 +12,6 @@
 #include <cstdlib>
 #include <cstring>
 #include <fmt/format.h>
-#include <fstream>
-#include <iterator>
 #include <map>
 #include <nlohmann/json.hpp>
 #include <regex>
@@ -21,6 +19,7 @@
 #include <sstream>
 #include <utility>
 
+#include "ntsu/field_data/files.hpp"
 #include "ntsu/field_data/reference_data.hpp"
 #include "ntsu/run/metrics.hpp"
 #include "ntsu/rsm/rsm.hpp"
@@ -125,12 +124,11 @@ std::string quantity(const std::string& column) {
 // files of DIR
 
 Json read_json(const fs::path& file) {
-  std::ifstream in(file);
-  if (!in) throw PlotError(file.string() + ": cannot be read");
+  const std::string text = field_data::read_text_file(file, "JSON file");
   try {
-    return Json::parse(in);
+    return Json::parse(text);
   } catch (const Json::exception& e) {
-    throw PlotError(file.string() + ": not valid JSON (" + e.what() + ")");
+    throw InputError(file.string() + ": not valid JSON (" + e.what() + ")");
   }
 }
 
@@ -139,15 +137,15 @@ double json_number(const Json& j, std::initializer_list<const char*> path, const
   std::string where;
   for (const char* k : path) {
     where += where.empty() ? k : std::string(".") + k;
-    if (!p->is_object() || !p->contains(k)) throw PlotError(file.string() + ": no key '" + where + "'");
+    if (!p->is_object() || !p->contains(k)) throw InputError(file.string() + ": no key '" + where + "'");
     p = &(*p)[k];
   }
-  if (!p->is_number()) throw PlotError(file.string() + ": key '" + where + "' is not a number");
+  if (!p->is_number()) throw InputError(file.string() + ": key '" + where + "' is not a number");
   return p->get<double>();
 }
 
 std::vector<double> column_or_throw(const Table& t, const std::string& c) {
-  if (!t.has_column(c)) throw PlotError(t.source() + ": no column '" + c + "' (columns: " + t.column_list() + ")");
+  if (!t.has_column(c)) throw InputError(t.source() + ": no column '" + c + "' (columns: " + t.column_list() + ")");
   return t.numeric(c);
 }
 
@@ -171,7 +169,7 @@ Plan plan_run(const fs::path& dir) {
   const std::vector<double> y = column_or_throw(ts, "frame_y_mm");
   const std::vector<double> arm = column_or_throw(ts, "arm_angle_deg");
   const std::vector<double> force = column_or_throw(ts, "handle_contact_force_N");
-  if (t.size() < 4) throw PlotError(ts.source() + ": fewer than 4 samples");
+  if (t.size() < 4) throw InputError(ts.source() + ": fewer than 4 samples");
   const std::size_t stride = stride_for(t.size());
 
   // Frame displacement with the stable window shaded.
@@ -205,7 +203,7 @@ Plan plan_run(const fs::path& dir) {
     } else {
       fs_Hz = static_cast<double>(t.size() - 1) / (t.back() - t.front());
     }
-    if (window.size() < 4) throw PlotError(ts.source() + ": fewer than 4 samples in the stable window");
+    if (window.size() < 4) throw InputError(ts.source() + ": fewer than 4 samples in the stable window");
     const Spectrum s = amplitude_spectrum(window, fs_Hz);
     const SpectralPeak p = main_peak(s);
     const double f_max = std::min(50.0, fs_Hz / 2.0);
@@ -241,7 +239,7 @@ Plan plan_run(const fs::path& dir) {
     if (fs::exists(events_file)) {
       const Table ev = Table::read_csv(events_file);
       const std::vector<double> et = column_or_throw(ev, "time_s");
-      if (!ev.has_column("event")) throw PlotError(ev.source() + ": no column 'event'");
+      if (!ev.has_column("event")) throw InputError(ev.source() + ": no column 'event'");
       const std::vector<std::string> name = ev.text("event");
       const bool has_angle = ev.has_column("arm_angle_deg");
       const std::vector<double> ea = has_angle ? ev.numeric("arm_angle_deg") : std::vector<double>{};
@@ -352,7 +350,7 @@ Plan plan_sweep(const fs::path& dir, const std::optional<fs::path>& reference_fi
   std::erase_if(factors, [&](const std::string& f) { return !results.has_column(f); });
   std::erase_if(responses, [&](const std::string& r) { return !results.has_column(r); });
   if (factors.empty() || responses.empty()) {
-    throw PlotError(results.source() + ": no factor or response columns found (columns: " + results.column_list() + ")");
+    throw InputError(results.source() + ": no factor or response columns found (columns: " + results.column_list() + ")");
   }
 
   // The ok runs as a table of numbers (failed runs have empty metric cells).
@@ -360,7 +358,7 @@ Plan plan_sweep(const fs::path& dir, const std::optional<fs::path>& reference_fi
   keep.insert(keep.end(), factors.begin(), factors.end());
   keep.insert(keep.end(), responses.begin(), responses.end());
   for (const auto& k : keep) {
-    if (!results.has_column(k)) throw PlotError(results.source() + ": no column '" + k + "'");
+    if (!results.has_column(k)) throw InputError(results.source() + ": no column '" + k + "'");
   }
   std::vector<std::vector<std::string>> cells;
   for (const auto& k : keep) cells.push_back(results.text(k));
@@ -376,7 +374,7 @@ Plan plan_sweep(const fs::path& dir, const std::optional<fs::path>& reference_fi
     for (std::size_t c = 0; c < keep.size(); ++c) ok_csv += (c ? "," : "") + cells[c][r];
     ok_csv += '\n';
   }
-  if (ok_runs == 0) throw PlotError(results.source() + ": no run with status ok");
+  if (ok_runs == 0) throw InputError(results.source() + ": no run with status ok");
   const Table ok = Table::parse_csv(ok_csv, results.source() + " (ok runs)");
   if (ok_runs < results.rows()) plan.notes.push_back(fmt::format("{} of {} runs ok", ok_runs, results.rows()));
 
@@ -387,8 +385,7 @@ Plan plan_sweep(const fs::path& dir, const std::optional<fs::path>& reference_fi
       ref = Table::read_csv(*reference_file);
     } else {
       const auto manifest = field_data::load_reference_manifest();
-      ref = Table::parse_csv(field_data::read_verified(manifest, "doe_results_calibration.csv"),
-                             (manifest.dir / "doe_results_calibration.csv").string());
+      ref = field_data::read_verified_table(manifest, "doe_results_calibration.csv");
     }
   } catch (const std::exception& e) {
     if (reference_file) throw;
@@ -665,7 +662,7 @@ Plan plan_field(const fs::path& dir) {
     const Table t = Table::read_csv(dir / "displacement.csv");
     const std::vector<double> time = column_or_throw(t, "time_s");
     const std::vector<std::string> cs = curves(t, "time_s");
-    if (cs.empty()) throw PlotError(t.source() + ": no channel column beside time_s");
+    if (cs.empty()) throw InputError(t.source() + ": no channel column beside time_s");
     std::vector<std::vector<double>> cols;
     for (const auto& c : cs) cols.push_back(t.numeric(c));
     std::vector<const std::vector<double>*> ptrs = {&time};
@@ -701,7 +698,7 @@ Plan plan_field(const fs::path& dir) {
     const Table t = Table::read_csv(dir / "spectrum.csv");
     const std::vector<double> f = column_or_throw(t, "frequency_Hz");
     const std::vector<std::string> cs = curves(t, "frequency_Hz");
-    if (cs.empty()) throw PlotError(t.source() + ": no amplitude column beside frequency_Hz");
+    if (cs.empty()) throw InputError(t.source() + ": no amplitude column beside frequency_Hz");
     std::vector<std::vector<double>> cols;
     for (const auto& c : cs) cols.push_back(t.numeric(c));
     std::vector<const std::vector<double>*> ptrs = {&f};
@@ -773,15 +770,20 @@ struct TempFiles {
 };
 
 void write_text(const fs::path& file, const std::string& text) {
-  std::ofstream out(file, std::ios::binary | std::ios::trunc);
-  out << text;
-  out.close();
-  if (!out) throw PlotOutputError(file.string() + ": cannot be written");
+  try {
+    field_data::write_file_atomically(file, text);
+  } catch (const OutputError& e) {
+    throw PlotOutputError(e.what());
+  }
 }
 
-std::string read_text(const fs::path& file) {
-  std::ifstream in(file, std::ios::binary);
-  return {std::istreambuf_iterator<char>(in), std::istreambuf_iterator<char>()};
+/// gnuplot's captured stderr (for the message of a failure).
+std::string read_capture(const fs::path& file) {
+  try {
+    return field_data::read_text_file(file, "gnuplot error capture");
+  } catch (const InputError& e) {
+    return std::string("(no message: ") + e.what() + ")";
+  }
 }
 
 struct Running {
@@ -825,10 +827,11 @@ Plan plan_validation(const fs::path& dir) {
   const fs::path file = dir / "validation.json";
   const Json v = read_json(file);
   if (!v.contains("rows") || !v["rows"].is_array() || v["rows"].empty()) {
-    throw PlotError(file.string() + ": no rows to plot");
+    throw InputError(file.string() + ": no rows to plot");
   }
   double band_lo = 4.0, band_hi = 10.0;
-  if (v.contains("frequency_band_Hz") && v["frequency_band_Hz"].is_array() && v["frequency_band_Hz"].size() == 2) {
+  if (v.contains("frequency_band_Hz") && v["frequency_band_Hz"].is_array() && v["frequency_band_Hz"].size() == 2 &&
+      v["frequency_band_Hz"][0].is_number() && v["frequency_band_Hz"][1].is_number()) {
     band_lo = v["frequency_band_Hz"][0].get<double>();
     band_hi = v["frequency_band_Hz"][1].get<double>();
   }
@@ -932,13 +935,23 @@ PlotReport run_plot(const PlotOptions& options) {
         "cone test, displacement.csv / spectrum.csv of ntsu field, or validation.json of ntsu validate)");
   }
 
-  // Read everything before anything is written.
+  // Read everything before anything is written; what DIR holds is input (InputError).
   Plan plan;
-  if (report.kind == "run") plan = plan_run(dir);
-  else if (report.kind == "sweep") plan = plan_sweep(dir, options.reference);
-  else if (report.kind == "cone") plan = plan_cone(dir);
-  else if (report.kind == "validation") plan = plan_validation(dir);
-  else plan = plan_field(dir);
+  try {
+    if (report.kind == "run") plan = plan_run(dir);
+    else if (report.kind == "sweep") plan = plan_sweep(dir, options.reference);
+    else if (report.kind == "cone") plan = plan_cone(dir);
+    else if (report.kind == "validation") plan = plan_validation(dir);
+    else plan = plan_field(dir);
+  } catch (const Json::exception& e) {
+    throw InputError("ntsu plot: " + dir.string() + ": a JSON file holds an unexpected value (" + e.what() + ")");
+  }
+  if (options.reference && report.kind != "sweep") {
+    // Read all the same: a wrong path is refused, never silently ignored.
+    (void)Table::read_csv(*options.reference);
+    plan.notes.push_back("the reference table " + options.reference->string() + " is for sweeps; a " + report.kind +
+                         " has no reference values to draw");
+  }
   const fs::path gnuplot = find_gnuplot(options.gnuplot);
 
   const fs::path out = options.out_dir.empty() ? dir / "plots" : options.out_dir;
@@ -983,7 +996,7 @@ PlotReport run_plot(const PlotOptions& options) {
     auto reap = [&](const Running& r) {
       const int code = wait_exit(r.pid);
       if (code != 0 && failure.empty()) {
-        std::string msg = read_text(errs[r.job]);
+        std::string msg = read_capture(errs[r.job]);
         if (msg.size() > 2000) msg = "..." + msg.substr(msg.size() - 2000);
         failure = fmt::format("gnuplot ({}) failed with exit status {} on plot '{}': {}", gnuplot.string(), code,
                               plan.jobs[r.job].name, msg);
@@ -1004,7 +1017,8 @@ PlotReport run_plot(const PlotOptions& options) {
       }
     }
     for (const auto& [part, final_name] : renames) {
-      fs::rename(part, final_name);
+      fs::rename(part, final_name, ec);
+      if (ec) throw PlotOutputError("ntsu plot: cannot write " + final_name.string() + ": " + ec.message());
       report.files.push_back(final_name);
     }
   } catch (...) {

@@ -1,19 +1,18 @@
 #include "ntsu/rsm/rsm.hpp"
 
+#include "ntsu/field_data/files.hpp"
+
 #include <fmt/format.h>
 #include <gsl/gsl_cdf.h>
 #include <gsl/gsl_errno.h>
 #include <gsl/gsl_linalg.h>
 #include <gsl/gsl_matrix.h>
 #include <gsl/gsl_vector.h>
-#include <unistd.h>
 
 #include <algorithm>
 #include <cmath>
-#include <fstream>
 #include <memory>
 #include <numeric>
-#include <system_error>
 
 namespace ntsu::studies {
 
@@ -456,14 +455,6 @@ nlohmann::ordered_json row_json(const AnovaRow& r) {
   return j;
 }
 
-void write_file(const std::filesystem::path& path, const std::string& content) {
-  std::ofstream out(path, std::ios::binary | std::ios::trunc);
-  if (!out) throw RsmOutputError(fmt::format("{}: cannot write", path.string()));
-  out << content;
-  out.close();
-  if (!out) throw RsmOutputError(fmt::format("{}: write failed", path.string()));
-}
-
 }  // namespace
 
 // ---- public -------------------------------------------------------------------------------
@@ -800,26 +791,9 @@ std::string run_rsm(const RsmOptions& options) {
   const std::string text = rsm_text(study);
   const std::string json = rsm_json(study, options.version).dump(2) + "\n";
 
-  namespace fs = std::filesystem;
-  std::error_code ec;
-  fs::create_directories(options.out_dir, ec);
-  if (ec || !fs::is_directory(options.out_dir)) {
-    throw RsmOutputError(fmt::format("{}: cannot create the output directory{}",
-                                     options.out_dir.string(), ec ? ": " + ec.message() : ""));
-  }
-  const std::string suffix = fmt::format(".partial-{}", ::getpid());
-  const fs::path txt = options.out_dir / "rsm.txt";
-  const fs::path jsn = options.out_dir / "rsm.json";
-  const fs::path txt_tmp = options.out_dir / (".rsm.txt" + suffix);
-  const fs::path jsn_tmp = options.out_dir / (".rsm.json" + suffix);
   try {
-    write_file(txt_tmp, text);
-    write_file(jsn_tmp, json);
-    fs::rename(jsn_tmp, jsn);
-    fs::rename(txt_tmp, txt);
-  } catch (const std::exception& e) {
-    fs::remove(txt_tmp, ec);
-    fs::remove(jsn_tmp, ec);
+    field_data::write_files_atomically(options.out_dir, {{"rsm.json", json}, {"rsm.txt", text}});
+  } catch (const OutputError& e) {
     throw RsmOutputError(e.what());
   }
   return text;

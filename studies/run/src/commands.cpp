@@ -17,53 +17,6 @@ namespace {
 using Clock = std::chrono::steady_clock;
 }  // namespace
 
-/// The run settings with the options given in the field's units applied.
-RunSettings effective_settings(const SimulateOptions& o) {
-  RunSettings s = o.settings;
-  if (o.velocity_kmh) {
-    if (!(std::isfinite(*o.velocity_kmh) && *o.velocity_kmh >= 0.36 && *o.velocity_kmh <= 36.0)) {
-      throw InputError(
-          fmt::format("velocity-kmh: must be in [0.36, 36] km/h (0.1-10 m/s) (got {})", *o.velocity_kmh));
-    }
-    s.velocity_m_per_s = *o.velocity_kmh / 3.6;
-  }
-  return s;
-}
-
-ResolvedInputs load_inputs(const SimulateOptions& o) {
-  if (o.soil_card && o.cone_index_MPa) {
-    throw InputError("soil: give either --soil FILE or --cone-index MPA, not both");
-  }
-  if (o.cone_index_MPa && !(std::isfinite(*o.cone_index_MPa) && *o.cone_index_MPa > 0.0 &&
-                            *o.cone_index_MPa <= 5.0)) {
-    throw InputError(fmt::format("cone-index: must be in (0, 5] MPa (got {})",
-                                            *o.cone_index_MPa));
-  }
-  ResolvedInputs in;
-  in.unit = o.unit_card ? field_data::load_unit_card(*o.unit_card) : field_data::builtin_unit();
-  const double ci = o.cone_index_MPa.value_or(0.18);
-  in.soil = o.soil_card ? field_data::load_soil_card(*o.soil_card)
-                        : field_data::builtin_soil_for_cone_index(ci);
-  Json j;
-  j["unit_card"] = o.unit_card ? o.unit_card->string() : "built-in field_data/units/reference_unit.toml";
-  j["unit_name"] = in.unit.name;
-  j["soil_card"] = o.soil_card ? o.soil_card->string() : "built-in " + in.soil.name;
-  j["soil_name"] = in.soil.name;
-  j["soil_status"] = in.soil.status;
-  j["cone_index_MPa"] = in.soil.cone_index.mean_0_100mm() / 1e6;
-  const RunSettings settings = effective_settings(o);
-  const model::UnitParams run_unit = apply_overrides(in.unit, settings);
-  j["ssc_N_per_mm"] = run_unit.spring.stiffness_N_per_m / 1000.0;
-  j["contact_law"] = std::string(model::contact_law_name(run_unit.handle.contact.law));
-  j["set_depth_mm"] = run_unit.handle.set_depth_m * 1e3;
-  const Json settings_j = settings_json(settings);
-  for (const auto& [k, v] : settings_j.items()) {
-    if (!j.contains(k)) j[k] = v;
-  }
-  in.json = j;
-  return in;
-}
-
 namespace {
 
 std::string human_summary(const RunResult& r, const Json& inputs, double wall) {
@@ -93,18 +46,9 @@ std::string human_summary(const RunResult& r, const Json& inputs, double wall) {
 }  // namespace
 
 SimulateReport run_simulate(const SimulateOptions& o) {
-  const ResolvedInputs in = load_inputs(o);
-  const RunSettings settings = effective_settings(o);
-  // Validate everything before any file is touched.
-  std::vector<std::string> problems = settings.validate();
-  if (problems.empty()) {
-    for (auto& p : apply_overrides(in.unit, settings).validate()) problems.push_back(p);
-  }
-  if (!problems.empty()) {
-    std::string s;
-    for (const auto& p : problems) s += (s.empty() ? "" : "\n") + p;
-    throw InputError(s);
-  }
+  // Resolve and validate everything before any file is touched.
+  const RunBase in = resolve_run_base(o);
+  const RunSettings& settings = in.settings;
   if (o.write_files) check_output_directory(o.out_dir);
 
   SimulateReport rep;

@@ -1,4 +1,5 @@
 #include "ntsu/run/outputs.hpp"
+#include "ntsu/run/channels.hpp"
 
 #include <fmt/format.h>
 #include <unistd.h>
@@ -19,36 +20,6 @@ namespace {
 
 constexpr double kRadToDeg = 180.0 / std::numbers::pi;
 
-struct CsvColumn {
-  const char* header;
-  const std::vector<double> TimeSeries::*values;
-  double scale;
-};
-
-const std::vector<CsvColumn>& timeseries_columns() {
-  static const std::vector<CsvColumn> c{
-      {"time_s", &TimeSeries::time_s, 1.0},
-      {"frame_y_mm", &TimeSeries::frame_y_m, 1e3},
-      {"frame_vertical_acceleration_m_per_s2", &TimeSeries::frame_acceleration_m_per_s2, 1.0},
-      {"link_angle_deg", &TimeSeries::link_angle_rad, kRadToDeg},
-      {"arm_angle_deg", &TimeSeries::arm_angle_rad, kRadToDeg},
-      {"press_arm_angle_deg", &TimeSeries::press_arm_angle_rad, kRadToDeg},
-      {"gauge_wheel_bottom_y_mm", &TimeSeries::gauge_wheel_bottom_y_m, 1e3},
-      {"opener_bottom_y_mm", &TimeSeries::opener_bottom_y_m, 1e3},
-      {"furrow_depth_mm", &TimeSeries::furrow_depth_m, 1e3},
-      {"seeding_intensity_mm", &TimeSeries::seeding_intensity_m, 1e3},
-      {"handle_contact_force_N", &TimeSeries::handle_force_N, 1.0},
-      {"opener_vertical_force_N", &TimeSeries::opener_vertical_N, 1.0},
-      {"opener_draft_force_N", &TimeSeries::opener_draft_N, 1.0},
-      {"gauge_wheel_vertical_force_N", &TimeSeries::gauge_wheel_vertical_N, 1.0},
-      {"press_wheel_vertical_force_N", &TimeSeries::press_wheel_vertical_N, 1.0},
-      {"total_vertical_soil_force_N", &TimeSeries::total_vertical_N, 1.0},
-      {"total_horizontal_soil_force_N", &TimeSeries::total_horizontal_N, 1.0},
-      {"downforce_spring_force_N", &TimeSeries::spring_force_N, 1.0},
-  };
-  return c;
-}
-
 std::string provenance_lines(const Json& inputs, std::uint64_t seed) {
   return fmt::format("# ntsu {} simulate; seed {}\n# inputs: {}\n", ntsu_version(), seed,
                      inputs.dump());
@@ -56,14 +27,14 @@ std::string provenance_lines(const Json& inputs, std::uint64_t seed) {
 
 std::string timeseries_csv(const RunResult& r, const Json& inputs, std::uint64_t seed) {
   std::string out = provenance_lines(inputs, seed);
-  const auto& cols = timeseries_columns();
-  for (std::size_t j = 0; j < cols.size(); ++j) out += (j ? "," : "") + std::string(cols[j].header);
+  out += "time_s";
+  for (const Channel& c : channels()) (out += ',') += c.column;
   out += '\n';
   const TimeSeries& s = r.series;
   for (std::size_t i = 0; i < s.size(); ++i) {
-    for (std::size_t j = 0; j < cols.size(); ++j) {
-      if (j) out += ',';
-      fmt::format_to(std::back_inserter(out), "{:.10g}", (s.*(cols[j].values))[i] * cols[j].scale);
+    fmt::format_to(std::back_inserter(out), "{:.10g}", s.time_s[i] * 1.0);
+    for (const Channel& c : channels()) {
+      fmt::format_to(std::back_inserter(out), ",{:.10g}", (s.*(c.series))[i] * c.scale);
     }
     out += '\n';
   }
@@ -120,6 +91,7 @@ void check_output_directory(const fs::path& dir) {
 
 Json settings_json(const RunSettings& s) {
   Json j;
+  j["soil_model"] = s.soil_model;
   j["velocity_m_per_s"] = s.velocity_m_per_s;
   j["ssc_N_per_mm"] = s.ssc_N_per_mm ? Json(*s.ssc_N_per_mm) : Json("unit card");
   j["contact_law"] = s.contact_law ? Json(*s.contact_law) : Json("unit card");
@@ -177,35 +149,6 @@ Json run_summary(const RunResult& r, const Json& inputs, std::uint64_t seed) {
                  {"jacobian_evaluations", r.solver.jacobian_evaluations},
                  {"error_test_failures", r.solver.error_test_failures}};
   return j;
-}
-
-void write_files_atomically(const fs::path& dir,
-                            const std::vector<std::pair<std::string, std::string>>& files) {
-  std::error_code ec;
-  fs::create_directories(dir, ec);
-  if (ec) throw OutputError("output directory " + dir.string() + ": " + ec.message());
-  std::vector<fs::path> temps;
-  auto cleanup = [&] {
-    for (const auto& t : temps) fs::remove(t, ec);
-  };
-  for (const auto& [name, text] : files) {
-    const fs::path tmp = dir / fmt::format(".{}.tmp-{}", name, static_cast<long>(::getpid()));
-    temps.push_back(tmp);
-    std::ofstream f(tmp, std::ios::binary | std::ios::trunc);
-    f.write(text.data(), static_cast<std::streamsize>(text.size()));
-    f.close();
-    if (!f) {
-      cleanup();
-      throw OutputError("cannot write " + (dir / name).string());
-    }
-  }
-  for (std::size_t i = 0; i < files.size(); ++i) {
-    fs::rename(temps[i], dir / files[i].first, ec);
-    if (ec) {
-      cleanup();
-      throw OutputError("cannot write " + (dir / files[i].first).string() + ": " + ec.message());
-    }
-  }
 }
 
 void write_run_outputs(const fs::path& dir, const RunResult& r, const Json& inputs,

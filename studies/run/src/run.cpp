@@ -4,11 +4,13 @@
 #include <algorithm>
 #include <cmath>
 #include <numeric>
+#include <optional>
 #include <sstream>
 #include <stdexcept>
 
 #include "ntsu/soil_surrogate/terrain.hpp"
 #include "ntsu/soil_surrogate/surrogate_soil.hpp"
+#include "ntsu/run/channels.hpp"
 #include "ntsu/solvers/driver.hpp"
 
 namespace ntsu::studies {
@@ -27,50 +29,69 @@ std::string fmt_range(const char* key, const char* range, double got) {
   return m.str();
 }
 
-/// Collects samples, the event log and per-episode peaks while the driver integrates.
+/// Collects samples, the event log and per-episode peaks while the driver integrates; with a
+/// stateful soil it also collects the bodies' path over each coupling interval and, at each
+/// exchange point, advances the soil along it and holds the loads it returns.
 class RunObserver final : public solvers::IntegrationObserver {
  public:
   RunObserver(const model::RowUnit& m, const model::SoilEnvironment& soil, model::ContactLatch& latch,
               RunResult& out, double settle_s)
       : m_(m), soil_(soil), latch_(latch), out_(out), settle_(settle_s) {}
 
+  /// Couples a stateful soil whose loads the model reads from `held` (exchange every `interval`).
+  void couple(model::StatefulSoil* soil, model::BodyLoads* held, double interval) {
+    stateful_ = soil;
+    held_ = held;
+    interval_ = interval;
+    path_.reserve(soil->path_points());
+  }
+
   void start(double t0, std::span<const double> y) {
     std::array<double, kEventCount> g{};
     model::event_functions(m_, soil_, t0, y, g);
     for (std::size_t i = 0; i < kEventCount; ++i) in_contact_[i] = g[i] < 0.0;
     if (in_contact_[0]) on_stop_since_ = t0;
+    interval_start_ = t0;
+    t_start_ = t0;
   }
 
   void on_sample(double t, std::span<const double> y) override {
     const model::Observation o = model::observe(m_, soil_, latch_, t, y);
-    TimeSeries& s = out_.series;
-    s.time_s.push_back(t);
-    s.frame_y_m.push_back(o.frame_com_y_m);
-    s.frame_acceleration_m_per_s2.push_back(o.frame_vertical_acceleration_m_per_s2);
-    s.link_angle_rad.push_back(o.link_angle_rad);
-    s.arm_angle_rad.push_back(o.arm_angle_rad);
-    s.press_arm_angle_rad.push_back(o.press_arm_angle_rad);
-    s.gauge_wheel_bottom_y_m.push_back(o.gauge_wheel_bottom_y_m);
-    s.opener_bottom_y_m.push_back(o.opener_bottom_y_m);
-    s.furrow_depth_m.push_back(o.furrow_depth_m);
-    s.seeding_intensity_m.push_back(o.seeding_intensity_m);
-    s.handle_force_N.push_back(o.handle_force_N);
-    s.opener_vertical_N.push_back(o.opener.vertical_N);
-    s.opener_draft_N.push_back(o.opener.horizontal_N);
-    s.gauge_wheel_vertical_N.push_back(o.gauge_wheel.vertical_N);
-    s.press_wheel_vertical_N.push_back(o.press_wheel.vertical_N);
-    s.total_vertical_N.push_back(o.total_vertical_soil_force_N);
-    s.total_horizontal_N.push_back(o.total_horizontal_soil_force_N);
-    s.spring_force_N.push_back(o.spring_force_N);
-    const double soil_peaks[3] = {o.gauge_wheel.vertical_N, o.opener.vertical_N, o.press_wheel.vertical_N};
+    out_.series.append(t, o);
+    const double soil_peaks[3] = {o.soil_loads[1].vertical_N(), o.soil_loads[0].vertical_N(),
+                                  o.soil_loads[2].vertical_N()};
     for (std::size_t i = 0; i < 3; ++i) peak_[2 + i] = std::max(peak_[2 + i], soil_peaks[i]);
   }
 
-  void on_step(double t, std::span<const double> y) override {
+  void on_step(double t, std::span<const double> y, const solvers::Integrator& dense) override {
     const model::StopForces f = model::stop_forces(m_, latch_, y);
     peak_[0] = std::max(peak_[0], f.handle_N);
     peak_[1] = std::max(peak_[1], f.lower_stop_N);
     if (t >= settle_) peak_handle_in_window_ = std::max(peak_handle_in_window_, f.handle_N);
+    if (!stateful_) return;
+    // The states the soil will move the bodies along: path point i of the interval at
+    // t0 + (i + 1) dt_c / n, read from the dense output of the step that covers it.
+    const std::size_t n = stateful_->path_points();
+    std::array<double, model::kStateSize> yi{};
+    while (path_.size() < n) {
+      const double ti = path_time(path_.size());
+      if (ti > t) break;
+      dense.interpolate(ti, yi);
+      path_.push_back(model::soil_body_states(m_, ti, yi));
+    }
+  }
+
+  bool on_exchange(double t, std::span<double> y) override {
+    if (!stateful_) return false;
+    // The interval's last path point is the exchange point itself (the driver stops there).
+    while (path_.size() < stateful_->path_points()) path_.push_back(model::soil_body_states(m_, t, y));
+    // Serial staggered coupling: the model has integrated [t0, t]; the soil now steps along it
+    // and its loads hold over the next interval.
+    *held_ = stateful_->advance(interval_start_, t, path_);
+    path_.clear();
+    interval_start_ = t;
+    ++interval_index_;
+    return true;  // the right-hand side changed: restart the integrator here
   }
 
   bool on_root(double t, std::span<double> y, std::span<const int> directions) override {
@@ -100,12 +121,10 @@ class RunObserver final : public solvers::IntegrationObserver {
     return true;
   }
 
-  void finish(double t_end) {
+  [[nodiscard]] StepStatistics finish(double t_end) {
     if (in_contact_[0]) close_stop_interval(t_end);
+    return {peak_handle_in_window_, on_stop_time_};
   }
-
-  [[nodiscard]] double time_on_stop_in_window() const { return on_stop_time_; }
-  [[nodiscard]] double peak_handle_in_window() const { return peak_handle_in_window_; }
 
  private:
   void close_stop_interval(double t) {
@@ -123,74 +142,39 @@ class RunObserver final : public solvers::IntegrationObserver {
   double on_stop_since_ = 0.0;
   double on_stop_time_ = 0.0;
   double peak_handle_in_window_ = 0.0;
+  model::StatefulSoil* stateful_ = nullptr;
+  model::BodyLoads* held_ = nullptr;
+  double interval_ = 0.0;
+  double interval_start_ = 0.0;
+  long interval_index_ = 0;
+  double t_start_ = 0.0;  ///< k: the interval [t0 + k dt_c, t0 + (k + 1) dt_c]
+  std::vector<model::BodyStates> path_;
+
+  /// Time of path point i of the current interval, t0 + (k + (i + 1) / n) dt_c, computed from the
+  /// indices like the driver's exchange points (the last one is exactly the exchange point).
+  [[nodiscard]] double path_time(std::size_t i) const {
+    const double n = static_cast<double>(stateful_->path_points());
+    const double k = static_cast<double>(interval_index_);
+    if (i + 1 == stateful_->path_points()) return t_start_ + (k + 1.0) * interval_;
+    return t_start_ + (k + static_cast<double>(i + 1) / n) * interval_;
+  }
 };
 
-double mean_of(const std::vector<double>& v, std::size_t a, std::size_t b) {
-  return std::accumulate(v.begin() + static_cast<long>(a), v.begin() + static_cast<long>(b), 0.0) /
-         static_cast<double>(b - a);
-}
-double std_of(const std::vector<double>& v, std::size_t a, std::size_t b) {
-  const double m = mean_of(v, a, b);
-  double s = 0.0;
-  for (std::size_t i = a; i < b; ++i) s += (v[i] - m) * (v[i] - m);
-  return std::sqrt(s / static_cast<double>(b - a));
-}
+/// What the equations see of a stateful soil: its terrain, and the loads held from the last
+/// exchange (whatever the state: the integrator's trial states never reach the soil).
+class HeldLoads final : public model::SoilEnvironment {
+ public:
+  explicit HeldLoads(const model::StatefulSoil& soil) : soil_(soil) {}
+  [[nodiscard]] double surface_height_m(double x) const override { return soil_.surface_height_m(x); }
+  [[nodiscard]] double surface_slope(double x) const override { return soil_.surface_slope(x); }
+  void surface(double x, double& h, double& dh) const override { soil_.surface(x, h, dh); }
+  [[nodiscard]] double highest_surface_m() const override { return soil_.highest_surface_m(); }
+  [[nodiscard]] model::BodyLoads loads(double, const model::BodyStates&) const override { return held; }
+  model::BodyLoads held{};
 
-RunMetrics compute_metrics(const RunResult& r, const RunSettings& st, const RunObserver& obs) {
-  const TimeSeries& s = r.series;
-  // Stable window: samples with settle <= t < duration.
-  std::size_t a = 0;
-  while (a < s.size() && s.time_s[a] < st.settle_s - 1e-9) ++a;
-  std::size_t b = s.size();
-  while (b > a && s.time_s[b - 1] > st.duration_s - 0.5 / st.sample_rate_Hz) --b;
-  RunMetrics m;
-  if (b - a < 4) return m;
-  const double window = static_cast<double>(b - a) / st.sample_rate_Hz;
-
-  m.seeding_intensity_mm = 1e3 * mean_of(s.seeding_intensity_m, a, b);
-  std::vector<double> depth(s.furrow_depth_m.begin() + static_cast<long>(a),
-                            s.furrow_depth_m.begin() + static_cast<long>(b));
-  for (double& d : depth) d = std::max(0.0, d);
-  m.furrow_depth_mm = 1e3 * mean_of(depth, 0, depth.size());
-  m.furrow_depth_cv = m.furrow_depth_mm > 0.0 ? 1e3 * std_of(depth, 0, depth.size()) / m.furrow_depth_mm : 0.0;
-  m.vertical_force_N = mean_of(s.total_vertical_N, a, b);
-  m.vertical_force_std_N = std_of(s.total_vertical_N, a, b);
-  m.draft_force_N = mean_of(s.total_horizontal_N, a, b);
-  m.opener_vertical_force_N = mean_of(s.opener_vertical_N, a, b);
-  m.gauge_wheel_force_N = mean_of(s.gauge_wheel_vertical_N, a, b);
-  m.press_wheel_force_N = mean_of(s.press_wheel_vertical_N, a, b);
-
-  const std::vector<double> y(s.frame_y_m.begin() + static_cast<long>(a),
-                              s.frame_y_m.begin() + static_cast<long>(b));
-  const Spectrum spec = amplitude_spectrum(y, st.sample_rate_Hz);
-  const SpectralPeak p = main_peak(spec);
-  m.max_amplitude_mm = 1e3 * p.amplitude;
-  m.main_frequency_Hz = p.frequency_Hz;
-  const SpectralPeak hp = hann_interpolated_peak(y, st.sample_rate_Hz);
-  m.max_amplitude_interp_mm = 1e3 * hp.amplitude;
-  m.main_frequency_interp_Hz = hp.frequency_Hz;
-  m.window_length_s = window;
-  m.frequency_resolution_Hz = spec.resolution_Hz;
-
-  double acc2 = 0.0;
-  long gw_in = 0;
-  for (std::size_t i = a; i < b; ++i) {
-    acc2 += s.frame_acceleration_m_per_s2[i] * s.frame_acceleration_m_per_s2[i];
-    gw_in += s.gauge_wheel_vertical_N[i] > 0.0 ? 1 : 0;
-  }
-  m.frame_acceleration_rms_m_per_s2 = std::sqrt(acc2 / static_cast<double>(b - a));
-  m.gauge_wheel_contact_fraction = static_cast<double>(gw_in) / static_cast<double>(b - a);
-
-  for (const EventRecord& e : r.events) {
-    if (!e.onset || e.time_s < st.settle_s || e.time_s > st.duration_s) continue;
-    if (e.kind == EventKind::handle_stop) ++m.impacts;
-    if (e.kind == EventKind::lower_stop) ++m.lower_stop_impacts;
-  }
-  m.impact_rate_per_s = static_cast<double>(m.impacts) / (st.duration_s - st.settle_s);
-  m.peak_contact_force_N = obs.peak_handle_in_window();
-  m.time_on_stop_fraction = obs.time_on_stop_in_window() / (st.duration_s - st.settle_s);
-  return m;
-}
+ private:
+  const model::StatefulSoil& soil_;
+};
 
 }  // namespace
 
@@ -200,17 +184,30 @@ std::string_view EventRecord::name() const {
 }
 
 void TimeSeries::reserve(std::size_t n) {
-  for (auto* v : {&time_s, &frame_y_m, &frame_acceleration_m_per_s2, &link_angle_rad, &arm_angle_rad,
-                  &press_arm_angle_rad, &gauge_wheel_bottom_y_m, &opener_bottom_y_m, &furrow_depth_m,
-                  &seeding_intensity_m, &handle_force_N, &opener_vertical_N, &opener_draft_N,
-                  &gauge_wheel_vertical_N, &press_wheel_vertical_N, &total_vertical_N,
-                  &total_horizontal_N, &spring_force_N}) {
-    v->reserve(n);
-  }
+  time_s.reserve(n);
+  for (const Channel& c : channels()) (this->*c.series).reserve(n);
+}
+
+void TimeSeries::append(double t, const model::Observation& o) {
+  time_s.push_back(t);
+  for (const Channel& c : channels()) (this->*c.series).push_back(c.observe(o));
+}
+
+const std::vector<std::string>& soil_model_names() {
+  static const std::vector<std::string> names{"surrogate", "dem"};
+  return names;
 }
 
 std::vector<std::string> RunSettings::validate() const {
   std::vector<std::string> p;
+  if (soil_model == "dem") {
+    p.push_back("soil-model: 'dem', the full DEM mode (MODEL.md section 8), is not built yet; the only soil model "
+                "today is 'surrogate'");
+  } else if (soil_model != "surrogate") {
+    std::string names;
+    for (const auto& n : soil_model_names()) names += (names.empty() ? "" : ", ") + n;
+    p.push_back("soil-model: unknown soil model '" + soil_model + "'; allowed: " + names);
+  }
   check(p, std::isfinite(velocity_m_per_s) && velocity_m_per_s >= 0.1 && velocity_m_per_s <= 10.0,
         fmt_range("velocity", "in [0.1, 10] m/s (0.36-36 km/h)", velocity_m_per_s));
   if (ssc_N_per_mm) {
@@ -219,7 +216,7 @@ std::vector<std::string> RunSettings::validate() const {
   }
   if (contact_law && !model::contact_law_from_name(*contact_law)) {
     p.push_back("contact-law: unknown contact law '" + *contact_law +
-                "'; allowed: linear-damped, hunt-crossley, lankarani-nikravesh, flores");
+                "'; allowed: " + model::contact_law_name_list());
   }
   check(p, std::isfinite(duration_s) && duration_s > 0.0 && duration_s <= 600.0,
         fmt_range("duration", "in (0, 600] s", duration_s));
@@ -255,21 +252,7 @@ model::UnitParams apply_overrides(const model::UnitParams& unit, const RunSettin
   return u;
 }
 
-RunResult simulate(const model::UnitParams& unit_in, const soil_surrogate::SoilCard& card,
-                   const RunSettings& st) {
-  auto join = [](const std::vector<std::string>& v) {
-    std::string s;
-    for (const auto& x : v) s += (s.empty() ? "" : "\n") + x;
-    return s;
-  };
-  if (auto p = st.validate(); !p.empty()) throw InputError(join(p));
-  RunResult result;
-  result.unit = apply_overrides(unit_in, st);
-  if (auto p = result.unit.validate(); !p.empty()) throw InputError(join(p));
-  if (auto p = card.validate(); !p.empty()) throw InputError(join(p));
-
-  const model::RowUnit m(result.unit, st.switches, st.velocity_m_per_s);
-
+soil_surrogate::TerrainSettings terrain_settings(const RunSettings& st) {
   soil_surrogate::TerrainSettings fields;
   if (st.roughness != "none") {
     soil_surrogate::RoughnessSpec r;
@@ -280,7 +263,47 @@ RunResult simulate(const model::UnitParams& unit_in, const soil_surrogate::SoilC
   fields.seed = st.seed;
   fields.x_start_m = -2.0;
   fields.length_m = st.velocity_m_per_s * st.duration_s + 4.0;
-  const soil_surrogate::SurrogateSoil soil(card, fields);
+  return fields;
+}
+
+RunResult simulate(const model::UnitParams& unit_in, const soil_surrogate::SoilCard& card,
+                   const RunSettings& st) {
+  auto join = [](const std::vector<std::string>& v) {
+    std::string s;
+    for (const auto& x : v) s += (s.empty() ? "" : "\n") + x;
+    return s;
+  };
+  if (auto p = st.validate(); !p.empty()) throw InputError(join(p));
+  const model::UnitParams unit = apply_overrides(unit_in, st);
+  if (auto p = unit.validate(); !p.empty()) throw InputError(join(p));
+  if (auto p = card.validate(); !p.empty()) throw InputError(join(p));
+  // Build the soil by name (validate() admits only the models that exist).
+  const soil_surrogate::SurrogateSoil soil(card, terrain_settings(st), model::soil_body_geometry(unit),
+                                           st.velocity_m_per_s);
+  return simulate_on(unit, {st.soil_model, &soil, nullptr}, st);
+}
+
+RunResult simulate_on(const model::UnitParams& unit, const SoilSlot& slot, const RunSettings& st) {
+  if ((slot.instantaneous == nullptr) == (slot.stateful == nullptr)) {
+    throw InputError("soil: a run needs exactly one soil model, instantaneous or stateful");
+  }
+  RunResult result;
+  result.unit = unit;
+  result.soil_model = slot.name;
+  const model::RowUnit m(result.unit, st.switches, st.velocity_m_per_s);
+
+  std::optional<HeldLoads> held;
+  if (slot.stateful) held.emplace(*slot.stateful);
+  const model::SoilEnvironment& soil = slot.stateful ? static_cast<const model::SoilEnvironment&>(*held)
+                                                     : *slot.instantaneous;
+  double exchange_period = 0.0;
+  if (slot.stateful) {
+    exchange_period = slot.stateful->coupling_interval_s();
+    if (!(std::isfinite(exchange_period) && exchange_period > 0.0)) {
+      throw InputError("coupling-interval: must be > 0 s (got " + std::to_string(exchange_period) + ")");
+    }
+    if (slot.stateful->path_points() < 1) throw InputError("soil: a stateful soil needs at least one path point");
+  }
 
   model::ContactLatch latch;
   solvers::OdeSystem system;
@@ -303,20 +326,21 @@ RunResult simulate(const model::UnitParams& unit_in, const soil_surrogate::SoilC
   if (st.initial_state) {
     y0 = *st.initial_state;
   } else {
-    double highest = 0.0;
-    for (double h : soil.roughness_profile().samples()) highest = std::max(highest, h);
-    y0 = model::hanging_initial_state(m, st.drop_clearance_m + highest);
+    y0 = model::hanging_initial_state(m, st.drop_clearance_m + soil.highest_surface_m());
   }
 
   const auto samples = static_cast<std::size_t>(st.duration_s * st.sample_rate_Hz) + 2;
   result.series.reserve(samples);
   RunObserver observer(m, soil, latch, result, st.settle_s);
+  if (slot.stateful) observer.couple(slot.stateful, &held->held, exchange_period);
   observer.start(0.0, y0);
-  solvers::drive(*integrator, 0.0, y0, st.duration_s, 1.0 / st.sample_rate_Hz, observer,
-                 st.max_steps);
-  observer.finish(st.duration_s);
+  const solvers::DriveResult drive = solvers::drive(*integrator, 0.0, y0, st.duration_s, 1.0 / st.sample_rate_Hz,
+                                                    observer, st.max_steps, exchange_period);
+  result.exchanges = drive.exchanges;
+  result.step_statistics = observer.finish(st.duration_s);
   result.solver = integrator->statistics();
-  result.metrics = compute_metrics(result, st, observer);
+  result.metrics = compute_metrics(result.series, result.events, result.step_statistics,
+                                   {st.settle_s, st.duration_s, st.sample_rate_Hz});
   return result;
 }
 

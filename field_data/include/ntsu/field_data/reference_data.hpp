@@ -10,6 +10,8 @@
 #include <string_view>
 #include <vector>
 
+#include "ntsu/field_data/table.hpp"
+
 namespace ntsu::field_data {
 
 class ReferenceDataError : public InputError {
@@ -42,6 +44,9 @@ struct ReferenceManifest {
 
 /// The text of a manifest file after its checksum and (for CSV) its header were verified.
 [[nodiscard]] std::string read_verified(const ReferenceManifest& manifest, std::string_view name);
+/// The table of a manifest CSV after its checksum and its header were verified (the source in
+/// messages is the file's path).
+[[nodiscard]] Table read_verified_table(const ReferenceManifest& manifest, std::string_view name);
 /// Every problem of every file of the manifest (checksums, headers); empty when all match.
 [[nodiscard]] std::vector<std::string> verify_all(const ReferenceManifest& manifest);
 

@@ -5,7 +5,9 @@
 /// lines are skipped; the first other line is the header; cells are separated by commas; a cell may
 /// be quoted "..." (a doubled "" inside quotes is one quote character; a quoted cell cannot span
 /// lines); spaces and tabs around an unquoted cell are dropped; a trailing CR (CRLF files) is
-/// tolerated. Every row must have as many cells as the header.
+/// tolerated. Every row must have as many cells as the header (or, read with RaggedRows::collect,
+/// a row with another count is left out and reported in ragged_rows(), so that a reader can
+/// report it beside its own problems).
 ///
 /// Every error is a TableError whose message names the source (file name or the name given to
 /// parse_csv), the 1-based line number where one applies, and the column:
@@ -15,6 +17,7 @@
 #include "ntsu/errors.hpp"
 #include <cstddef>
 #include <filesystem>
+#include <optional>
 #include <stdexcept>
 #include <string>
 #include <string_view>
@@ -27,12 +30,30 @@ class TableError : public InputError {
   using InputError::InputError;
 };
 
+/// A whole cell as a finite double, by the rule of Table::numeric ("1.5e3", "+2", not "1.5 mm",
+/// "", "nan" or "inf"); nullopt otherwise.
+[[nodiscard]] std::optional<double> parse_number(std::string_view cell);
+
+/// What parsing does with a data row whose cell count differs from the header's.
+enum class RaggedRows {
+  refuse,   ///< throw TableError naming the line
+  collect,  ///< leave the row out and report it in ragged_rows()
+};
+
+/// A data row left out under RaggedRows::collect.
+struct RaggedRow {
+  std::size_t line = 0;  ///< 1-based line in the source
+  std::string message;   ///< "runs.csv:3: 4 cells, the header has 3 columns (a, b, c)"
+};
+
 class Table {
  public:
   /// Reads and parses a file; the source name in messages is the path as given.
-  [[nodiscard]] static Table read_csv(const std::filesystem::path& file);
+  [[nodiscard]] static Table read_csv(const std::filesystem::path& file,
+                                      RaggedRows ragged = RaggedRows::refuse);
   /// Parses text; `source` names it in messages.
-  [[nodiscard]] static Table parse_csv(std::string_view text, std::string source);
+  [[nodiscard]] static Table parse_csv(std::string_view text, std::string source,
+                                       RaggedRows ragged = RaggedRows::refuse);
 
   [[nodiscard]] const std::string& source() const { return source_; }
   [[nodiscard]] const std::vector<std::string>& columns() const { return columns_; }
@@ -40,8 +61,13 @@ class Table {
   [[nodiscard]] const std::vector<std::string>& comments() const { return comments_; }
   [[nodiscard]] bool has_column(std::string_view column) const;
   [[nodiscard]] std::size_t rows() const { return cells_.size(); }
+  /// 1-based line number of the header in the source.
+  [[nodiscard]] std::size_t header_line() const { return header_line_; }
   /// 1-based line number in the source of data row `row` (0-based).
   [[nodiscard]] std::size_t line_of(std::size_t row) const { return lines_.at(row); }
+  /// The rows left out for their cell count (RaggedRows::collect only), in line order. A table
+  /// with such rows may have no data rows at all.
+  [[nodiscard]] const std::vector<RaggedRow>& ragged_rows() const { return ragged_; }
 
   /// Every cell of a column as a finite double (the whole cell must parse: "1.5e3", "-2", not
   /// "1.5 mm", "", "nan" or "inf"). Throws TableError naming source:line, column and cell.
@@ -60,6 +86,8 @@ class Table {
   std::vector<std::string> comments_;
   std::vector<std::vector<std::string>> cells_;  ///< [row][column]
   std::vector<std::size_t> lines_;               ///< source line of each row
+  std::size_t header_line_ = 0;
+  std::vector<RaggedRow> ragged_;
 };
 
 }  // namespace ntsu::field_data

@@ -23,6 +23,8 @@ enum class ContactLaw { linear_damped, hunt_crossley, lankarani_nikravesh, flore
 
 /// Names accepted by contact_law_from_name, in the order they are documented.
 [[nodiscard]] const std::vector<std::string>& contact_law_names();
+/// "linear-damped, hunt-crossley, lankarani-nikravesh, flores": for messages and help.
+[[nodiscard]] const std::string& contact_law_name_list();
 [[nodiscard]] std::optional<ContactLaw> contact_law_from_name(std::string_view name);
 [[nodiscard]] std::string_view contact_law_name(ContactLaw law);
 

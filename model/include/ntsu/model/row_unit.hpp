@@ -39,10 +39,12 @@ struct ContactLatch {
   double lower_stop_v0_m_per_s = 0.0;
 };
 
-/// Read-only model: parameters, derived geometry, switches. Shared by every run of a sweep.
+/// Read-only model of one run: parameters, derived geometry, switches and the working velocity.
+/// Each run builds its own (a sweep builds one per run, from that run's cards and settings).
 struct RowUnit {
   UnitParams params;
   UnitGeometry geometry;
+  SoilBodies soil_bodies;  ///< the soil-engaging bodies as the soil sees them
   ModelSwitches switches;
   double forward_speed_m_per_s = 1.94;
   double toolbar_x0_m = 0.0;
@@ -68,9 +70,8 @@ struct Observation {
   double handle_penetration_m = 0.0;
   double handle_force_N = 0.0;
   double lower_stop_force_N = 0.0;
-  SoilReaction opener{};
-  SoilReaction gauge_wheel{};
-  SoilReaction press_wheel{};
+  BodyLoads soil_loads{};             ///< per SoilBody, as the soil answered
+  BodyStates soil_bodies{};           ///< the states the soil was given
   double total_vertical_soil_force_N = 0.0;
   double total_horizontal_soil_force_N = 0.0;
   double spring_force_N = 0.0;  ///< downforce spring, positive in compression
@@ -106,11 +107,11 @@ struct EventSpec {
 [[nodiscard]] const std::array<EventSpec, kEventCount>& event_specs();
 
 /// Root functions g_i(t, y), one per EventSpec, negative while in contact.
-void event_functions(const RowUnit& model, const SoilEnvironment& soil, double t,
+void event_functions(const RowUnit& model, const Terrain& soil, double t,
                      std::span<const double> y, std::span<double> g);
 
 /// Approach speed (m/s, >= 0) of an event's contact at (t, y): penetration rate at onset.
-[[nodiscard]] double approach_velocity(const RowUnit& model, const SoilEnvironment& soil,
+[[nodiscard]] double approach_velocity(const RowUnit& model, const Terrain& soil,
                                        EventKind kind, double t, std::span<const double> y);
 
 /// Handle and lower-stop contact forces (N) at state y: cheap, for per-step peak tracking.
@@ -142,6 +143,12 @@ struct Energy {
 /// the gauge-wheel arm just above its lower stop, the press arm at its spring's rest angle.
 [[nodiscard]] std::array<double, kStateSize> hanging_initial_state(const RowUnit& model,
                                                                    double clearance_m);
+
+/// Geometry of the soil-engaging bodies as the soil sees them (from the unit card).
+[[nodiscard]] SoilBodies soil_body_geometry(const UnitParams& unit);
+
+/// States of the soil-engaging bodies at (t, y), as the seam sends them to the soil.
+[[nodiscard]] BodyStates soil_body_states(const RowUnit& model, double t, std::span<const double> y);
 
 /// Weight carried by the soil when the unit is at rest (N): frame, arm, gauge wheels, press
 /// wheel and half the links, i.e. what a zero-spring, level linkage transmits.

@@ -9,6 +9,8 @@
 ///   summary.json     ci_0mm_MPa ... ci_100mm_MPa, mean, bed, particles, bonds, timing, inputs
 ///   vtk/             particles_<step>.vtk, penetrometer_<step>.vtk (with --vtk-every)
 ///   checkpoint.bin   while unfinished (periodically, and on Ctrl-C / SIGTERM); --resume continues
+///   checkpoint.json  beside it: the inputs and the SHA-256 of checkpoint.bin; --resume refuses other
+///                    inputs and a damaged checkpoint (exit 2, the file named)
 
 #include <cstdint>
 #include <filesystem>
@@ -58,7 +60,7 @@ struct ConeReport {
 
 struct CalibrateOptions {
   DemInputOptions dem;
-  std::filesystem::path target;       ///< CSV with depth_mm and ci_MPa columns
+  std::filesystem::path target;       ///< CSV with depth_mm and ci_MPa columns (field_data/cone_target.hpp)
   std::uint64_t seeds = 3;            ///< packings 1..N
   std::uint64_t first_seed = 1;
   std::optional<std::filesystem::path> out_card;  ///< the soil card to write
@@ -86,9 +88,5 @@ struct DemBenchOptions {
 };
 
 [[nodiscard]] std::string run_dem_bench(const DemBenchOptions& o);
-
-/// A calibration target from a CSV (columns depth_mm and ci_MPa; '#' lines are comments); throws
-/// std::invalid_argument naming the file and line.
-[[nodiscard]] soil_surrogate::dem::CalibrationTarget load_cone_target(const std::filesystem::path& file);
 
 }  // namespace ntsu::studies

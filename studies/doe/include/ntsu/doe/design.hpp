@@ -20,7 +20,8 @@
 ///                   [low + i (high - low) / N, low + (i + 1) (high - low) / N) hold one sample each;
 ///                   std::mt19937_64 from the seed, so a seed gives the same design on every platform
 ///   FILE.csv        the user's runs: one column per factor (its name, or a factor key), an optional
-///                   integer `test` column, '#' comment lines
+///                   integer `test` column, '#' comment lines (read with field_data::Table: a cell
+///                   holding a comma is quoted, every row has as many cells as the header)
 /// Coded levels (paper, box-behnken): -1, 0, +1 are a factor's three `levels`, or low, (low+high)/2,
 /// high when it has only low/high (or two levels).
 

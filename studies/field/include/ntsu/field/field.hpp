@@ -48,6 +48,7 @@
 #include <utility>
 #include <vector>
 
+#include "ntsu/field_data/accelerometer.hpp"
 #include "ntsu/run/outputs.hpp"
 
 namespace ntsu::studies {
@@ -57,7 +58,7 @@ class FieldError : public InputError {
   using InputError::InputError;
 };
 
-inline constexpr double kStandardGravity_m_per_s2 = 9.80665;
+using field_data::kStandardGravity_m_per_s2;
 
 struct FieldOptions {
   std::filesystem::path input;                 ///< CSV record ('#' comment lines allowed)

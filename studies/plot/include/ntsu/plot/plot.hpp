@@ -29,6 +29,8 @@
 /// Sweep reference values: options.reference (a CSV with a `test` column and the response columns),
 /// else field_data/reference/doe_results_calibration.csv through the checksum-verified manifest;
 /// when neither can be read the sweep plots are drawn without reference (said in summary_text).
+/// A given options.reference that cannot be read is bad input for every kind of DIR (it is used by
+/// sweeps only).
 ///
 /// Nothing is written unless every plot succeeded: the images are rendered beside their final
 /// names and renamed at the end; the temporary gnuplot scripts (inline data blocks) and stderr
@@ -44,7 +46,9 @@
 
 namespace ntsu::studies {
 
-/// gnuplot failed on a script ntsu wrote (exit code 3).
+/// gnuplot failed: it could not be started, exited with an error on a script ntsu wrote, or wrote
+/// no image (a ComputeError, exit code 3). Only gnuplot's failures are PlotErrors: a problem with
+/// what DIR holds is bad input (InputError, exit code 2).
 class PlotError : public ComputeError {
  public:
   using ComputeError::ComputeError;
@@ -85,9 +89,15 @@ struct PlotReport {
 /// Throws GnuplotNotFound.
 [[nodiscard]] std::filesystem::path find_gnuplot(const std::string& program);
 
-/// Reads DIR, draws every plot of its kind. Throws std::invalid_argument (DIR missing or with
-/// nothing to plot), PlotError / TableError / RsmError (unreadable content, gnuplot failure),
-/// GnuplotNotFound (checked before anything is written), PlotOutputError.
+/// Reads DIR, draws every plot of its kind. Throws
+///   InputError       (exit 2) DIR missing or with nothing to plot, or a problem with what it holds:
+///                    a file that cannot be read, invalid JSON, a missing JSON key or column, a cell
+///                    that is not a number (TableError), fewer than 4 samples, no rows, no ok run,
+///                    a response surface that cannot be fitted (RsmError);
+///   GnuplotNotFound  (exit 2) checked before anything is written;
+///   PlotError        (exit 3) gnuplot failing or writing no image;
+///   PlotOutputError  (exit 4) the output directory or a file in it cannot be written.
+/// Content is read, and gnuplot found, before anything is written.
 [[nodiscard]] PlotReport run_plot(const PlotOptions& options);
 
 }  // namespace ntsu::studies

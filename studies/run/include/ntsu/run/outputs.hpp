@@ -12,6 +12,7 @@
 
 #include <nlohmann/json.hpp>
 
+#include "ntsu/field_data/files.hpp"
 #include "ntsu/run/run.hpp"
 
 namespace ntsu::studies {
@@ -35,10 +36,10 @@ void check_output_directory(const std::filesystem::path& dir);
 /// summary.json content: version, command, seed, inputs, metrics, solver statistics.
 [[nodiscard]] Json run_summary(const RunResult& r, const Json& inputs, std::uint64_t seed);
 
-/// Writes every (name, text) into DIR (creating it): each beside its final name first, then all
-/// renamed, so that a failure leaves no partial file. Throws OutputError.
-void write_files_atomically(const std::filesystem::path& dir,
-                            const std::vector<std::pair<std::string, std::string>>& files);
+/// The one atomic writer (field_data/files.hpp): every file beside its final name, fsync()ed, then
+/// all renamed, so that a failure leaves no partial file. Throws OutputError.
+using field_data::write_file_atomically;
+using field_data::write_files_atomically;
 
 /// Writes DIR/timeseries.csv, DIR/events.csv and DIR/summary.json (creating DIR).
 void write_run_outputs(const std::filesystem::path& dir, const RunResult& r, const Json& inputs,

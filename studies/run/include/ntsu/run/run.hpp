@@ -1,5 +1,14 @@
 #pragma once
-/// One run of the row unit over the soil surrogate: settings, time series, event log, metrics.
+/// One run of the row unit: settings, time series, event log, metrics, and the pipeline that makes
+/// them: build (model, soil, integrator) -> drive -> metrics. The inputs are resolved before
+/// (resolve.hpp) and the outputs written after (outputs.hpp).
+///
+/// The soil is chosen by name (RunSettings::soil_model) and plugged in at the seam
+/// (model/soil_interface.hpp): an instantaneous soil answers the equations directly; a stateful
+/// soil is advanced once per coupling interval along the integrated trajectory and its loads are
+/// held over the next interval. Every soil model's time series goes through the same
+/// compute_metrics(), so all modes give the same keys computed the same way.
+///
 /// simulate() is a pure function of its inputs (thread-safe; a sweep calls it from many threads).
 
 #include <array>
@@ -11,12 +20,17 @@
 
 #include "ntsu/model/row_unit.hpp"
 #include "ntsu/soil_surrogate/soil_card.hpp"
+#include "ntsu/soil_surrogate/surrogate_soil.hpp"
 #include "ntsu/solvers/integrator.hpp"
 #include "ntsu/run/metrics.hpp"
 
 namespace ntsu::studies {
 
+/// The soil models a run can use, by name: "surrogate" (default), "dem" (the full DEM mode).
+[[nodiscard]] const std::vector<std::string>& soil_model_names();
+
 struct RunSettings {
+  std::string soil_model = "surrogate";     ///< one of soil_model_names()
   double velocity_m_per_s = 1.94;           ///< working velocity, 0.1-10 m/s
   std::optional<double> ssc_N_per_mm;       ///< downforce-spring stiffness; unit card's if unset
   std::optional<std::string> contact_law;   ///< handle contact law; unit card's if unset
@@ -38,7 +52,7 @@ struct RunSettings {
   [[nodiscard]] std::vector<std::string> validate() const;
 };
 
-/// Sampled outputs (SI units).
+/// Sampled outputs (SI units), one vector per channel of channels.hpp.
 struct TimeSeries {
   std::vector<double> time_s, frame_y_m, frame_acceleration_m_per_s2, link_angle_rad,
       arm_angle_rad, press_arm_angle_rad, gauge_wheel_bottom_y_m, opener_bottom_y_m,
@@ -46,6 +60,8 @@ struct TimeSeries {
       gauge_wheel_vertical_N, press_wheel_vertical_N, total_vertical_N, total_horizontal_N,
       spring_force_N;
   void reserve(std::size_t n);
+  /// Appends one sample: time and every channel's value at it.
+  void append(double t, const model::Observation& o);
   [[nodiscard]] std::size_t size() const { return time_s.size(); }
 };
 
@@ -60,20 +76,57 @@ struct EventRecord {
   [[nodiscard]] std::string_view name() const;
 };
 
+/// What only the integrator's every step sees (not the samples): the handle's largest force and
+/// the time the arm spends on the handle, both within the metrics window.
+struct StepStatistics {
+  double peak_handle_force_in_window_N = 0.0;
+  double time_on_stop_in_window_s = 0.0;
+};
+
+/// The stable phase over which metrics are taken: samples with settle <= t < duration.
+struct MetricsWindow {
+  double settle_s = 1.0;
+  double duration_s = 2.5;
+  double sample_rate_Hz = 1000.0;
+};
+
+/// The one metrics function (MODEL.md section 6) that every soil model's run goes through.
+[[nodiscard]] RunMetrics compute_metrics(const TimeSeries& series, const std::vector<EventRecord>& events,
+                                         const StepStatistics& steps, const MetricsWindow& window);
+
 struct RunResult {
   TimeSeries series;
   std::vector<EventRecord> events;
+  StepStatistics step_statistics;
   RunMetrics metrics;
   solvers::IntegratorStatistics solver;
   model::UnitParams unit;  ///< as run (SSC and contact law applied)
+  std::string soil_model;  ///< the soil model's name
+  long exchanges = 0;      ///< coupling exchanges (stateful soils; 0 for the surrogate)
+};
+
+/// The soil of a run as the pipeline plugs it in: an instantaneous soil or a stateful one.
+struct SoilSlot {
+  std::string name;
+  const model::SoilEnvironment* instantaneous = nullptr;
+  model::StatefulSoil* stateful = nullptr;
 };
 
 /// Unit parameters with the run's overrides (SSC, contact law) applied.
 [[nodiscard]] model::UnitParams apply_overrides(const model::UnitParams& unit,
                                                 const RunSettings& settings);
 
-/// Throws std::invalid_argument for invalid settings, solvers::SolverError on solver failure.
+/// The surrogate of a run: the soil card with the run's roughness and heterogeneity fields.
+[[nodiscard]] soil_surrogate::TerrainSettings terrain_settings(const RunSettings& settings);
+
+/// A run on the soil model named by settings.soil_model, built from the soil card.
+/// Throws InputError for invalid settings, solvers::SolverError on solver failure.
 [[nodiscard]] RunResult simulate(const model::UnitParams& unit, const soil_surrogate::SoilCard& soil,
                                  const RunSettings& settings);
+
+/// The pipeline's build-drive-metrics on a given soil (the seam's test entry: any soil model).
+/// `unit` must already have the run's overrides applied and be valid.
+[[nodiscard]] RunResult simulate_on(const model::UnitParams& unit, const SoilSlot& soil,
+                                    const RunSettings& settings);
 
 }  // namespace ntsu::studies

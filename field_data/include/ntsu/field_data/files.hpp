@@ -1,0 +1,42 @@
+#pragma once
+/// The one file reader and the one atomic writer of ntsu (every input file is read, and every
+/// output file is written, through these; no other dependencies, so every library can use them).
+///
+/// Reading: the whole file as bytes. Errors are InputError naming the file:
+///   "units/x.toml: is a directory, not a card file"
+///   "runs.csv: cannot open file for reading: No such file or directory"
+///
+/// Writing: each file is written beside its final name as a hidden temporary
+/// (".<name>.tmp-<pid>-<n>"), fsync()ed, and only when every file of the call is complete are they
+/// renamed over their final names (an existing file is replaced whole, never truncated in place)
+/// and the directory fsync()ed. On any failure (a full disk, a directory where a file should go,
+/// an unwritable directory) the temporaries are removed and OutputError names the file; no final
+/// name then holds a partial file, and an old file keeps its old content. The final names are
+/// checked before the first rename, so a failure found then leaves every old file as it was; only
+/// a rename failing after that (rare: the directory changed meanwhile) leaves the files renamed
+/// before it in place (each complete).
+
+#include "ntsu/errors.hpp"
+#include <filesystem>
+#include <string>
+#include <string_view>
+#include <utility>
+#include <vector>
+
+namespace ntsu::field_data {
+
+/// The whole file. `what` names it in messages ("card file", "factors file", ...). Throws
+/// InputError naming the file (missing, a directory, unreadable).
+[[nodiscard]] std::string read_text_file(const std::filesystem::path& file,
+                                         std::string_view what = "file");
+
+/// Writes `text` as `file` atomically (see above); the file's directory must exist or is created.
+/// Throws OutputError naming the file.
+void write_file_atomically(const std::filesystem::path& file, std::string_view text);
+
+/// Writes every (name, text) into `dir` (creating it), all renamed only when all are complete (see
+/// above). A name may hold a sub-path ("vtk/a.vtk") whose directory exists. Throws OutputError.
+void write_files_atomically(const std::filesystem::path& dir,
+                            const std::vector<std::pair<std::string, std::string>>& files);
+
+}  // namespace ntsu::field_data

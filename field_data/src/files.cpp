@@ -1,0 +1,170 @@
+#include "ntsu/field_data/files.hpp"
+
+#include <fcntl.h>
+#include <sys/stat.h>
+#include <unistd.h>
+
+#include <atomic>
+#include <cerrno>
+#include <cstring>
+#include <set>
+#include <system_error>
+
+namespace ntsu::field_data {
+namespace fs = std::filesystem;
+
+namespace {
+
+std::string error_text(int err) { return std::strerror(err); }
+
+/// Closes a descriptor when it goes out of scope (unless released).
+class Fd {
+ public:
+  explicit Fd(int fd) : fd_(fd) {}
+  Fd(const Fd&) = delete;
+  Fd& operator=(const Fd&) = delete;
+  ~Fd() {
+    if (fd_ >= 0) ::close(fd_);
+  }
+  [[nodiscard]] int get() const { return fd_; }
+  /// Closes now; the close's errno (0 when it succeeded).
+  int close() {
+    const int fd = fd_;
+    fd_ = -1;
+    return ::close(fd) == 0 ? 0 : errno;
+  }
+
+ private:
+  int fd_;
+};
+
+/// Writes every byte of text to fd, then fsync()s it; 0 or the errno of the failure.
+int write_all_and_sync(int fd, std::string_view text) {
+  std::size_t done = 0;
+  while (done < text.size()) {
+    const ssize_t n = ::write(fd, text.data() + done, text.size() - done);
+    if (n < 0) {
+      if (errno == EINTR) continue;
+      return errno;
+    }
+    if (n == 0) return EIO;
+    done += static_cast<std::size_t>(n);
+  }
+  while (::fsync(fd) != 0) {
+    if (errno != EINTR) return errno;
+  }
+  return 0;
+}
+
+/// A temporary name beside `final_name`, unique in this process and among processes.
+fs::path temp_name(const fs::path& final_name) {
+  static std::atomic<unsigned long> counter{0};
+  return final_name.parent_path() / ("." + final_name.filename().string() + ".tmp-" +
+                                     std::to_string(static_cast<long>(::getpid())) + "-" +
+                                     std::to_string(counter.fetch_add(1)));
+}
+
+/// fsync of a directory, so that the renames in it survive a crash. File systems that cannot sync
+/// a directory (EINVAL) are accepted.
+int sync_directory(const fs::path& dir) {
+  const int fd = ::open(dir.c_str(), O_RDONLY | O_DIRECTORY | O_CLOEXEC);
+  if (fd < 0) return errno;
+  Fd guard(fd);
+  int err = 0;
+  while (::fsync(fd) != 0) {
+    if (errno == EINTR) continue;
+    if (errno != EINVAL) err = errno;
+    break;
+  }
+  const int close_err = guard.close();
+  return err ? err : close_err;
+}
+
+}  // namespace
+
+std::string read_text_file(const fs::path& file, std::string_view what) {
+  const std::string name = file.string();
+  std::error_code ec;
+  if (fs::is_directory(file, ec)) {
+    throw InputError(name + ": is a directory, not a " + std::string(what));
+  }
+  const int fd = ::open(file.c_str(), O_RDONLY | O_CLOEXEC);
+  if (fd < 0) {
+    throw InputError(name + ": cannot open " + std::string(what) + " for reading: " + error_text(errno));
+  }
+  Fd guard(fd);
+  std::string text;
+  char buffer[65536];
+  for (;;) {
+    const ssize_t n = ::read(fd, buffer, sizeof buffer);
+    if (n < 0) {
+      if (errno == EINTR) continue;
+      throw InputError(name + ": cannot read " + std::string(what) + ": " + error_text(errno));
+    }
+    if (n == 0) break;
+    text.append(buffer, static_cast<std::size_t>(n));
+  }
+  return text;
+}
+
+void write_file_atomically(const fs::path& file, std::string_view text) {
+  if (file.filename().empty()) throw OutputError("cannot write '" + file.string() + "': not a file name");
+  const fs::path dir = file.parent_path().empty() ? fs::path(".") : file.parent_path();
+  write_files_atomically(dir, {{file.filename().string(), std::string(text)}});
+}
+
+void write_files_atomically(const fs::path& dir,
+                            const std::vector<std::pair<std::string, std::string>>& files) {
+  std::error_code ec;
+  fs::create_directories(dir, ec);
+  if (ec) throw OutputError("output directory " + dir.string() + ": " + ec.message());
+  if (!fs::is_directory(dir, ec)) {
+    throw OutputError("output directory " + dir.string() + ": exists and is not a directory");
+  }
+
+  std::vector<fs::path> finals, temps;
+  const auto fail = [&](const std::string& message) {
+    for (const auto& t : temps) ::unlink(t.c_str());
+    throw OutputError(message);
+  };
+  for (const auto& [name, text] : files) {
+    const fs::path final_name = dir / name;
+    if (name.empty() || final_name.filename().empty()) fail("cannot write '" + final_name.string() + "': not a file name");
+    const fs::path tmp = temp_name(final_name);
+    const int fd = ::open(tmp.c_str(), O_WRONLY | O_CREAT | O_TRUNC | O_NOFOLLOW | O_CLOEXEC, 0644);
+    if (fd < 0) fail("cannot write " + final_name.string() + ": " + error_text(errno));
+    temps.push_back(tmp);
+    finals.push_back(final_name);
+    Fd guard(fd);
+    int err = write_all_and_sync(fd, text);
+    const int close_err = guard.close();
+    if (!err) err = close_err;
+    if (err) fail("cannot write " + final_name.string() + ": " + error_text(err));
+  }
+
+  // Every final name must take a file before the first rename.
+  for (const fs::path& f : finals) {
+    struct stat st {};
+    if (::lstat(f.c_str(), &st) == 0 && S_ISDIR(st.st_mode)) {
+      fail("cannot write " + f.string() + ": " + error_text(EISDIR));
+    }
+  }
+  for (std::size_t i = 0; i < finals.size(); ++i) {
+    if (::rename(temps[i].c_str(), finals[i].c_str()) != 0) {
+      const int err = errno;
+      temps.erase(temps.begin(), temps.begin() + static_cast<std::ptrdiff_t>(i));
+      fail("cannot write " + finals[i].string() + ": " + error_text(err));
+    }
+  }
+  temps.clear();
+
+  std::set<fs::path> dirs;
+  for (const fs::path& f : finals) dirs.insert(f.parent_path());
+  for (const fs::path& d : dirs) {
+    if (const int err = sync_directory(d)) {
+      throw OutputError("cannot write into " + d.string() + ": syncing the directory failed: " + error_text(err));
+    }
+  }
+}
+
+}  // namespace ntsu::field_data

@@ -1,0 +1,49 @@
+// ntsu bench: its options and what it runs.
+#include <iostream>
+
+#include "commands.hpp"
+#include "ntsu/bench/bench.hpp"
+#include "ntsu/dem_studies/cone.hpp"
+
+namespace ntsu::cli {
+
+// The options live as long as the program: each command is registered once, by main().
+Command add_bench(CLI::App& app) {
+  static studies::BenchOptions bench;
+  auto* bench_cmd = app.add_subcommand(
+      "bench", "Times the run (default: the centre point): simulated seconds per wall second");
+  add_run_options(*bench_cmd, bench.run);
+  bench_cmd->add_option("--repeats", bench.repeats, "Timed runs")->capture_default_str()
+      ->check(CLI::Range(1, 100000));
+  bench_cmd->add_flag("--studies", bench.studies,
+                      "Also time the paper design with 1 and 2 jobs and an LHS sweep (--lhs-samples)");
+  bench_cmd->add_option("--lhs-samples", bench.lhs_samples, "Runs of the LHS sweep")->capture_default_str()
+      ->check(CLI::Range(2, 100000));
+
+  static studies::DemBenchOptions dem_bench;
+  static bool bench_dem = false;
+  bench_cmd->add_flag("--dem", bench_dem,
+                      "Time the mini-DEM engine instead (unbonded study bed): settling and penetration, "
+                      "particle-steps per second per thread count");
+  bench_cmd->add_option("--particles", dem_bench.particles, "DEM: particles in the 300 x 300 x 600 mm bin")
+      ->capture_default_str()->check(CLI::Range(100, 10000000));
+  bench_cmd->add_option("--settle-steps", dem_bench.settle_steps, "DEM: timed settling steps")->capture_default_str();
+  bench_cmd->add_option("--pen-steps", dem_bench.penetration_steps, "DEM: timed penetration steps")->capture_default_str();
+  bench_cmd->add_option("--threads", dem_bench.threads, "DEM: thread counts, comma-separated")->delimiter(',');
+  bench_cmd->add_option("--json", dem_bench.json, "DEM: also write the figures to this JSON file")->type_name("FILE");
+  return {bench_cmd, [=]() -> int {
+    record_given(*bench_cmd, bench.run);
+    if (bench_dem) {
+      std::cout << studies::run_dem_bench(dem_bench);
+      return 0;
+    }
+    for (const char* dem_opt : {"--particles", "--settle-steps", "--pen-steps", "--threads", "--json"})
+      if (bench_cmd->count(dem_opt) > 0)
+        throw ntsu::InputError(std::string(dem_opt) + ": a DEM option; add --dem (ntsu bench --dem " + dem_opt + " ...)");
+    bench.run.write_files = false;
+    std::cout << studies::run_bench(bench);
+    return 0;
+  }};
+}
+
+}  // namespace ntsu::cli

@@ -1,0 +1,37 @@
+// ntsu fit: its options and what it runs.
+#include <iostream>
+
+#include "commands.hpp"
+#include "ntsu/fit/fit.hpp"
+
+namespace ntsu::cli {
+
+// The options live as long as the program: each command is registered once, by main().
+Command add_fit(CLI::App& app) {
+  static studies::FitOptions fit;
+  auto* fit_cmd = app.add_subcommand(
+      "fit", "Fits card coefficients by nonlinear least squares (GSL) so that the simulated "
+             "seeding_intensity_mm and vertical_force_N match reference runs; writes DIR/fit.txt, "
+             "DIR/fit.json and the calibrated cards");
+  add_run_options(*fit_cmd, fit.base);
+  fit_cmd->add_option("--reference", fit.reference,
+                      "Reference table (CSV: test, working_velocity_m_per_s, spring_stiffness_N_per_mm, "
+                      "cone_index_MPa, seeding_intensity_mm, vertical_force_N)")
+      ->type_name("TABLE.csv")
+      ->required();
+  fit_cmd->add_option("--parameters", fit.parameters, "Card keys to fit, comma-separated")
+      ->delimiter(',')
+      ->type_name("KEY,...")
+      ->capture_default_str();
+  fit_cmd->add_option("--out", fit.out_dir, "Output directory")->type_name("DIR")->capture_default_str();
+  fit_cmd->add_option("--jobs", fit.jobs, "Threads (0: all cores)")->capture_default_str();
+  fit_cmd->add_option("--max-iterations", fit.max_iterations, "Trust-region iterations")
+      ->capture_default_str();
+  return {fit_cmd, [=]() -> int {
+    record_given(*fit_cmd, fit.base);
+    std::cout << studies::run_fit(fit);
+    return 0;
+  }};
+}
+
+}  // namespace ntsu::cli

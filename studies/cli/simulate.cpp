@@ -1,0 +1,29 @@
+// ntsu simulate: its options and what it runs.
+#include <iostream>
+
+#include "commands.hpp"
+#include "ntsu/run/commands.hpp"
+
+namespace ntsu::cli {
+
+// The options live as long as the program: each command is registered once, by main().
+Command add_simulate(CLI::App& app) {
+  static studies::SimulateOptions sim;
+  auto* simulate = app.add_subcommand(
+      "simulate",
+      "One run from a unit card and a soil card: writes DIR/timeseries.csv, DIR/events.csv and "
+      "DIR/summary.json. Without options: the study's centre point (1.94 m/s, 6 N/mm, 0.18 MPa, "
+      "2.5 s, settle 1.0 s)");
+  add_run_options(*simulate, sim);
+  simulate->add_option("--out", sim.out_dir, "Output directory (created if needed)")
+      ->type_name("DIR")
+      ->capture_default_str();
+  return {simulate, [=]() -> int {
+    record_given(*simulate, sim);
+    const studies::SimulateReport rep = studies::run_simulate(sim);
+    std::cout << rep.summary_text;
+    return 0;
+  }};
+}
+
+}  // namespace ntsu::cli

@@ -1,0 +1,57 @@
+#pragma once
+/// The one input resolver: from the run options of a command (cards, run settings, the field's
+/// units) to validated run inputs. simulate, bench, doe, fit and optimize all resolve through it, so
+/// an option means the same thing and is checked the same way everywhere, before any run starts
+/// and before anything is written. An option that a command cannot honour is refused, not ignored.
+
+#include <filesystem>
+#include <optional>
+#include <string>
+#include <utility>
+#include <vector>
+
+#include <nlohmann/json.hpp>
+
+#include "ntsu/run/run.hpp"
+
+namespace ntsu::studies {
+
+using Json = nlohmann::ordered_json;
+
+/// The run options every run command shares (ntsu simulate's options).
+struct SimulateOptions {
+  std::optional<std::filesystem::path> unit_card;  ///< default: the built-in reference unit
+  std::optional<std::filesystem::path> soil_card;  ///< exclusive with cone_index_MPa
+  std::optional<double> cone_index_MPa;            ///< built-in card of the nearest level, scaled
+  std::optional<double> velocity_kmh;              ///< overrides settings.velocity_m_per_s
+  RunSettings settings{};
+  std::filesystem::path out_dir = "ntsu-out";
+  bool write_files = true;
+  /// The options the user gave (e.g. "--velocity"), for refusing those a command cannot honour.
+  std::vector<std::string> given;
+};
+
+/// The resolved base of a command's runs: cards loaded, units converted, everything validated.
+struct RunBase {
+  model::UnitParams unit;                             ///< the unit card as loaded
+  std::optional<soil_surrogate::SoilCard> soil_card;  ///< --soil, when given
+  soil_surrogate::SoilCard soil;                      ///< the base run's soil
+  RunSettings settings;                               ///< with the field's units applied
+  Json json;                                          ///< provenance of the base run
+
+  /// The soil at a cone index: --soil scaled to it, else the built-in card of the nearest level.
+  [[nodiscard]] soil_surrogate::SoilCard soil_for(double cone_index_MPa) const;
+};
+
+/// Loads and validates: throws InputError listing every problem (option name and allowed range),
+/// field_data::CardError for a bad card.
+[[nodiscard]] RunBase resolve_run_base(const SimulateOptions& options);
+
+/// Refuses every given option of `cannot` (option, why the command cannot honour it).
+void refuse_options(const SimulateOptions& options,
+                    const std::vector<std::pair<std::string, std::string>>& cannot);
+
+/// Throws InputError unless 0 < ci <= 5 MPa; `key` names the option or column.
+void check_cone_index(double cone_index_MPa, const std::string& key);
+
+}  // namespace ntsu::studies

@@ -1,0 +1,89 @@
+#include "ntsu/run/resolve.hpp"
+
+#include <fmt/format.h>
+
+#include <algorithm>
+#include <cmath>
+
+#include "ntsu/errors.hpp"
+#include "ntsu/field_data/cards.hpp"
+#include "ntsu/run/outputs.hpp"
+
+namespace ntsu::studies {
+
+void check_cone_index(double ci, const std::string& key) {
+  if (!(std::isfinite(ci) && ci > 0.0 && ci <= 5.0)) {
+    throw InputError(fmt::format("{}: must be in (0, 5] MPa (got {})", key, ci));
+  }
+}
+
+soil_surrogate::SoilCard RunBase::soil_for(double ci) const {
+  if (!soil_card) return field_data::builtin_soil_for_cone_index(ci);
+  return field_data::scaled_to_cone_index(*soil_card, ci);
+}
+
+void refuse_options(const SimulateOptions& o, const std::vector<std::pair<std::string, std::string>>& cannot) {
+  std::string problems;
+  for (const auto& [option, why] : cannot) {
+    if (std::find(o.given.begin(), o.given.end(), option) != o.given.end()) {
+      problems += (problems.empty() ? "" : "\n") + option + ": not accepted here: " + why;
+    }
+  }
+  if (!problems.empty()) throw InputError(problems);
+}
+
+RunBase resolve_run_base(const SimulateOptions& o) {
+  std::vector<std::string> problems;
+  if (o.soil_card && o.cone_index_MPa) problems.emplace_back("soil: give either --soil FILE or --cone-index MPA, not both");
+  if (o.cone_index_MPa && !(std::isfinite(*o.cone_index_MPa) && *o.cone_index_MPa > 0.0 && *o.cone_index_MPa <= 5.0)) {
+    problems.push_back(fmt::format("cone-index: must be in (0, 5] MPa (got {})", *o.cone_index_MPa));
+  }
+  RunBase b;
+  b.settings = o.settings;
+  if (o.velocity_kmh) {
+    if (!(std::isfinite(*o.velocity_kmh) && *o.velocity_kmh >= 0.36 && *o.velocity_kmh <= 36.0)) {
+      problems.push_back(fmt::format("velocity-kmh: must be in [0.36, 36] km/h (0.1-10 m/s) (got {})", *o.velocity_kmh));
+    } else {
+      b.settings.velocity_m_per_s = *o.velocity_kmh / 3.6;
+    }
+  }
+  for (auto& p : b.settings.validate()) problems.push_back(std::move(p));
+  auto fail_if_any = [&] {
+    if (problems.empty()) return;
+    std::string m;
+    for (const auto& p : problems) m += (m.empty() ? "" : "\n") + p;
+    throw InputError(m);
+  };
+  fail_if_any();  // before the cards: a card's problems are reported with the card's name
+
+  b.unit = o.unit_card ? field_data::load_unit_card(*o.unit_card) : field_data::builtin_unit();
+  if (o.soil_card) {
+    b.soil_card = field_data::load_soil_card(*o.soil_card);
+    b.soil = *b.soil_card;
+  } else {
+    b.soil = field_data::builtin_soil_for_cone_index(o.cone_index_MPa.value_or(0.18));
+  }
+  const model::UnitParams run_unit = apply_overrides(b.unit, b.settings);
+  for (auto& p : run_unit.validate()) problems.push_back(std::move(p));
+  for (auto& p : b.soil.validate()) problems.push_back(std::move(p));
+  fail_if_any();
+
+  Json j;
+  j["unit_card"] = o.unit_card ? o.unit_card->string() : "built-in field_data/units/reference_unit.toml";
+  j["unit_name"] = b.unit.name;
+  j["soil_card"] = o.soil_card ? o.soil_card->string() : "built-in " + b.soil.name;
+  j["soil_name"] = b.soil.name;
+  j["soil_status"] = b.soil.status;
+  j["cone_index_MPa"] = b.soil.cone_index.mean_0_100mm() / 1e6;
+  j["ssc_N_per_mm"] = run_unit.spring.stiffness_N_per_m / 1000.0;
+  j["contact_law"] = std::string(model::contact_law_name(run_unit.handle.contact.law));
+  j["set_depth_mm"] = run_unit.handle.set_depth_m * 1e3;
+  const Json settings = settings_json(b.settings);  // named: items() refers into it
+  for (const auto& [k, v] : settings.items()) {
+    if (!j.contains(k)) j[k] = v;
+  }
+  b.json = j;
+  return b;
+}
+
+}  // namespace ntsu::studies

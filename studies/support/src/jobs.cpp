@@ -1,0 +1,36 @@
+#include "ntsu/support/jobs.hpp"
+
+#include <tbb/blocked_range.h>
+#include <tbb/parallel_for.h>
+#include <tbb/partitioner.h>
+#include <tbb/task_arena.h>
+
+#include <algorithm>
+#include <thread>
+
+namespace ntsu::studies {
+
+int resolve_jobs(int jobs) {
+  if (jobs > 0) return jobs;
+  return static_cast<int>(std::max(1u, std::thread::hardware_concurrency()));
+}
+
+void parallel_for(std::size_t n, int jobs, const std::function<void(std::size_t)>& fn) {
+  if (n == 0) return;
+  const int threads = std::min<int>(resolve_jobs(jobs), static_cast<int>(std::min<std::size_t>(n, 1u << 20)));
+  if (threads <= 1) {
+    for (std::size_t i = 0; i < n; ++i) fn(i);
+    return;
+  }
+  tbb::task_arena arena(threads);
+  arena.execute([&] {
+    // One index per task, taken in order: dynamic scheduling of runs of unequal cost.
+    tbb::parallel_for(tbb::blocked_range<std::size_t>(0, n, 1),
+                      [&](const tbb::blocked_range<std::size_t>& r) {
+                        for (std::size_t i = r.begin(); i != r.end(); ++i) fn(i);
+                      },
+                      tbb::simple_partitioner{});
+  });
+}
+
+}  // namespace ntsu::studies

@@ -1,0 +1,227 @@
+// The one file reader, the one atomic writer and the one progress bar: a file is replaced whole or
+// not at all, no temporary is left behind, failures name the file; the bar draws only when
+// enabled and shows the fraction and the time left.
+
+#include <gtest/gtest.h>
+#include <sys/resource.h>
+#include <unistd.h>
+
+#include <chrono>
+#include <csignal>
+#include <filesystem>
+#include <fstream>
+#include <set>
+#include <sstream>
+#include <string>
+
+#include "ntsu/errors.hpp"
+#include "ntsu/field_data/files.hpp"
+#include "ntsu/support/progress.hpp"
+
+namespace fs = std::filesystem;
+using ntsu::InputError;
+using ntsu::OutputError;
+using ntsu::field_data::read_text_file;
+using ntsu::field_data::write_file_atomically;
+using ntsu::field_data::write_files_atomically;
+using ntsu::studies::ProgressBar;
+
+namespace {
+
+fs::path fresh_dir(const std::string& name) {
+  const fs::path d = fs::temp_directory_path() / ("ntsu-test-io-" + std::to_string(::getpid())) / name;
+  fs::remove_all(d);
+  fs::create_directories(d);
+  return d;
+}
+
+std::string slurp(const fs::path& f) {
+  std::ifstream in(f, std::ios::binary);
+  std::ostringstream s;
+  s << in.rdbuf();
+  return s.str();
+}
+
+void put(const fs::path& f, const std::string& text) {
+  std::ofstream out(f, std::ios::binary);
+  out << text;
+}
+
+/// The names in a directory.
+std::set<std::string> names_in(const fs::path& dir) {
+  std::set<std::string> n;
+  for (const auto& e : fs::directory_iterator(dir)) n.insert(e.path().filename().string());
+  return n;
+}
+
+/// The message of the OutputError thrown by f ("" when none is thrown: the test then fails on it).
+template <typename F>
+std::string output_error_of(F&& f) {
+  try {
+    f();
+  } catch (const OutputError& e) {
+    return e.what();
+  }
+  return "";
+}
+
+struct Cleanup : ::testing::Environment {
+  void TearDown() override {
+    std::error_code ec;
+    fs::remove_all(fs::temp_directory_path() / ("ntsu-test-io-" + std::to_string(::getpid())), ec);
+  }
+};
+[[maybe_unused]] ::testing::Environment* const cleanup_env = ::testing::AddGlobalTestEnvironment(new Cleanup);
+
+}  // namespace
+
+// ---- the atomic writer ----------------------------------------------------------------------
+
+TEST(AtomicWriter, ReplacesAFileCompletelyAndLeavesNoTemporaries) {
+  const fs::path d = fresh_dir("replace");
+  put(d / "a.csv", std::string(10000, 'x') + "\nold tail\n");
+  write_files_atomically(d, {{"a.csv", "new\n"}, {"b.json", "{}\n"}});
+  EXPECT_EQ(slurp(d / "a.csv"), "new\n");  // shorter than the old one: nothing of it is left
+  EXPECT_EQ(slurp(d / "b.json"), "{}\n");
+  EXPECT_EQ(names_in(d), (std::set<std::string>{"a.csv", "b.json"}));
+
+  // One file, into a directory created on the way; binary content kept byte for byte.
+  const std::string bytes("a\0b\r\nc", 6);
+  write_file_atomically(d / "sub" / "deeper" / "c.bin", bytes);
+  EXPECT_EQ(slurp(d / "sub" / "deeper" / "c.bin"), bytes);
+  EXPECT_EQ(names_in(d / "sub" / "deeper"), (std::set<std::string>{"c.bin"}));
+  write_file_atomically(d / "sub" / "deeper" / "c.bin", "");
+  EXPECT_TRUE(fs::is_regular_file(d / "sub" / "deeper" / "c.bin"));
+  EXPECT_EQ(fs::file_size(d / "sub" / "deeper" / "c.bin"), 0u);
+}
+
+TEST(AtomicWriter, ADirectoryWhereAFileShouldGoFailsAndLeavesTheOldFilesUntouched) {
+  const fs::path d = fresh_dir("dir-in-the-way");
+  put(d / "a.txt", "old a\n");
+  fs::create_directories(d / "b.txt");
+  put(d / "b.txt" / "inside", "keep\n");
+  const std::string m =
+      output_error_of([&] { write_files_atomically(d, {{"a.txt", "new a\n"}, {"b.txt", "new b\n"}}); });
+  EXPECT_NE(m.find((d / "b.txt").string()), std::string::npos) << m;
+  // Nothing was renamed: the file written first keeps its old content too.
+  EXPECT_EQ(slurp(d / "a.txt"), "old a\n");
+  EXPECT_TRUE(fs::is_directory(d / "b.txt"));
+  EXPECT_EQ(slurp(d / "b.txt" / "inside"), "keep\n");
+  EXPECT_EQ(names_in(d), (std::set<std::string>{"a.txt", "b.txt"}));
+}
+
+TEST(AtomicWriter, AFileWhereTheDirectoryShouldBeFails) {
+  const fs::path d = fresh_dir("file-as-dir");
+  put(d / "out", "a file\n");
+  const std::string m = output_error_of([&] { write_files_atomically(d / "out", {{"x.txt", "x"}}); });
+  EXPECT_NE(m.find((d / "out").string()), std::string::npos) << m;
+  EXPECT_EQ(slurp(d / "out"), "a file\n");
+  EXPECT_EQ(names_in(d), (std::set<std::string>{"out"}));
+}
+
+TEST(AtomicWriter, AFullDiskLeavesNoPartialFile) {
+  // A file-size limit makes write() fail part way (EFBIG) like a full disk does (ENOSPC); it
+  // holds for root too.
+  const fs::path d = fresh_dir("full");
+  put(d / "big.csv", "old content\n");
+  rlimit old_limit{};
+  ASSERT_EQ(::getrlimit(RLIMIT_FSIZE, &old_limit), 0);
+  const auto old_handler = std::signal(SIGXFSZ, SIG_IGN);
+  rlimit small = old_limit;
+  small.rlim_cur = 4096;
+  ASSERT_EQ(::setrlimit(RLIMIT_FSIZE, &small), 0);
+  const std::string m = output_error_of([&] { write_file_atomically(d / "big.csv", std::string(100000, 'y')); });
+  ASSERT_EQ(::setrlimit(RLIMIT_FSIZE, &old_limit), 0);
+  std::signal(SIGXFSZ, old_handler);
+  EXPECT_NE(m.find((d / "big.csv").string()), std::string::npos) << m;
+  EXPECT_NE(m.find("too large"), std::string::npos) << m;  // strerror(EFBIG): "File too large"
+  EXPECT_EQ(slurp(d / "big.csv"), "old content\n");
+  EXPECT_EQ(names_in(d), (std::set<std::string>{"big.csv"}));
+}
+
+// ---- the reader -----------------------------------------------------------------------------
+
+TEST(ReadTextFile, ReadsEveryByteAndNamesTheFileOnFailure) {
+  const fs::path d = fresh_dir("read");
+  const std::string bytes = std::string("x,y\r\n1,2\n", 9) + std::string(1, '\0') + std::string(200000, 'z');
+  put(d / "f.csv", bytes);
+  EXPECT_EQ(read_text_file(d / "f.csv"), bytes);
+
+  const fs::path missing = d / "missing.toml";
+  try {
+    (void)read_text_file(missing, "card file");
+    ADD_FAILURE() << "a missing file was read";
+  } catch (const InputError& e) {
+    const std::string m = e.what();
+    EXPECT_NE(m.find(missing.string() + ": cannot open card file for reading"), std::string::npos) << m;
+  }
+  try {
+    (void)read_text_file(d, "card file");
+    ADD_FAILURE() << "a directory was read";
+  } catch (const InputError& e) {
+    EXPECT_NE(std::string(e.what()).find(d.string() + ": is a directory, not a card file"), std::string::npos)
+        << e.what();
+  }
+}
+
+// ---- the progress bar -----------------------------------------------------------------------
+
+TEST(ProgressBar, DisabledWritesNothing) {
+  std::ostringstream out;
+  {
+    ProgressBar bar("ntsu doe", false, out);
+    EXPECT_FALSE(bar.enabled());
+    bar.update(0.5, "half");
+    bar.update(1.0, "done");
+    bar.finish();
+  }
+  EXPECT_EQ(out.str(), "");
+}
+
+TEST(ProgressBar, RendersFractionAndTimeLeftThrottledAndFinishes) {
+  using Clock = ProgressBar::Clock;
+  Clock::time_point now{};  // the bar's clock, moved by hand
+  std::ostringstream out;
+  ProgressBar bar("ntsu cone", true, out, [&] { return now; });
+  ASSERT_TRUE(bar.enabled());
+
+  now += std::chrono::seconds(10);
+  bar.update(0.25, "settling 0.10 s");  // 10 s for a quarter: 30 s left
+  const std::string first = out.str();
+  EXPECT_EQ(first.front(), '\r');
+  EXPECT_NE(first.find("ntsu cone [=======>"), std::string::npos) << first;
+  EXPECT_NE(first.find("]  25%  settling 0.10 s  0m30s left"), std::string::npos) << first;
+
+  now += std::chrono::milliseconds(50);
+  bar.update(0.5, "too soon");  // within 0.1 s of the last redraw: not drawn
+  EXPECT_EQ(out.str(), first);
+
+  now = Clock::time_point{} + std::chrono::seconds(65);
+  bar.update(0.5, "cone at 12.0 mm");  // 65 s for half: 1m05s left
+  const std::string second = out.str().substr(first.size());
+  EXPECT_NE(second.find("[===============>              ]  50%  cone at 12.0 mm  1m05s left"), std::string::npos)
+      << second;
+
+  now += std::chrono::seconds(1);
+  bar.update(0.75, "late");  // drawn: a second after the last redraw
+  now += std::chrono::milliseconds(10);
+  bar.update(0.8, "last state");  // throttled, but finish() draws it
+  bar.finish();
+  const std::string rest = out.str().substr(first.size() + second.size());
+  EXPECT_NE(rest.find(" 75%  late"), std::string::npos) << rest;
+  EXPECT_NE(rest.find(" 80%  last state"), std::string::npos) << rest;
+  EXPECT_EQ(rest.find("left", rest.find("last state")), std::string::npos) << "no time left once finished: " << rest;
+  EXPECT_EQ(rest.back(), '\n');
+  const std::size_t size = out.str().size();
+  bar.update(0.9, "after the end");
+  bar.finish();
+  EXPECT_EQ(out.str().size(), size);
+}
+
+TEST(ProgressBar, RenderClampsTheFractionAndShowsHoursForLongWork) {
+  EXPECT_EQ(ProgressBar::render("", 1.7, "", 10.0, false), "[==============================] 100%");
+  EXPECT_EQ(ProgressBar::render("", -0.5, "", 10.0, false), "[>                             ]   0%");
+  EXPECT_NE(ProgressBar::render("x", 0.1, "d", 3600.0, false).find("9h00m left"), std::string::npos);
+  // Nothing about the time left before 1 % is done.
+  EXPECT_EQ(ProgressBar::render("x", 0.005, "d", 3600.0, false).find("left"), std::string::npos);
+}
