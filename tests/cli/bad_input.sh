@@ -1,13 +1,41 @@
 #!/usr/bin/env bash
-# Bad input to `ntsu simulate`: every case must exit non-zero with an "ntsu: error:" message that
-# names the file and the key or option, states the allowed range or values, and leaves no output
-# directory or file behind (see expect_bad_input in common.sh).
+# Bad input to `ntsu simulate` and the other commands (validate, compare, plot, calibrate, doe, fit,
+# optimize, cone): every case must exit non-zero with an "ntsu: error:" message that names the file
+# and the key or option, states the allowed range or values, and leaves no output directory or file
+# behind (see expect_bad_input, expect_refused and expect_refused_out in common.sh).
 #
 # usage: bash bad_input.sh PATH_TO_NTSU CASE
 
 source "$(dirname "${BASH_SOURCE[0]}")/common.sh" "$@"
 
 ALL_LAWS=(linear-damped hunt-crossley lankarani-nikravesh flores)
+REF_TABLE=$SRC/field_data/reference/doe_results_calibration.csv
+DEM_TARGET=$SRC/field_data/dem/targets/loam_ci018.csv
+
+# bad_table NAME SED_SCRIPT: writes $W/NAME, the reference table edited by sed, and sets TABLE to its
+# path (aborts the case if the edit changed nothing).
+bad_table() {
+  TABLE=$W/$1
+  sed -e "$2" "$REF_TABLE" >"$TABLE" || exit 1
+  if cmp -s "$REF_TABLE" "$TABLE"; then
+    echo "test setup error: the edit of $1 changed nothing" >&2
+    exit 1
+  fi
+}
+
+# expect_refused_calibrate CHECK ARGS...: `ntsu calibrate --target ... ARGS` with the study's bed must
+# be refused (expect_refused) writing neither the card nor the report: with --out a new card and
+# --report a new directory, then with --out an existing card and --report an existing directory.
+expect_refused_calibrate() {
+  local check=$1
+  shift
+  echo "# user card, must survive" >"$W/existing.toml"
+  mkdir -p "$W/existing_report"
+  echo "user notes, must survive" >"$W/existing_report/notes.txt"
+  expect_refused "$check" calibrate --target "$DEM_TARGET" "$@" --out "$W/new.toml" --report "$W/new_report"
+  [ ! -e "$W/new.toml" ] && [ ! -e "$W/new_report" ] || fail "the refused run created its card or report"
+  expect_refused "$check" calibrate --target "$DEM_TARGET" "$@" --out "$W/existing.toml" --report "$W/existing_report"
+}
 
 case "$CASE" in
 
@@ -178,6 +206,201 @@ case "$CASE" in
   seed_negative)
     check() { err_has "seed" "-1"; }
     expect_bad_input 2 check --seed -1 "${SHORT[@]}"
+    ;;
+
+  # 15. the numerical options of simulate, each outside its range
+  sample_rate_low)
+    check() { err_has "sample-rate" "[10, 100000] Hz" "got 5"; }
+    expect_bad_input 2 check --sample-rate 5 "${SHORT[@]}"
+    ;;
+  sample_rate_high)
+    check() { err_has "sample-rate" "[10, 100000] Hz"; err_matches 'got (1e\+0?6|1000000)'; }
+    expect_bad_input 2 check --sample-rate 1e6 "${SHORT[@]}"
+    ;;
+  rtol_high)
+    check() { err_has "rtol" "[1e-13, 1e-2]" "got 0.5"; }
+    expect_bad_input 2 check --rtol 0.5 "${SHORT[@]}"
+    ;;
+  max_step_high)
+    check() { err_has "max-step" "(0, 1] s" "got 5"; }
+    expect_bad_input 2 check --max-step 5 "${SHORT[@]}"
+    ;;
+  # a boolean option: the message names the option, the value and the values allowed
+  heterogeneity_not_bool)
+    check() { err_has "--heterogeneity" "maybe" "true" "false"; }
+    expect_bad_input 2 check --heterogeneity maybe "${SHORT[@]}"
+    ;;
+  duration_nan)
+    check() { err_has "duration" "(0, 600] s" "got nan"; }
+    expect_bad_input 2 check --duration nan --settle 0.1
+    ;;
+  duration_inf)
+    check() { err_has "duration" "(0, 600] s" "got inf"; }
+    expect_bad_input 2 check --duration inf --settle 0.1
+    ;;
+  ssc_high)
+    check() { err_has "ssc" "[0, 1000] N/mm" "1001"; }
+    expect_bad_input 2 check --ssc 1001 "${SHORT[@]}"
+    ;;
+  cone_index_high)
+    check() { err_has "cone-index" "(0, 5] MPa" "got 6"; }
+    expect_bad_input 2 check --cone-index 6 "${SHORT[@]}"
+    ;;
+
+  # 16. validate: a field file or simulation directory that does not exist, a record with a bad
+  # cell (file:line and column named), a field.json with a non-numeric metric
+  validate_field_missing)
+    run sim simulate --duration 1.5 --settle 0.5 --out "$W/sim"
+    expect_rc 0
+    check() { err_has "/nonexistent/field.json"; err_matches 'cannot (be )?(open|read)|[Nn]o such file'; }
+    expect_refused_out check validate --field /nonexistent/field.json --sim "$W/sim"
+    ;;
+  validate_sim_missing)
+    check() { err_has "/nonexistent/simdir"; err_matches 'cannot (be )?(open|read)|[Nn]o such file'; }
+    expect_refused_out check validate --sim /nonexistent/simdir
+    ;;
+  validate_record_bad_cell)
+    run sim simulate --duration 1.5 --settle 0.5 --out "$W/sim"
+    expect_rc 0
+    # 8 s at 1 kHz; data line 101 (file line 102) is not a number
+    awk 'BEGIN { print "time_s,ch1"; for (i = 0; i < 8000; i++) printf "%.3f,%s\n", i / 1000, (i == 100 ? "bogus" : "9.81") }' \
+      >"$W/rec.csv"
+    check() { err_has "rec.csv:102" "ch1" "bogus"; }
+    expect_refused_out check validate --field "$W/rec.csv" --sim "$W/sim"
+    ;;
+  validate_field_json_bad)
+    run sim simulate --duration 1.5 --settle 0.5 --out "$W/sim"
+    expect_rc 0
+    awk 'BEGIN { print "time_s,ch1"; for (i = 0; i < 8000; i++) printf "%.3f,%.6f\n", i / 1000, 9.81 - 2.96 * sin(31.4159265 * i / 1000) }' \
+      >"$W/rec.csv"
+    run field field --input "$W/rec.csv" --window 1:7 --velocity 1.94 --out "$W/fld"
+    expect_rc 0
+    python3 -c 'import json,sys; d=json.load(open(sys.argv[1])); d["max_amplitude_mm"]="x"; json.dump(d, open(sys.argv[2], "w"))' \
+      "$W/fld/field.json" "$W/field_bad.json" || exit 1
+    check() { err_has "field_bad.json" "max_amplitude_mm"; }
+    expect_refused_out check validate --field "$W/field_bad.json" --sim "$W/sim"
+    ;;
+
+  # 17. compare and plot --reference: a table that does not exist, a table with a bad cell
+  compare_reference_missing)
+    check() { err_has "/nonexistent/ref.csv"; err_matches 'cannot (open|read)|[Nn]o such file'; }
+    expect_refused_out check compare --reference /nonexistent/ref.csv --results "$REF_TABLE"
+    ;;
+  compare_reference_bad_cell)
+    bad_table bad.csv '4s/^3,2\.50,6,0\.12,/3,2.50,6,abc,/'
+    check() { err_has "bad.csv:4" "cone_index_MPa" "abc"; }
+    expect_refused_out check compare --reference "$TABLE" --results "$REF_TABLE"
+    ;;
+  compare_results_bad_cell)
+    bad_table res.csv '4s/,55\.60,/,abc,/'
+    check() { err_has "res.csv:4" "seeding_intensity_mm" "abc"; }
+    expect_refused_out check compare --reference "$REF_TABLE" --results "$TABLE"
+    ;;
+  plot_reference_missing)
+    run doe doe --duration 1.2 --settle 0.4 --no-rsm --out "$W/doe"
+    expect_rc 0
+    check() { err_has "/nonexistent/ref.csv"; err_matches 'cannot (open|read)|[Nn]o such file'; }
+    expect_refused_out check plot "$W/doe" --reference /nonexistent/ref.csv
+    expect_refused check plot "$W/doe" --reference /nonexistent/ref.csv   # default DIR/plots
+    ;;
+  plot_reference_bad_cell)
+    run doe doe --duration 1.2 --settle 0.4 --no-rsm --out "$W/doe"
+    expect_rc 0
+    bad_table bad.csv '4s/^3,2\.50,6,0\.12,/3,2.50,6,abc,/'
+    check() { err_has "bad.csv:4" "cone_index_MPa" "abc"; }
+    expect_refused_out check plot "$W/doe" --reference "$TABLE"
+    expect_refused check plot "$W/doe" --reference "$TABLE"
+    ;;
+  # Every option is validated, also where the directory plotted does not use it (a single run).
+  plot_reference_missing_run_dir)
+    run sim simulate --duration 1.5 --settle 0.5 --out "$W/sim"
+    expect_rc 0
+    check() { err_has "/nonexistent/ref.csv"; err_matches 'cannot (open|read)|[Nn]o such file'; }
+    expect_refused check plot "$W/sim" --reference /nonexistent/ref.csv
+    ;;
+
+  # 18. calibrate: --tolerance and --base-card are refused before any DEM work (the study's bed, which
+  # takes minutes, with a 15 s limit)
+  calibrate_tolerance_low)
+    RUN_TIMEOUT=15
+    check() { err_has "--tolerance"; err_matches '0\.0001' '0\.5'; }
+    expect_refused_calibrate check --tolerance 0
+    ;;
+  calibrate_tolerance_high)
+    RUN_TIMEOUT=15
+    check() { err_has "--tolerance" "0.6"; err_matches '0\.0001' '0\.5'; }
+    expect_refused_calibrate check --tolerance 0.6
+    ;;
+  calibrate_base_card_missing)
+    RUN_TIMEOUT=15
+    check() { err_has "/nonexistent/base.toml"; err_matches 'cannot (open|read)|[Nn]o such file'; }
+    expect_refused_calibrate check --base-card /nonexistent/base.toml
+    ;;
+  calibrate_base_card_bad_value)
+    RUN_TIMEOUT=15
+    soil_card base.toml '/^\[opener\]$/,/^\[/{s/^bearing_coefficient = .*/bearing_coefficient = -3/}'
+    line=$(grep -n '^bearing_coefficient = -3$' "$CARD" | cut -d: -f1)
+    check() { err_has "$CARD:$line" "opener.bearing_coefficient" "[0, 1000]" "-3"; }
+    expect_refused_calibrate check --base-card "$CARD"
+    ;;
+  calibrate_base_card_unknown_key)
+    RUN_TIMEOUT=15
+    soil_card base.toml '/^\[opener\]$/a frobnicate = 1'
+    line=$(grep -n '^frobnicate = 1$' "$CARD" | cut -d: -f1)
+    check() { err_has "$CARD:$line" "opener.frobnicate" "unknown key"; }
+    expect_refused_calibrate check --base-card "$CARD"
+    ;;
+  # an unsigned count: -1 is refused as -1, not wrapped to 2^64 - 1
+  calibrate_seeds_negative)
+    RUN_TIMEOUT=15
+    check() { err_has "seeds" "[1, 100]" "-1"; err_lacks "18446744073709551615"; }
+    expect_refused_calibrate check --seeds -1
+    ;;
+
+  # 19. doe: --jobs and --samples
+  doe_jobs_negative)
+    check() { err_has "jobs" "[0, 4096]" "got -1"; }
+    expect_refused_out check doe --duration 1.2 --settle 0.4 --jobs -1
+    ;;
+  doe_jobs_high)
+    check() { err_has "jobs" "[0, 4096]" "got 5000"; }
+    expect_refused_out check doe --duration 1.2 --settle 0.4 --jobs 5000
+    ;;
+  doe_samples_zero)
+    check() { err_has "samples" "[1, 1000000]" "got 0"; }
+    expect_refused_out check doe --design lhs --samples 0 --duration 1.2 --settle 0.4
+    ;;
+  # the hint of a command-line syntax error names the command that was run
+  option_hint_names_command)
+    check() { err_has "--jobs" "abc"; err_lacks "ntsu simulate --help"; }
+    expect_refused_out check doe --jobs abc
+    ;;
+
+  # 20. fit and optimize validate the run options before any run (a 20 s limit: the fit takes longer)
+  fit_max_step)
+    RUN_TIMEOUT=20
+    check() { err_has "max-step" "(0, 1] s" "got 5"; err_lacks "terminate called"; }
+    expect_refused_out check fit --reference "$REF_TABLE" --max-step 5
+    ;;
+  optimize_rtol)
+    RUN_TIMEOUT=20
+    check() { err_has "rtol" "[1e-13, 1e-2]" "got 0.5"; err_lacks "failed:"; }
+    expect_refused_out check optimize --cone-index 0.18 --rtol 0.5
+    expect_refused check optimize --cone-index 0.18 --rtol 0.5   # without --out
+    ;;
+  # fit takes each run's velocity from the reference table: --velocity is refused, in range or not
+  fit_velocity)
+    RUN_TIMEOUT=20
+    check() { err_has "--velocity"; err_matches 'reference'; }
+    expect_refused_out check fit --reference "$REF_TABLE" --velocity 50
+    expect_refused_out check fit --reference "$REF_TABLE" --velocity 2
+    ;;
+
+  # 21. cone: the seed is unsigned, -1 is refused (a small bed stopped after 1000 steps by the test
+  # hook, so that a run that is wrongly accepted ends in a second)
+  cone_seed_negative)
+    check() { err_has "seed" "-1"; err_lacks "18446744073709551615"; }
+    expect_refused_out check cone --bin 70,70,400 --particles 500 --max-depth 20 --stop-after-steps 1000 --seed -1
     ;;
 
   *)

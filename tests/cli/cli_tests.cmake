@@ -2,6 +2,7 @@
 # temporary directory. Included from tests/CMakeLists.txt (the target ntsu exists there).
 #   ctest -R cli            all of them
 #   ctest -L cli_bad_input  bad input only
+#   ctest -L cli_resume     resuming from damaged run records and checkpoints
 
 find_program(NTSU_BASH bash REQUIRED)
 
@@ -32,7 +33,40 @@ set(NTSU_CLI_BAD_INPUT_CASES
     option_not_a_number
     option_unknown
     soil_and_cone_index
-    seed_negative)
+    seed_negative
+    sample_rate_low
+    sample_rate_high
+    rtol_high
+    max_step_high
+    heterogeneity_not_bool
+    duration_nan
+    duration_inf
+    ssc_high
+    cone_index_high
+    validate_field_missing
+    validate_sim_missing
+    validate_record_bad_cell
+    validate_field_json_bad
+    compare_reference_missing
+    compare_reference_bad_cell
+    compare_results_bad_cell
+    plot_reference_missing
+    plot_reference_bad_cell
+    plot_reference_missing_run_dir
+    calibrate_tolerance_low
+    calibrate_tolerance_high
+    calibrate_base_card_missing
+    calibrate_base_card_bad_value
+    calibrate_base_card_unknown_key
+    calibrate_seeds_negative
+    doe_jobs_negative
+    doe_jobs_high
+    doe_samples_zero
+    option_hint_names_command
+    fit_max_step
+    optimize_rtol
+    fit_velocity
+    cone_seed_negative)
 
 set(NTSU_CLI_OUTPUT_CASES
     help
@@ -98,4 +132,25 @@ foreach(case IN LISTS NTSU_CLI_DEM_CASES)
   add_test(NAME cli.dem.${case}
            COMMAND ${NTSU_BASH} ${CMAKE_CURRENT_LIST_DIR}/dem.sh $<TARGET_FILE:ntsu> ${case})
   set_tests_properties(cli.dem.${case} PROPERTIES TIMEOUT 120 LABELS "cli;cli_dem")
+endforeach()
+
+# Resuming from damaged files (doe's run records, cone's checkpoint): redone or refused, never trusted.
+set(NTSU_CLI_RESUME_CASES
+    doe_run_truncated
+    doe_run_empty
+    doe_run_other_inputs
+    doe_run_other_test
+    doe_run_no_metrics
+    doe_run_metric_missing
+    doe_run_metric_not_number
+    doe_run_metrics_null
+    cone_checkpoint_truncated
+    cone_checkpoint_short
+    cone_checkpoint_corrupt
+    cone_checkpoint_trailing
+    cone_checkpoint_json_truncated)
+foreach(case IN LISTS NTSU_CLI_RESUME_CASES)
+  add_test(NAME cli.resume.${case}
+           COMMAND ${NTSU_BASH} ${CMAKE_CURRENT_LIST_DIR}/resume.sh $<TARGET_FILE:ntsu> ${case})
+  set_tests_properties(cli.resume.${case} PROPERTIES TIMEOUT 120 LABELS "cli;cli_resume")
 endforeach()

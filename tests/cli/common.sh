@@ -149,3 +149,35 @@ soil_card() { edited_card "$REF_SOIL" "$@"; }
 
 # Short runs where the physics does not matter.
 SHORT=(--duration 0.3 --settle 0.1)
+
+# expect_refused CHECK ARGS...: `ntsu ARGS` (any command) must exit 2 with an "ntsu: error:" message
+# passing CHECK, print nothing on stdout and leave the work tree exactly as it was.
+expect_refused() {
+  local check=$1
+  shift
+  local before
+  before=$(snapshot)
+  run refused "$@"
+  expect_rc 2; err_is_error; out_empty; "$check"
+  local after
+  after=$(snapshot)
+  if [ "$before" != "$after" ]; then
+    fail "the refused run changed the work tree:"
+    diff <(echo "$before") <(echo "$after") >&2
+  fi
+}
+
+# expect_refused_out CHECK ARGS...: expect_refused twice, for a command with an output directory:
+# `ntsu ARGS --out DIR` with DIR a path that does not exist (it must not be created), then with DIR
+# an existing directory holding a user file (it must keep exactly that file, unchanged).
+expect_refused_out() {
+  local check=$1
+  shift
+  mkdir -p "$W/existing_out"
+  echo "user notes, must survive" >"$W/existing_out/notes.txt"
+  expect_refused "$check" "$@" --out "$W/new_out"
+  [ ! -e "$W/new_out" ] || fail "--out $W/new_out was created by a refused run"
+  expect_refused "$check" "$@" --out "$W/existing_out"
+  [ "$(cd "$W/existing_out" && ls -A)" = "notes.txt" ] ||
+    fail "the existing --out directory holds more than notes.txt after a refused run"
+}

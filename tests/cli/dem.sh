@@ -16,18 +16,6 @@ SMALL=(--bin 70,70,400 --particles 500 --max-depth 20)
 
 params() { edited_card "$TEMPLATE" "$@"; }
 
-# expect_refused CHECK ARGS...: ntsu ARGS must exit 2 with an "ntsu: error:" message passing CHECK,
-# print nothing and write nothing.
-expect_refused() {
-  local check=$1
-  shift
-  local before
-  before=$(snapshot)
-  run refused "$@"
-  expect_rc 2; err_is_error; out_empty; "$check"
-  [ "$before" = "$(snapshot)" ] || fail "the refused run changed the work tree"
-}
-
 case "$CASE" in
   params_negative_modulus)
     params p.toml '/^\[soil\]$/,/^\[/{s/^shear_modulus_Pa = .*/shear_modulus_Pa = -7.9e5/}'
