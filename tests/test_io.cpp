@@ -10,12 +10,15 @@
 #include <csignal>
 #include <filesystem>
 #include <fstream>
+#include <atomic>
 #include <set>
+#include <vector>
 #include <sstream>
 #include <string>
 
 #include "ntsu/errors.hpp"
 #include "ntsu/field_data/files.hpp"
+#include "ntsu/support/jobs.hpp"
 #include "ntsu/support/progress.hpp"
 
 namespace fs = std::filesystem;
@@ -224,4 +227,34 @@ TEST(ProgressBar, RenderClampsTheFractionAndShowsHoursForLongWork) {
   EXPECT_NE(ProgressBar::render("x", 0.1, "d", 3600.0, false).find("9h00m left"), std::string::npos);
   // Nothing about the time left before 1 % is done.
   EXPECT_EQ(ProgressBar::render("x", 0.005, "d", 3600.0, false).find("left"), std::string::npos);
+}
+
+// ---- the job pool ----------------------------------------------------------------------------
+
+TEST(JobPool, ResultsGoByIndexWhateverTheJobCount) {
+  auto square_all = [](int jobs) {
+    std::vector<long> out(1000);
+    ntsu::studies::parallel_for(out.size(), jobs, [&](std::size_t i) { out[i] = static_cast<long>(i * i); });
+    return out;
+  };
+  const auto serial = square_all(1);
+  EXPECT_EQ(square_all(2), serial);
+  EXPECT_EQ(square_all(0), serial);
+  EXPECT_EQ(serial[999], 999L * 999L);
+}
+
+TEST(JobPool, AWorkersExceptionReachesTheCallerInsteadOfTerminating) {
+  std::atomic<int> ran{0};
+  try {
+    ntsu::studies::parallel_for(200, 2, [&](std::size_t i) {
+      ++ran;
+      if (i == 37) throw ntsu::InputError("job 37 failed");
+    });
+    FAIL() << "the exception was swallowed";
+  } catch (const ntsu::InputError& e) {
+    EXPECT_STREQ(e.what(), "job 37 failed");
+  }
+  EXPECT_GE(ran.load(), 1);
+  EXPECT_EQ(ntsu::studies::resolve_jobs(3), 3);
+  EXPECT_GE(ntsu::studies::resolve_jobs(0), 1);
 }
