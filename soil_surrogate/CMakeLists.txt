@@ -8,6 +8,7 @@ add_library(ntsu_soil_surrogate
   src/dem/cone_test.cpp
   src/dem/bond_calibration.cpp
   src/dem/vtk.cpp
+  src/dem/shapes.cpp
 )
 add_library(ntsu::soil_surrogate ALIAS ntsu_soil_surrogate)
 target_include_directories(ntsu_soil_surrogate PUBLIC include)

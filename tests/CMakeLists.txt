@@ -19,6 +19,7 @@ ntsu_test(test_doe test_design.cpp test_sweep.cpp)
 ntsu_test(test_field test_field.cpp)
 ntsu_test(test_plot test_plot.cpp)
 ntsu_test(test_dem test_dem.cpp)
+ntsu_test(test_dem_shapes test_dem_shapes.cpp)
 ntsu_test(test_io test_io.cpp)
 
 # Tables, response surfaces and ANOVA (no simulation)
