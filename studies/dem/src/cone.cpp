@@ -17,6 +17,7 @@
 #include "ntsu/support/interrupt.hpp"
 #include "ntsu/support/progress.hpp"
 #include "ntsu/run/outputs.hpp"
+#include "ntsu/run/resolve.hpp"
 
 namespace ntsu::studies {
 namespace fs = std::filesystem;
@@ -360,8 +361,10 @@ std::string run_calibrate(const CalibrateOptions& o) {
                                             in.setup.max_depth_m * 1e3));
   if (o.out_card) check_output_directory(o.out_card->parent_path().empty() ? fs::path(".") : o.out_card->parent_path());
   if (o.report_dir) check_output_directory(*o.report_dir);
-  const soil_surrogate::SoilCard base = o.base_card ? field_data::load_soil_card(*o.base_card)
-                                                    : field_data::builtin_soil_for_cone_index(0.18);
+  // The card whose force laws the new card keeps, resolved and checked as a run's soil card is.
+  SimulateOptions base_run;
+  base_run.soil_card = o.base_card;
+  const soil_surrogate::SoilCard base = resolve_run_base(base_run).soil;
 
   // the scale range the time step allows (the bond step shrinks as 1/sqrt(scale))
   dem::CalibrationSettings search = o.search;
