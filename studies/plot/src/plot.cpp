@@ -21,7 +21,9 @@
 
 #include "ntsu/field_data/files.hpp"
 #include "ntsu/field_data/reference_data.hpp"
+#include "ntsu/run/channels.hpp"
 #include "ntsu/run/metrics.hpp"
+#include "ntsu/run/run.hpp"
 #include "ntsu/rsm/rsm.hpp"
 #include "ntsu/field_data/table.hpp"
 
@@ -165,10 +167,14 @@ Plan plan_run(const fs::path& dir) {
   const double duration = json_number(summary, {"inputs", "duration_s"}, summary_file);
 
   const Table ts = Table::read_csv(dir / "timeseries.csv");
+  // The channels, by the run's channel table (their columns and labels are the table's).
+  const Channel& frame_y = channel_of(&TimeSeries::frame_y_m);
+  const Channel& arm_angle = channel_of(&TimeSeries::arm_angle_rad);
+  const Channel& handle_force = channel_of(&TimeSeries::handle_force_N);
   const std::vector<double> t = column_or_throw(ts, "time_s");
-  const std::vector<double> y = column_or_throw(ts, "frame_y_mm");
-  const std::vector<double> arm = column_or_throw(ts, "arm_angle_deg");
-  const std::vector<double> force = column_or_throw(ts, "handle_contact_force_N");
+  const std::vector<double> y = column_or_throw(ts, std::string(frame_y.column));
+  const std::vector<double> arm = column_or_throw(ts, std::string(arm_angle.column));
+  const std::vector<double> force = column_or_throw(ts, std::string(handle_force.column));
   if (t.size() < 4) throw InputError(ts.source() + ": fewer than 4 samples");
   const std::size_t stride = stride_for(t.size());
 
@@ -179,14 +185,14 @@ Plan plan_run(const fs::path& dir) {
     j.data = columns_block("ts", {&t, &y}, stride);
     j.commands = std::string(kCommon) +
                  fmt::format("set title 'Frame vertical displacement'\n"
-                             "set xlabel 'time [s]'\nset ylabel 'frame vertical position y [mm]'\n"
+                             "set xlabel 'time [s]'\nset ylabel {3}\n"
                              "set object 1 rect from {0}, graph 0 to {1}, graph 1 behind "
                              "fc rgb '#cfe0f3' fs solid 0.6 noborder\n"
                              "set key top right\n"
                              "plot NaN with boxes fs solid 0.6 fc rgb '#cfe0f3' title {2}, "
                              "$ts using 1:2 with lines lw 1.5 lc rgb '#1f4e9c' title 'frame y'\n",
                              num(settle), num(duration),
-                             gq(fmt::format("stable window [{:g}, {:g}) s", settle, duration)));
+                             gq(fmt::format("stable window [{:g}, {:g}) s", settle, duration)), gq(axis_label(frame_y)));
     plan.jobs.push_back(std::move(j));
   }
 
@@ -269,11 +275,12 @@ Plan plan_run(const fs::path& dir) {
     }
     j.commands = std::string(kCommon) +
                  fmt::format("set title {}\n"
-                             "set xlabel 'time [s]'\nset ylabel 'support arm angle [deg]'\n"
-                             "set y2label 'handle contact force [N]'\nset ytics nomirror\nset y2tics\n"
+                             "set xlabel 'time [s]'\nset ylabel {}\n"
+                             "set y2label {}\nset ytics nomirror\nset y2tics\n"
                              "set y2range [0:*]\nset key top right\n",
                              gq(impacts.empty() ? "Support arm angle and handle contact force (no impacts)"
-                                                : "Support arm angle and handle contact force, impacts marked")) +
+                                                : "Support arm angle and handle contact force, impacts marked"),
+                             gq(axis_label(arm_angle)), gq(axis_label(handle_force))) +
                  plot + "\n";
     plan.jobs.push_back(std::move(j));
     plan.notes.push_back(fmt::format("{} impacts marked", impacts.size()));

@@ -3,6 +3,7 @@
 #include <array>
 #include <numbers>
 
+#include "ntsu/errors.hpp"
 #include "ntsu/run/run.hpp"
 
 namespace ntsu::studies {
@@ -17,11 +18,11 @@ using O = model::Observation;
 using T = TimeSeries;
 
 const std::array<Channel, 17> kChannels{{
-    {"frame_y_mm", "mm", "frame vertical position", 1e3, &T::frame_y_m, [](const O& o) { return o.frame_com_y_m; }},
+    {"frame_y_mm", "mm", "frame vertical position y", 1e3, &T::frame_y_m, [](const O& o) { return o.frame_com_y_m; }},
     {"frame_vertical_acceleration_m_per_s2", "m/s^2", "frame vertical acceleration", 1.0,
      &T::frame_acceleration_m_per_s2, [](const O& o) { return o.frame_vertical_acceleration_m_per_s2; }},
     {"link_angle_deg", "deg", "link angle", kRadToDeg, &T::link_angle_rad, [](const O& o) { return o.link_angle_rad; }},
-    {"arm_angle_deg", "deg", "gauge-wheel arm angle", kRadToDeg, &T::arm_angle_rad,
+    {"arm_angle_deg", "deg", "support arm angle", kRadToDeg, &T::arm_angle_rad,
      [](const O& o) { return o.arm_angle_rad; }},
     {"press_arm_angle_deg", "deg", "press-wheel arm angle", kRadToDeg, &T::press_arm_angle_rad,
      [](const O& o) { return o.press_arm_angle_rad; }},
@@ -32,7 +33,7 @@ const std::array<Channel, 17> kChannels{{
     {"furrow_depth_mm", "mm", "furrow depth", 1e3, &T::furrow_depth_m, [](const O& o) { return o.furrow_depth_m; }},
     {"seeding_intensity_mm", "mm", "seeding intensity", 1e3, &T::seeding_intensity_m,
      [](const O& o) { return o.seeding_intensity_m; }},
-    {"handle_contact_force_N", "N", "arm-handle contact force", 1.0, &T::handle_force_N,
+    {"handle_contact_force_N", "N", "handle contact force", 1.0, &T::handle_force_N,
      [](const O& o) { return o.handle_force_N; }},
     {"opener_vertical_force_N", "N", "opener vertical force", 1.0, &T::opener_vertical_N,
      [](const O& o) { return o.soil_loads[kOpener].vertical_N(); }},
@@ -59,5 +60,13 @@ const Channel* find_channel(std::string_view column) {
     if (c.column == column) return &c;
   return nullptr;
 }
+
+const Channel& channel_of(std::vector<double> TimeSeries::*series) {
+  for (const Channel& c : kChannels)
+    if (c.series == series) return c;
+  throw InputError("channel_of: a TimeSeries member without a channel");
+}
+
+std::string axis_label(const Channel& c) { return std::string(c.description) + " [" + std::string(c.unit) + "]"; }
 
 }  // namespace ntsu::studies

@@ -4,6 +4,7 @@
 /// the CSV header and values, and the plots all read this table; nothing else lists the channels.
 
 #include <span>
+#include <string>
 #include <string_view>
 #include <vector>
 
@@ -27,5 +28,11 @@ struct Channel {
 
 /// The channel of a timeseries.csv column, or nullptr.
 [[nodiscard]] const Channel* find_channel(std::string_view column);
+
+/// The channel kept in a TimeSeries member (every member but time_s has one).
+[[nodiscard]] const Channel& channel_of(std::vector<double> TimeSeries::*series);
+
+/// "frame vertical position [mm]": an axis label.
+[[nodiscard]] std::string axis_label(const Channel& c);
 
 }  // namespace ntsu::studies
