@@ -66,6 +66,33 @@ TEST(Fit, RecoversTheParametersThatMadeTheReference) {
   }
 }
 
+TEST(Fit, CrossValidationPredictsHeldOutRunsOfAReferenceTheModelMade) {
+  // Every fold's fit recovers the coefficients that made the table, so the runs it did not see
+  // are predicted as well as the fitted ones are reproduced.
+  const auto ref = synthetic_reference(2.45, 0.05);
+  studies::FitOptions o;
+  o.parameters = {"opener.bearing_coefficient", "opener.speed_coefficient_s2_per_m2"};
+  o.base = short_runs();
+  o.jobs = 2;
+  const studies::CrossValidation cv = studies::cross_validate(ref, o, 3);
+  EXPECT_EQ(cv.scheme, "3-fold");
+  EXPECT_EQ(cv.failed_fits, 0u);
+  ASSERT_EQ(cv.errors.size(), 3u);
+  EXPECT_EQ(cv.errors[0].response, "seeding_intensity_mm");
+  EXPECT_EQ(cv.errors[0].n, ref.size());
+  EXPECT_LT(cv.errors[0].mae, 0.2);
+  EXPECT_LT(cv.errors[1].mae, 2.0) << "vertical force, N";
+  for (std::size_t i = 0; i < ref.size(); ++i) {
+    EXPECT_NEAR(cv.predictions[i][0], ref[i].seeding_intensity_mm, 0.3) << "test " << ref[i].test;
+  }
+  // Folds that leave too few runs to fit, or more folds than runs, are refused.
+  EXPECT_THROW((void)studies::cross_validate(ref, o, 1), ntsu::InputError);
+  EXPECT_THROW((void)studies::cross_validate(ref, o, 7), ntsu::InputError);
+  o.parameters = {"opener.bearing_coefficient", "opener.speed_coefficient_s2_per_m2", "frame.mass_kg",
+                  "opener.damping_N_s_per_m", "wheel.bearing_coefficient", "wheel.damping_N_s_per_m"};
+  EXPECT_THROW((void)studies::cross_validate(ref, o, 2), ntsu::InputError);
+}
+
 TEST(Fit, ReplicateScaleIsThePureErrorStandardDeviation) {
   std::vector<studies::ReferenceRun> runs{{1, 1.94, 6, 0.18, 36.0, 1000, 0}, {2, 1.94, 6, 0.18, 38.0, 1004, 0},
                                           {3, 2.5, 6, 0.18, 30.0, 990, 0}};

@@ -27,8 +27,33 @@ Command add_fit(CLI::App& app) {
   fit_cmd->add_option("--jobs", fit.jobs, "Threads (0: all cores)")->capture_default_str();
   fit_cmd->add_option("--max-iterations", fit.max_iterations, "Trust-region iterations")
       ->capture_default_str();
+  static std::vector<std::string> cv{"loo", "4"};
+  fit_cmd->add_option("--cv", cv,
+                      "Cross-validation reported next to the fit: loo (leave-one-out) and/or K (K-fold), "
+                      "comma-separated, or none")
+      ->delimiter(',')
+      ->type_name("loo|K,...|none")
+      ->capture_default_str();
   return {fit_cmd, [=]() -> int {
     record_given(*fit_cmd, fit.base);
+    fit.cross_validation.clear();
+    for (const std::string& scheme : cv) {
+      if (scheme == "none") continue;
+      if (scheme == "loo") {
+        fit.cross_validation.push_back(0);
+        continue;
+      }
+      std::size_t used = 0;
+      int k = 0;
+      try {
+        k = std::stoi(scheme, &used);
+      } catch (const std::exception&) {
+        used = 0;
+      }
+      if (used != scheme.size() || k < 2)
+        throw InputError("--cv: '" + scheme + "' is not a scheme; allowed: loo, an integer K >= 2 (K-fold), none");
+      fit.cross_validation.push_back(k);
+    }
     std::cout << studies::run_fit(fit);
     return 0;
   }};

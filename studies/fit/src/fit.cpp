@@ -245,6 +245,68 @@ FitResult fit_reference(const std::vector<ReferenceRun>& runs, const FitOptions&
   return result;
 }
 
+CrossValidation cross_validate(const std::vector<ReferenceRun>& runs, const FitOptions& o, int folds) {
+  const std::size_t n = runs.size();
+  if (folds < 2 || static_cast<std::size_t>(folds) > n) {
+    throw InputError(fmt::format("cv: {} folds for {} runs; allowed 2 to {}", folds, n, n));
+  }
+  const std::size_t smallest_train = n - (n + static_cast<std::size_t>(folds) - 1) / static_cast<std::size_t>(folds);
+  if (2 * smallest_train <= o.parameters.size()) {
+    throw InputError(fmt::format("cv: {} folds leave {} runs to fit ({} residuals), not more than the {} parameters",
+                                 folds, smallest_train, 2 * smallest_train, o.parameters.size()));
+  }
+  CrossValidation cv;
+  cv.folds = folds;
+  cv.scheme = static_cast<std::size_t>(folds) == n ? "leave-one-out" : fmt::format("{}-fold", folds);
+  cv.predictions.assign(n, {NAN, NAN, NAN});
+  const RunFactory factory(o.base);
+  for (int f = 0; f < folds; ++f) {
+    std::vector<ReferenceRun> train;
+    std::vector<std::size_t> held;
+    for (std::size_t i = 0; i < n; ++i) {
+      if (static_cast<int>(i % static_cast<std::size_t>(folds)) == f) held.push_back(i);
+      else train.push_back(runs[i]);
+    }
+    try {
+      const FitResult r = fit_reference(train, o);
+      std::vector<double> values;
+      for (const auto& p : r.parameters) values.push_back(p.value);
+      for (std::size_t i : held) {
+        const ReferenceRun& ref = runs[i];
+        const RunMetrics m =
+            factory.run(ref.velocity_m_per_s, ref.ssc_N_per_mm, ref.cone_index_MPa, o.parameters, values);
+        cv.predictions[i] = {m.seeding_intensity_mm, m.vertical_force_N, m.max_amplitude_mm};
+      }
+    } catch (const std::exception&) {
+      ++cv.failed_fits;  // its runs stay NaN and are not counted
+    }
+  }
+  const char* names[3] = {"seeding_intensity_mm", "vertical_force_N", "max_amplitude_mm"};
+  double ReferenceRun::*refs[3] = {&ReferenceRun::seeding_intensity_mm, &ReferenceRun::vertical_force_N,
+                                   &ReferenceRun::max_amplitude_mm};
+  for (std::size_t k = 0; k < 3; ++k) {
+    PredictionError e;
+    e.response = names[k];
+    double sa = 0.0, s2 = 0.0, sb = 0.0;
+    for (std::size_t i = 0; i < n; ++i) {
+      const double ref = runs[i].*refs[k], pred = cv.predictions[i][k];
+      if (!std::isfinite(ref) || !std::isfinite(pred)) continue;
+      ++e.n;
+      sa += std::abs(pred - ref);
+      s2 += (pred - ref) * (pred - ref);
+      sb += pred - ref;
+    }
+    if (e.n > 0) {
+      const double m = static_cast<double>(e.n);
+      e.mae = sa / m;
+      e.rmse = std::sqrt(s2 / m);
+      e.bias = sb / m;
+    }
+    cv.errors.push_back(e);
+  }
+  return cv;
+}
+
 std::string run_fit(const FitOptions& o) {
   // Every option checked before the first run and before anything is written.
   const std::string from_table = "fit takes each run's {} from the reference table";
@@ -260,8 +322,15 @@ std::string run_fit(const FitOptions& o) {
   if (!problems.empty()) throw InputError(fmt::format("{}", fmt::join(problems, "\n")));
   (void)resolve_run_base(o.base);
   const auto runs = read_reference_runs(o.reference);
+  for (int k : o.cross_validation) {
+    if (k == 1 || k < 0 || static_cast<std::size_t>(k) > runs.size())
+      throw InputError(fmt::format("cv: '{}' folds; allowed loo, or 2 to {} (the runs of {})", k, runs.size(),
+                                   o.reference.string()));
+  }
   check_output_directory(o.out_dir);
   const FitResult r = fit_reference(runs, o);
+  std::vector<CrossValidation> cvs;
+  for (int k : o.cross_validation) cvs.push_back(cross_validate(runs, o, k == 0 ? static_cast<int>(runs.size()) : k));
 
   std::string txt = fmt::format(
       "ntsu {} fit: {} reference runs from {}\n"
@@ -305,6 +374,30 @@ std::string run_fit(const FitOptions& o) {
                          {"seeding_intensity_mm", run.seeding_intensity_mm},
                          {"vertical_force_N_ref", ref.vertical_force_N}, {"vertical_force_N", run.vertical_force_N},
                          {"max_amplitude_mm_ref", ref.max_amplitude_mm}, {"max_amplitude_mm", run.max_amplitude_mm}});
+  }
+
+  // Prediction errors on runs the fit did not see.
+  for (const CrossValidation& cv : cvs) {
+    txt += fmt::format("\ncross-validation, {} ({} refits{}): prediction error on the held-out runs\n", cv.scheme,
+                       cv.folds, cv.failed_fits ? fmt::format(", {} failed", cv.failed_fits) : std::string());
+    txt += fmt::format("  {:<22} {:>4} {:>10} {:>10} {:>10}\n", "response", "n", "MAE", "RMSE", "bias");
+    Json jc;
+    jc["scheme"] = cv.scheme;
+    jc["folds"] = cv.folds;
+    jc["failed_fits"] = cv.failed_fits;
+    for (const auto& e : cv.errors) {
+      txt += fmt::format("  {:<22} {:>4} {:>10.4g} {:>10.4g} {:>+10.4g}{}\n", e.response, e.n, e.mae, e.rmse, e.bias,
+                         e.response == "max_amplitude_mm" ? "  (not fitted)" : "");
+      jc["errors"][e.response] = {{"n", e.n}, {"mae", e.mae}, {"rmse", e.rmse}, {"bias", e.bias}};
+    }
+    for (std::size_t i = 0; i < runs.size(); ++i) {
+      const auto& p = cv.predictions[i];
+      jc["predictions"].push_back({{"test", runs[i].test},
+                                   {"seeding_intensity_mm", std::isfinite(p[0]) ? Json(p[0]) : Json()},
+                                   {"vertical_force_N", std::isfinite(p[1]) ? Json(p[1]) : Json()},
+                                   {"max_amplitude_mm", std::isfinite(p[2]) ? Json(p[2]) : Json()}});
+    }
+    j["cross_validation"].push_back(jc);
   }
 
   // Calibrated cards: the fitted soil keys into each shipped soil card, unit keys into the unit.

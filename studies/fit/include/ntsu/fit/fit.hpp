@@ -10,6 +10,7 @@
 /// measurement scale of each response). Confidence intervals: cov = s^2 (J^T J)^-1,
 /// s^2 = SSR / (n - p), p +- t(0.975, n - p) sqrt(cov_jj).
 
+#include <array>
 #include <filesystem>
 #include <string>
 #include <vector>
@@ -48,7 +49,32 @@ struct FitOptions {
   std::filesystem::path out_dir = "ntsu-fit";
   int jobs = 0;                 ///< threads for the runs of one evaluation (0: all cores)
   int max_iterations = 40;
+  /// Cross-validation schemes reported next to the fit: 0 = leave-one-out, k >= 2 = k-fold
+  /// (run i in fold i mod k, in table order). Empty: none.
+  std::vector<int> cross_validation{0, 4};
 };
+
+/// Prediction error of one response on runs left out of the fit.
+struct PredictionError {
+  std::string response;
+  std::size_t n = 0;  ///< held-out runs with a reference value
+  double mae = 0.0;
+  double rmse = 0.0;
+  double bias = 0.0;  ///< mean of predicted - reference
+};
+
+struct CrossValidation {
+  std::string scheme;  ///< "leave-one-out" or "4-fold"
+  int folds = 0;
+  std::vector<PredictionError> errors;  ///< seeding_intensity_mm, vertical_force_N, max_amplitude_mm
+  /// Per run: the predictions of the fit that left it out (reference order).
+  std::vector<std::array<double, 3>> predictions;
+  std::size_t failed_fits = 0;  ///< folds whose fit or prediction failed (their runs are not counted)
+};
+
+/// Refits on every fold's training runs and predicts its held-out runs. folds = runs.size() is
+/// leave-one-out. Throws InputError when a fold would leave no more residuals than parameters.
+[[nodiscard]] CrossValidation cross_validate(const std::vector<ReferenceRun>& runs, const FitOptions& o, int folds);
 
 struct FittedParameter {
   std::string key;
