@@ -578,7 +578,7 @@ std::string run_optimize(const OptimizeOptions& o) {
   if (o.velocity_min_m_per_s < 0.1 || o.velocity_max_m_per_s > 10.0) problems.push_back("bounds: velocity must lie in [0.1, 10] m/s");
   if (o.ssc_min_N_per_mm < 0.0 || o.ssc_max_N_per_mm > 1000.0) problems.push_back("bounds: SSC must lie in [0, 1000] N/mm");
   if (o.grid < 3 || o.grid > 50) problems.push_back(fmt::format("grid: must be in [3, 50] (got {})", o.grid));
-  if (!(o.cone_index_MPa > 0.0 && o.cone_index_MPa <= 5.0)) problems.push_back("cone-index: must be in (0, 5] MPa");
+  if (auto p = cone_index_problem(o.cone_index_MPa, "cone-index"); !p.empty()) problems.push_back(p);
   if (!problems.empty()) {
     std::string s;
     for (const auto& p : problems) s += (s.empty() ? "" : "\n") + p;

@@ -11,10 +11,13 @@
 
 namespace ntsu::studies {
 
+std::string cone_index_problem(double ci, const std::string& key) {
+  if (std::isfinite(ci) && ci > 0.0 && ci <= 5.0) return {};
+  return fmt::format("{}: must be in (0, 5] MPa (got {})", key, ci);
+}
+
 void check_cone_index(double ci, const std::string& key) {
-  if (!(std::isfinite(ci) && ci > 0.0 && ci <= 5.0)) {
-    throw InputError(fmt::format("{}: must be in (0, 5] MPa (got {})", key, ci));
-  }
+  if (auto p = cone_index_problem(ci, key); !p.empty()) throw InputError(p);
 }
 
 soil_surrogate::SoilCard RunBase::soil_for(double ci) const {
@@ -35,8 +38,8 @@ void refuse_options(const SimulateOptions& o, const std::vector<std::pair<std::s
 RunBase resolve_run_base(const SimulateOptions& o) {
   std::vector<std::string> problems;
   if (o.soil_card && o.cone_index_MPa) problems.emplace_back("soil: give either --soil FILE or --cone-index MPA, not both");
-  if (o.cone_index_MPa && !(std::isfinite(*o.cone_index_MPa) && *o.cone_index_MPa > 0.0 && *o.cone_index_MPa <= 5.0)) {
-    problems.push_back(fmt::format("cone-index: must be in (0, 5] MPa (got {})", *o.cone_index_MPa));
+  if (o.cone_index_MPa) {
+    if (auto p = cone_index_problem(*o.cone_index_MPa, "cone-index"); !p.empty()) problems.push_back(p);
   }
   RunBase b;
   b.settings = o.settings;

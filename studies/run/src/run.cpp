@@ -5,6 +5,7 @@
 #include <cmath>
 #include <numeric>
 #include <optional>
+#include <utility>
 #include <sstream>
 #include <stdexcept>
 
@@ -58,9 +59,15 @@ class RunObserver final : public solvers::IntegrationObserver {
   void on_sample(double t, std::span<const double> y) override {
     const model::Observation o = model::observe(m_, soil_, latch_, t, y);
     out_.series.append(t, o);
-    const double soil_peaks[3] = {o.soil_loads[1].vertical_N(), o.soil_loads[0].vertical_N(),
-                                  o.soil_loads[2].vertical_N()};
-    for (std::size_t i = 0; i < 3; ++i) peak_[2 + i] = std::max(peak_[2 + i], soil_peaks[i]);
+    // The soil episodes' peaks, each under its event's index.
+    constexpr std::pair<EventKind, model::SoilBody> kSoilEvents[] = {
+        {EventKind::gauge_wheel_soil, model::SoilBody::gauge_wheels},
+        {EventKind::opener_soil, model::SoilBody::opener},
+        {EventKind::press_wheel_soil, model::SoilBody::press_wheel}};
+    for (const auto& [event, body] : kSoilEvents) {
+      double& peak = peak_[static_cast<std::size_t>(event)];
+      peak = std::max(peak, o.soil_loads[static_cast<std::size_t>(body)].vertical_N());
+    }
   }
 
   void on_step(double t, std::span<const double> y, const solvers::Integrator& dense) override {

@@ -51,7 +51,10 @@ struct RunBase {
 void refuse_options(const SimulateOptions& options,
                     const std::vector<std::pair<std::string, std::string>>& cannot);
 
-/// Throws InputError unless 0 < ci <= 5 MPa; `key` names the option or column.
+/// The one range check of a cone index: empty when 0 < ci <= 5 MPa, else the problem, named by
+/// `key` (the option or column).
+[[nodiscard]] std::string cone_index_problem(double cone_index_MPa, const std::string& key);
+/// Throws InputError with cone_index_problem() unless the cone index is in range.
 void check_cone_index(double cone_index_MPa, const std::string& key);
 
 }  // namespace ntsu::studies
