@@ -31,11 +31,14 @@ add_library(ntsu_field_data
   src/dem_params.cpp
   src/cone_target.cpp
   src/accelerometer.cpp
+  src/bed_file.cpp
   ${CMAKE_CURRENT_BINARY_DIR}/embedded_cards.cpp
 )
 add_library(ntsu::field_data ALIAS ntsu_field_data)
 target_include_directories(ntsu_field_data PUBLIC include PRIVATE src)
 target_link_libraries(ntsu_field_data
-  PUBLIC ntsu::model ntsu::soil_surrogate ntsu::table ntsu::files
+  PUBLIC ntsu::model ntsu::soil_surrogate ntsu::table ntsu::files nlohmann_json::nlohmann_json
   PRIVATE tomlplusplus::tomlplusplus OpenSSL::Crypto fmt::fmt ntsu_warnings)
 target_compile_definitions(ntsu_field_data PUBLIC NTSU_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
+# the bed file's header records the version that wrote it
+set_source_files_properties(src/bed_file.cpp PROPERTIES COMPILE_DEFINITIONS NTSU_VERSION="${PROJECT_VERSION}")

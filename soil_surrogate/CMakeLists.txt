@@ -6,9 +6,11 @@ add_library(ntsu_soil_surrogate
   src/dem/params.cpp
   src/dem/engine.cpp
   src/dem/cone_test.cpp
+  src/dem/bed.cpp
   src/dem/bond_calibration.cpp
   src/dem/vtk.cpp
   src/dem/shapes.cpp
+  src/dem/dem_soil.cpp
 )
 add_library(ntsu::soil_surrogate ALIAS ntsu_soil_surrogate)
 target_include_directories(ntsu_soil_surrogate PUBLIC include)

@@ -1,12 +1,12 @@
 # Everything a user runs, one folder (and one library) per idea. Each target links only what it
 # uses, so the dependency direction reads off this file:
 #
-#   support (signals, progress, jobs)
+#   support (signals, progress, jobs, checkpoints) <- field_data's files
 #   run     (settings, pipeline, metrics, outputs)   <- support
 #   rsm     (response surfaces, ANOVA)               <- field_data's table
 #   doe     (designs, sweep)                         <- run, rsm
 #   fit     (fit, compare, optimize)                 <- run
-#   dem     (cone, calibrate)                        <- run, support
+#   dem     (cone, calibrate, bed)                   <- run, support
 #   field   (accelerometer records, validate)        <- run
 #   plot    (gnuplot)                                <- run, rsm
 #   bench   (kernel and study benchmarks)            <- run, doe, dem
@@ -21,10 +21,11 @@ function(ntsu_studies_library name)
   target_compile_definitions(ntsu_${name} PRIVATE NTSU_VERSION="${PROJECT_VERSION}")
 endfunction()
 
-ntsu_studies_library(support support/src/interrupt.cpp support/src/progress.cpp support/src/jobs.cpp)
-target_link_libraries(ntsu_support PUBLIC Threads::Threads PRIVATE TBB::tbb)
+ntsu_studies_library(support support/src/interrupt.cpp support/src/progress.cpp support/src/jobs.cpp support/src/checkpoint.cpp)
+target_link_libraries(ntsu_support PUBLIC Threads::Threads nlohmann_json::nlohmann_json PRIVATE TBB::tbb ntsu::files ntsu::field_data)
 
-ntsu_studies_library(run run/src/metrics.cpp run/src/channels.cpp run/src/resolve.cpp run/src/run.cpp run/src/outputs.cpp run/src/commands.cpp)
+ntsu_studies_library(run run/src/metrics.cpp run/src/channels.cpp run/src/resolve.cpp run/src/run.cpp run/src/outputs.cpp run/src/commands.cpp
+                     run/src/dem_run.cpp)
 target_link_libraries(ntsu_run PUBLIC ntsu::model ntsu::solvers ntsu::soil_surrogate ntsu::field_data
                                       ntsu::support nlohmann_json::nlohmann_json)
 
@@ -37,7 +38,7 @@ target_link_libraries(ntsu_doe PUBLIC ntsu::run ntsu::rsm PRIVATE tomlplusplus::
 ntsu_studies_library(fit fit/src/fit.cpp)
 target_link_libraries(ntsu_fit PUBLIC ntsu::run ntsu::doe PRIVATE GSL::gsl)
 
-ntsu_studies_library(dem dem/src/cone.cpp)
+ntsu_studies_library(dem dem/src/cone.cpp dem/src/bed.cpp)
 target_link_libraries(ntsu_dem PUBLIC ntsu::run)
 
 ntsu_studies_library(field field/src/field.cpp)
@@ -58,7 +59,7 @@ target_link_libraries(ntsu_studies INTERFACE ntsu::support ntsu::run ntsu::rsm n
 # The thin command-line front end; kept at build/studies/ntsu.
 add_executable(ntsu cli/main.cpp cli/exit_codes.cpp cli/options.cpp
   cli/simulate.cpp cli/bench.cpp cli/doe.cpp cli/rsm.cpp cli/fit.cpp cli/compare.cpp cli/optimize.cpp
-  cli/field.cpp cli/validate.cpp cli/plot.cpp cli/cone.cpp cli/calibrate.cpp)
+  cli/field.cpp cli/validate.cpp cli/plot.cpp cli/cone.cpp cli/bed.cpp cli/calibrate.cpp)
 target_link_libraries(ntsu PRIVATE ntsu::studies CLI11::CLI11 GSL::gsl ntsu_warnings)
 target_compile_definitions(ntsu PRIVATE NTSU_VERSION="${PROJECT_VERSION}")
 set_target_properties(ntsu PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${CMAKE_CURRENT_BINARY_DIR})

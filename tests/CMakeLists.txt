@@ -20,6 +20,8 @@ ntsu_test(test_field test_field.cpp)
 ntsu_test(test_plot test_plot.cpp)
 ntsu_test(test_dem test_dem.cpp)
 ntsu_test(test_dem_shapes test_dem_shapes.cpp)
+ntsu_test(test_dem_bodies test_dem_bodies.cpp)
+ntsu_test(test_dem_bed test_dem_bed.cpp)
 ntsu_test(test_io test_io.cpp)
 
 # Tables, response surfaces and ANOVA (no simulation)

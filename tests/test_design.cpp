@@ -410,7 +410,7 @@ TEST(ParameterKeys, UnitKeysAreTheNumericKeysOfTheShippedCard) {
   std::vector<std::string> keys;
   for (const auto& [k, v] : card) keys.push_back(k);
   EXPECT_EQ(field_data::unit_parameter_keys(), keys);
-  EXPECT_EQ(keys.size(), 47u);
+  EXPECT_EQ(keys.size(), 52u);  // 47, and the five numeric keys of [dem] (the bodies in the DEM mode)
   // Each reads back as written in the card (card units: N/mm, mm).
   const model::UnitParams u = field_data::builtin_unit();
   for (const auto& [k, v] : card) EXPECT_NEAR(field_data::get_unit_parameter(u, k), std::stod(v), 1e-12 * std::abs(std::stod(v))) << k;

@@ -149,8 +149,14 @@ TEST(Seam, SoilModelIsChosenByName) {
   EXPECT_TRUE(s.validate().empty());
   s.soil_model = "dem";
   auto p = s.validate();
-  ASSERT_EQ(p.size(), 1u);
-  EXPECT_NE(p[0].find("not built yet"), std::string::npos) << p[0];
+  EXPECT_TRUE(p.empty());
+  // the DEM mode needs its bed: simulate() (which builds a soil from a card) refuses it by name
+  try {
+    (void)studies::simulate(field_data::builtin_unit(), field_data::builtin_soil_for_cone_index(0.18), s);
+    ADD_FAILURE() << "a DEM-mode run without a bed was accepted";
+  } catch (const ntsu::InputError& e) {
+    EXPECT_NE(std::string(e.what()).find("--bed"), std::string::npos) << e.what();
+  }
   s.soil_model = "clay";
   p = s.validate();
   ASSERT_EQ(p.size(), 1u);

@@ -121,6 +121,15 @@ model::UnitParams parse_unit_card(std::string_view text, const std::string& sour
   h.contact.restitution = r.number("handle", "restitution");
   h.contact.approach_velocity_floor_m_per_s = r.number("handle", "approach_velocity_floor_m_per_s");
 
+  auto& d = u.dem;
+  d.opener_included_angle_deg = r.number("dem", "opener_included_angle_deg");
+  d.opener_disc_thickness_m = r.number("dem", "opener_disc_thickness_m");
+  d.gauge_wheel_lateral_offset_m = r.number("dem", "gauge_wheel_lateral_offset_m");
+  d.wheel_material = r.string("dem", "wheel_material");
+  d.rolling = r.string("dem", "rolling");
+  d.opener_disc_spin_inertia_kg_m2 = r.number("dem", "opener_disc_spin_inertia_kg_m2");
+  d.press_wheel_spin_inertia_kg_m2 = r.number("dem", "press_wheel_spin_inertia_kg_m2");
+
   finish(r, problems, u.validate(), source);
   return u;
 }

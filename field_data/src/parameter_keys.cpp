@@ -76,6 +76,11 @@ const std::vector<KeyEntry<model::UnitParams>>& unit_table() {
       NTSU_UNIT_KEY("handle.restitution", handle.contact.restitution, 1.0),
       NTSU_UNIT_KEY("handle.approach_velocity_floor_m_per_s",
                     handle.contact.approach_velocity_floor_m_per_s, 1.0),
+      NTSU_UNIT_KEY("dem.opener_included_angle_deg", dem.opener_included_angle_deg, 1.0),
+      NTSU_UNIT_KEY("dem.opener_disc_thickness_m", dem.opener_disc_thickness_m, 1.0),
+      NTSU_UNIT_KEY("dem.gauge_wheel_lateral_offset_m", dem.gauge_wheel_lateral_offset_m, 1.0),
+      NTSU_UNIT_KEY("dem.opener_disc_spin_inertia_kg_m2", dem.opener_disc_spin_inertia_kg_m2, 1.0),
+      NTSU_UNIT_KEY("dem.press_wheel_spin_inertia_kg_m2", dem.press_wheel_spin_inertia_kg_m2, 1.0),
   };
   return t;
 }

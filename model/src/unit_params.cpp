@@ -108,6 +108,17 @@ std::vector<std::string> UnitParams::validate() const {
                    press_wheel.pivot_damping_N_m_s_per_rad);
   }
 
+  c.open_range("dem.opener_included_angle_deg", dem.opener_included_angle_deg, 0.0, 30.0 + 1e-12);
+  c.in_range("dem.opener_disc_thickness_m", dem.opener_disc_thickness_m, 1e-4, 0.02);
+  c.in_range("dem.gauge_wheel_lateral_offset_m", dem.gauge_wheel_lateral_offset_m, 0.25 * gauge_wheel.width_m,
+             1.0);
+  if (dem.wheel_material != "rubber" && dem.wheel_material != "steel")
+    problems.push_back("dem.wheel_material: must be rubber or steel (got '" + dem.wheel_material + "')");
+  if (dem.rolling != "prescribed" && dem.rolling != "driven")
+    problems.push_back("dem.rolling: must be prescribed or driven (got '" + dem.rolling + "')");
+  c.in_range("dem.opener_disc_spin_inertia_kg_m2", dem.opener_disc_spin_inertia_kg_m2, 1e-6, 10.0);
+  c.in_range("dem.press_wheel_spin_inertia_kg_m2", dem.press_wheel_spin_inertia_kg_m2, 1e-6, 10.0);
+
   c.in_range("handle.set_depth_mm", handle.set_depth_m * 1000.0, 0.0, 150.0);
   const ContactParams& k = handle.contact;
   c.in_range("handle.linear_stiffness_N_per_m", k.linear_stiffness_N_per_m, 1.0, 1.0e12);

@@ -2,6 +2,7 @@
 /// One RAII owner of the SUNDIALS context, vectors, matrix, linear solver and CVODE memory;
 /// every return code goes through check().
 
+#include <optional>
 #include <cvode/cvode.h>
 #include <nvector/nvector_serial.h>
 #include <sundials/sundials_context.h>
@@ -68,13 +69,21 @@ class CvodeIntegrator final : public Integrator {
   void initialize(double t0, std::span<const double> y0) override {
     for (std::size_t i = 0; i < system_.dimension; ++i) NV_Ith_S(y_, i) = y0[i];
     t_ = t0;
-    accumulated_ = statistics();  // CVodeReInit resets CVODE's counters
     // Restart from an event with a fraction of the last step instead of CVODE's tiny estimate:
     // the state is continuous at an event, only the law changes.
     double h_last = 0.0;
-    if (started_ && CVodeGetLastStep(mem_, &h_last) == CV_SUCCESS && h_last > 0.0) {
-      check(CVodeSetInitStep(mem_, kRestartStepFraction * h_last), "CVodeSetInitStep");
+    init_step_ = 0.0;
+    if (restored_) {
+      accumulated_ = restored_->accumulated;
+      init_step_ = restored_->step_s;
+      started_ = restored_->started;
+      restored_.reset();
+    } else {
+      accumulated_ = statistics();  // CVodeReInit resets CVODE's counters
+      if (started_ && CVodeGetLastStep(mem_, &h_last) == CV_SUCCESS && h_last > 0.0)
+        init_step_ = kRestartStepFraction * h_last;
     }
+    if (init_step_ > 0.0) check(CVodeSetInitStep(mem_, init_step_), "CVodeSetInitStep");
     started_ = true;
     check(CVodeReInit(mem_, t0, y_), "CVodeReInit");
     stop_time_ = NAN;  // re-arm the stop time after a re-initialization
@@ -120,6 +129,9 @@ class CvodeIntegrator final : public Integrator {
     }
     for (std::size_t i = 0; i < system_.dimension; ++i) y[i] = NV_Ith_S(tmp_, i);
   }
+
+  RestartData restart_data() const override { return {init_step_, started_, accumulated_}; }
+  void restore(const RestartData& data) override { restored_ = data; }
 
   IntegratorStatistics statistics() const override {
     IntegratorStatistics s = current_counters();
@@ -208,6 +220,8 @@ class CvodeIntegrator final : public Integrator {
   std::vector<int> roots_found_;
   IntegratorStatistics accumulated_{};
   bool started_ = false;
+  double init_step_ = 0.0;               ///< passed to CVodeSetInitStep at the last initialize()
+  std::optional<RestartData> restored_;  ///< for the next initialize() (a resumed run)
   static constexpr double kRestartStepFraction = 0.1;
   mutable std::string last_error_;
 };

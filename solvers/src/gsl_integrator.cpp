@@ -48,6 +48,7 @@ class GslIntegrator final : public Integrator {
   std::string_view name() const override { return "gsl"; }
 
   void initialize(double t0, std::span<const double> y0) override {
+    at_initialize_ = {h_, true, statistics()};  // what a restart repeats this call from
     std::copy(y0.begin(), y0.end(), y_.begin());
     t_ = t0;
     t_prev_ = t0;
@@ -120,6 +121,14 @@ class GslIntegrator final : public Integrator {
   std::span<const double> state() const override { return y_; }
 
   void interpolate(double t, std::span<double> y) const override { hermite(t, y); }
+
+  RestartData restart_data() const override { return at_initialize_; }
+  void restore(const RestartData& data) override {
+    h_ = data.step_s;
+    steps_ = data.accumulated.steps;
+    rhs_evals_ = data.accumulated.rhs_evaluations;
+    root_evals_ = data.accumulated.root_evaluations;
+  }
 
   IntegratorStatistics statistics() const override {
     IntegratorStatistics s;
@@ -210,6 +219,7 @@ class GslIntegrator final : public Integrator {
   std::vector<double> y_, y0_, f_, f0_, g_, g0_, gtmp_, ytmp_, scale_;
   std::vector<bool> quiet_;
   long steps_ = 0, rhs_evals_ = 0, root_evals_ = 0;
+  RestartData at_initialize_{};
 };
 
 }  // namespace

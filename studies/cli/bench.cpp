@@ -31,8 +31,29 @@ Command add_bench(CLI::App& app) {
   bench_cmd->add_option("--pen-steps", dem_bench.penetration_steps, "DEM: timed penetration steps")->capture_default_str();
   bench_cmd->add_option("--threads", dem_bench.threads, "DEM: thread counts, comma-separated")->delimiter(',');
   bench_cmd->add_option("--json", dem_bench.json, "DEM: also write the figures to this JSON file")->type_name("FILE");
+  static bool bench_dem_mode = false;
+  bench_cmd->add_flag("--dem-mode", bench_dem_mode,
+                      "Time the full DEM mode (--bed FILE) against the bare engine on the same particles and the "
+                      "surrogate run of the same settings; --duration 0.05 for a quick check");
+  bench_cmd->add_option("--bed", bench.run.dem.bed_file, "DEM mode: the bed file")->type_name("FILE");
+  bench_cmd->add_option("--patch-length", bench.run.dem.patch_length_m, "DEM mode: patch length (m), 0: the whole bed")
+      ->type_name("M");
+  bench_cmd->add_option("--dem-step", bench.run.dem.dem_step_s, "DEM mode: DEM step (s)")->capture_default_str();
+  bench_cmd->add_option("--coupling-interval", bench.run.dem.coupling_interval_s, "DEM mode: coupling interval (s)")
+      ->capture_default_str();
   return {bench_cmd, [=]() -> int {
     record_given(*bench_cmd, bench.run);
+    if (bench_dem_mode) {
+      if (bench_dem) throw ntsu::InputError("--dem-mode: give either --dem (the engine) or --dem-mode (the DEM mode)");
+      if (dem_bench.threads.size() > 1)
+        throw ntsu::InputError("--threads: --dem-mode times one thread count (got several)");
+      bench.run.dem.threads = dem_bench.threads.empty() || bench_cmd->count("--threads") == 0 ? 0 : dem_bench.threads[0];
+      std::cout << studies::run_dem_mode_bench(bench, dem_bench.json);
+      return 0;
+    }
+    for (const char* dem_opt : {"--bed", "--patch-length", "--dem-step", "--coupling-interval"})
+      if (bench_cmd->count(dem_opt) > 0)
+        throw ntsu::InputError(std::string(dem_opt) + ": a DEM-mode option; add --dem-mode");
     if (bench_dem) {
       std::cout << studies::run_dem_bench(dem_bench);
       return 0;

@@ -24,6 +24,7 @@ struct Command {
 Command add_simulate(CLI::App& app);
 Command add_bench(CLI::App& app);
 Command add_cone(CLI::App& app);
+Command add_bed(CLI::App& app);
 Command add_calibrate(CLI::App& app);
 Command add_fit(CLI::App& app);
 Command add_compare(CLI::App& app);
@@ -39,6 +40,8 @@ Command add_rsm(CLI::App& app);
 void add_run_options(CLI::App& cmd, studies::SimulateOptions& o);
 /// The run options the user gave on `cmd`, for the commands to refuse those they cannot honour.
 void record_given(const CLI::App& cmd, studies::SimulateOptions& o);
+/// The full DEM mode's options (single_run: also snapshots, resume, checkpoints, progress).
+void add_dem_mode_options(CLI::App& cmd, studies::DemModeOptions& d, bool single_run);
 /// The DEM inputs of cone and calibrate.
 void add_dem_inputs(CLI::App& cmd, studies::DemInputOptions& d);
 /// Unsigned options: "-1" would wrap around; refused naming what was given.

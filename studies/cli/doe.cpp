@@ -16,6 +16,7 @@ Command add_doe(CLI::App& app) {
              "DIR/results.csv, DIR/results.json, DIR/runs/ (one file per run: a rerun resumes) and the "
              "response surfaces DIR/rsm.txt, DIR/rsm.json");
   add_run_options(*doe_cmd, doe.base);
+  add_dem_mode_options(*doe_cmd, doe.base.dem, false);
   doe_cmd->add_option("--design", doe.design, "paper, box-behnken, full-factorial, lhs, or a CSV of runs")
       ->type_name("NAME|FILE.csv")
       ->capture_default_str();

@@ -104,6 +104,46 @@ void add_run_options(CLI::App& cmd, ntsu::studies::SimulateOptions& o) {
       ->capture_default_str();
 }
 
+void add_dem_mode_options(CLI::App& cmd, ntsu::studies::DemModeOptions& d, bool single_run) {
+  const std::string group = "Full DEM mode (--soil-model dem)";
+  cmd.add_option("--bed", d.bed_file, "Bed file made by `ntsu bed` (the DEM mode's soil)")
+      ->type_name("FILE")
+      ->group(group);
+  cmd.add_option("--set", d.set, "Require the bed to be of this parameter set: calibrated, scaled_1, scaled_2")
+      ->type_name("NAME")
+      ->group(group);
+  cmd.add_option("--patch-length", d.patch_length_m,
+                 "Moving patch length (m): at least the bodies' extent + 0.1 m, at most the bed; 0: the whole bed; "
+                 "default: the bodies' extent + 0.2 m")
+      ->type_name("M")
+      ->group(group);
+  cmd.add_option("--coupling-interval", d.coupling_interval_s,
+                 "Exchange interval of the serial staggered coupling (s), a whole multiple of --dem-step")
+      ->type_name("S")
+      ->capture_default_str()
+      ->group(group);
+  cmd.add_option("--dem-step", d.dem_step_s, "DEM time step (s), at most the engine's stability limit")
+      ->type_name("S")
+      ->capture_default_str()
+      ->group(group);
+  cmd.add_option("--threads", d.threads, "DEM threads (0: every core; results are bit-identical for a given count)")
+      ->capture_default_str()
+      ->group(group);
+  if (!single_run) return;
+  cmd.add_option("--vtk-every", d.vtk_every_s, "VTK snapshots of particles and bodies every S simulated seconds (0: none)")
+      ->type_name("S")
+      ->capture_default_str()
+      ->group(group);
+  cmd.add_flag("--resume", d.resume, "Continue the unfinished run checkpointed in --out")->group(group);
+  cmd.add_option("--checkpoint-every", d.checkpoint_every_s, "Wall time between checkpoints (s)")
+      ->type_name("S")
+      ->capture_default_str()
+      ->group(group);
+  cmd.add_flag("!--no-progress", d.progress, "No progress bar")->group(group);
+  cmd.add_option("--stop-after-intervals", d.stop_after_intervals, "Stop (as if interrupted) after N intervals")
+      ->group("");
+}
+
 /// The run options the user gave on `cmd`, for the commands to refuse those they cannot honour.
 void record_given(const CLI::App& cmd, ntsu::studies::SimulateOptions& o) {
   for (const CLI::Option* opt : cmd.get_options()) {

@@ -15,6 +15,7 @@ Command add_simulate(CLI::App& app) {
       "DIR/summary.json. Without options: the study's centre point (1.94 m/s, 6 N/mm, 0.18 MPa, "
       "2.5 s, settle 1.0 s)");
   add_run_options(*simulate, sim);
+  add_dem_mode_options(*simulate, sim.dem, true);
   simulate->add_option("--out", sim.out_dir, "Output directory (created if needed)")
       ->type_name("DIR")
       ->capture_default_str();
@@ -22,7 +23,7 @@ Command add_simulate(CLI::App& app) {
     record_given(*simulate, sim);
     const studies::SimulateReport rep = studies::run_simulate(sim);
     std::cout << rep.summary_text;
-    return 0;
+    return rep.interrupted ? static_cast<int>(ExitCode::interrupted) : 0;
   }};
 }
 

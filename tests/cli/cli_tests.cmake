@@ -134,6 +134,22 @@ foreach(case IN LISTS NTSU_CLI_DEM_CASES)
   set_tests_properties(cli.dem.${case} PROPERTIES TIMEOUT 120 LABELS "cli;cli_dem")
 endforeach()
 
+# ntsu bed (the co-simulation's particle bed): label cli_dem, names cli.dem.bed.*.
+set(NTSU_CLI_BED_CASES
+    outputs
+    resume
+    sets_share_packing
+    bad_options
+    corrupt
+    other_set
+    checkpoint_damaged
+    sigterm)
+foreach(case IN LISTS NTSU_CLI_BED_CASES)
+  add_test(NAME cli.dem.bed.${case}
+           COMMAND ${NTSU_BASH} ${CMAKE_CURRENT_LIST_DIR}/bed.sh $<TARGET_FILE:ntsu> ${case})
+  set_tests_properties(cli.dem.bed.${case} PROPERTIES TIMEOUT 120 LABELS "cli;cli_dem")
+endforeach()
+
 # Resuming from damaged files (doe's run records, cone's checkpoint): redone or refused, never trusted.
 set(NTSU_CLI_RESUME_CASES
     doe_run_truncated
@@ -153,4 +169,19 @@ foreach(case IN LISTS NTSU_CLI_RESUME_CASES)
   add_test(NAME cli.resume.${case}
            COMMAND ${NTSU_BASH} ${CMAKE_CURRENT_LIST_DIR}/resume.sh $<TARGET_FILE:ntsu> ${case})
   set_tests_properties(cli.resume.${case} PROPERTIES TIMEOUT 120 LABELS "cli;cli_resume")
+endforeach()
+
+# ntsu simulate --soil-model dem (the full DEM mode) on a coarse test bed: label cli_dem, names
+# cli.dem.mode.*.
+set(NTSU_CLI_DEM_MODE_CASES
+    outputs
+    deterministic_resume
+    bad_input
+    patch_vs_whole
+    coupling_halved
+    doe)
+foreach(case IN LISTS NTSU_CLI_DEM_MODE_CASES)
+  add_test(NAME cli.dem.mode.${case}
+           COMMAND ${NTSU_BASH} ${CMAKE_CURRENT_LIST_DIR}/dem_mode.sh $<TARGET_FILE:ntsu> ${case})
+  set_tests_properties(cli.dem.mode.${case} PROPERTIES TIMEOUT 300 LABELS "cli;cli_dem")
 endforeach()

@@ -8,6 +8,9 @@
 
 set -u
 export LC_ALL=C
+# OpenMP threads sleep when they wait: ctest runs cases side by side on few cores, where spinning
+# threads of one DEM run starve the others (10-50x slower).
+export OMP_WAIT_POLICY=PASSIVE
 
 if [ $# -ne 2 ]; then
   echo "usage: bash $0 PATH_TO_NTSU CASE" >&2

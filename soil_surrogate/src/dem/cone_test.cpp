@@ -53,6 +53,67 @@ std::uint64_t particles_for_bed_height(const DemParams& p, const Box& box, doubl
   return static_cast<std::uint64_t>(std::llround(kSettledSolidFraction * area * bed_height_m / mean_particle_volume(p)));
 }
 
+// ---- the fill lattice and the settling criterion (shared with the bed) -----------------------
+
+std::uint64_t FillLattice::per_layer() const { return static_cast<std::uint64_t>(nx) * static_cast<std::uint64_t>(ny); }
+
+std::uint64_t FillLattice::layers(std::uint64_t particles) const { return (particles + per_layer() - 1) / per_layer(); }
+
+double FillLattice::height_m(std::uint64_t particles) const {
+  return margin_m + static_cast<double>(layers(particles)) * spacing_m;
+}
+
+FillLattice fill_lattice(const DemParams& p, const Box& b) {
+  FillLattice l;
+  const double rmax = p.max_radius_m();
+  l.spacing_m = 2.2 * rmax;
+  l.jitter_m = 0.45 * (l.spacing_m - 2.0 * rmax);
+  l.margin_m = rmax + l.jitter_m + 1e-6;
+  l.nx = std::max(1, static_cast<int>(std::floor((b.x_max_m - b.x_min_m - 2.0 * l.margin_m) / l.spacing_m)) + 1);
+  l.ny = std::max(1, static_cast<int>(std::floor((b.y_max_m - b.y_min_m - 2.0 * l.margin_m) / l.spacing_m)) + 1);
+  // centred in the bin
+  l.x0_m = 0.5 * (b.x_min_m + b.x_max_m) - 0.5 * (l.nx - 1) * l.spacing_m;
+  l.y0_m = 0.5 * (b.y_min_m + b.y_max_m) - 0.5 * (l.ny - 1) * l.spacing_m;
+  l.z0_m = b.z_min_m + l.margin_m;
+  return l;
+}
+
+void fill_jittered_lattice(Engine& engine, const FillLattice& lat, std::uint64_t particles, std::uint64_t seed) {
+  const DemParams& params = engine.params();
+  SplitMix rng{seed};
+  const double spacing = lat.spacing_m, jitter = lat.jitter_m;
+  const std::uint64_t layers = lat.layers(particles);
+  std::uint64_t made = 0;
+  for (std::uint64_t l = 0; l < layers && made < particles; ++l) {
+    // alternate layers are shifted by half a spacing, so that no columns stand on each other
+    const double shift = (l % 2) ? 0.5 * spacing : 0.0;
+    for (int iy = 0; iy < lat.ny && made < particles; ++iy)
+      for (int ix = 0; ix < lat.nx && made < particles; ++ix) {
+        const double r = params.particle_radius_m * rng.uniform(params.radius_spread_min_factor, params.radius_spread_max_factor);
+        Vec3 p{lat.x0_m + ix * spacing + rng.uniform(-jitter, jitter), lat.y0_m + iy * spacing + rng.uniform(-jitter, jitter),
+               lat.z0_m + static_cast<double>(l) * spacing + rng.uniform(-jitter, jitter)};
+        if (shift > 0.0 && ix + 1 < lat.nx && iy + 1 < lat.ny) {
+          p.x += shift;
+          p.y += shift;
+        }
+        const std::uint32_t i = engine.add_particle(p, r);
+        engine.set_velocity(i, Vec3{rng.uniform(-0.05, 0.05), rng.uniform(-0.05, 0.05), rng.uniform(-0.05, 0.05)});
+        ++made;
+      }
+  }
+}
+
+RestCheck bed_at_rest(const Engine& engine, double energy_fraction) {
+  double weight = 0.0;
+  for (std::uint32_t i = 0; i < engine.particle_count(); ++i) weight += engine.mass_kg(i);
+  weight *= engine.params().gravity_m_per_s2;
+  const double height = std::max(engine.top_m() - engine.box().z_min_m, engine.params().particle_radius_m);
+  RestCheck c;
+  c.kinetic_energy_J = engine.kinetic_energy_J();
+  c.at_rest = c.kinetic_energy_J < energy_fraction * std::max(weight, 1e-30) * height;
+  return c;
+}
+
 std::vector<std::string> ConeTestSetup::validate(const DemParams& p) const {
   std::vector<std::string> out;
   const auto require = [&](bool ok, const std::string& key, const std::string& rule, double got) {
@@ -108,40 +169,11 @@ ConeTest::ConeTest(const DemParams& params, const ConeTestSetup& setup, int thre
     for (const auto& p : problems) msg += "\n  " + p;
     throw InputError(msg);
   }
-  SplitMix rng{setup.seed};
-  const Box& b = setup.box;
-  const double rmax = params.max_radius_m();
-  const double spacing = 2.2 * rmax;
-  const double jitter = 0.45 * (spacing - 2.0 * rmax);
-  const double margin = rmax + jitter + 1e-6;
-  const int nx = std::max(1, static_cast<int>(std::floor((b.x_max_m - b.x_min_m - 2.0 * margin) / spacing)) + 1);
-  const int ny = std::max(1, static_cast<int>(std::floor((b.y_max_m - b.y_min_m - 2.0 * margin) / spacing)) + 1);
-  // centre the lattice in the bin
-  const double x0 = 0.5 * (b.x_min_m + b.x_max_m) - 0.5 * (nx - 1) * spacing;
-  const double y0 = 0.5 * (b.y_min_m + b.y_max_m) - 0.5 * (ny - 1) * spacing;
-  const std::uint64_t per_layer = static_cast<std::uint64_t>(nx) * static_cast<std::uint64_t>(ny);
-  const std::uint64_t layers = (setup.particles + per_layer - 1) / per_layer;
-  if (b.z_min_m + margin + static_cast<double>(layers) * spacing > b.z_max_m)
-    throw InputError("test.particles: the generated lattice (" + std::to_string(layers) +
+  const FillLattice lattice = fill_lattice(params, setup.box);
+  if (lattice.z0_m + static_cast<double>(lattice.layers(setup.particles)) * lattice.spacing_m > setup.box.z_max_m)
+    throw InputError("test.particles: the generated lattice (" + std::to_string(lattice.layers(setup.particles)) +
                                 " layers) does not fit under the bin's top; use a taller bin or fewer particles");
-  std::uint64_t made = 0;
-  for (std::uint64_t l = 0; l < layers && made < setup.particles; ++l) {
-    // alternate layers are shifted by half a spacing, so that no columns stand on each other
-    const double shift = (l % 2) ? 0.5 * spacing : 0.0;
-    for (int iy = 0; iy < ny && made < setup.particles; ++iy)
-      for (int ix = 0; ix < nx && made < setup.particles; ++ix) {
-        const double r = params.particle_radius_m * rng.uniform(params.radius_spread_min_factor, params.radius_spread_max_factor);
-        Vec3 p{x0 + ix * spacing + rng.uniform(-jitter, jitter), y0 + iy * spacing + rng.uniform(-jitter, jitter),
-               b.z_min_m + margin + static_cast<double>(l) * spacing + rng.uniform(-jitter, jitter)};
-        if (shift > 0.0 && ix + 1 < nx && iy + 1 < ny) {
-          p.x += shift;
-          p.y += shift;
-        }
-        const std::uint32_t i = engine_.add_particle(p, r);
-        engine_.set_velocity(i, Vec3{rng.uniform(-0.05, 0.05), rng.uniform(-0.05, 0.05), rng.uniform(-0.05, 0.05)});
-        ++made;
-      }
-  }
+  fill_jittered_lattice(engine_, lattice, setup.particles, setup.seed);
 }
 
 ConeTest::ConeTest(const ConeTest& settled, const BondParams& bond) : engine_(settled.engine_), setup_(settled.setup_) {
@@ -197,12 +229,9 @@ std::uint64_t ConeTest::advance(std::uint64_t max_steps) {
       done += chunk;
       settle_time_s_ = engine_.time_s();
       if (engine_.counters().steps % check_every != 0) continue;
-      double weight = 0.0;
-      for (std::uint32_t i = 0; i < engine_.particle_count(); ++i) weight += engine_.mass_kg(i);
-      weight *= engine_.params().gravity_m_per_s2;
-      const double height = std::max(engine_.top_m() - setup_.box.z_min_m, engine_.params().particle_radius_m);
-      const double ke = engine_.kinetic_energy_J();
-      const bool at_rest = ke < setup_.settle_energy_fraction * std::max(weight, 1e-30) * height;
+      const RestCheck rest = bed_at_rest(engine_, setup_.settle_energy_fraction);
+      const bool at_rest = rest.at_rest;
+      const double ke = rest.kinetic_energy_J;
       if ((settle_time_s_ >= setup_.settle_min_s - 0.5 * dt && at_rest) || settle_time_s_ >= setup_.settle_max_s - 0.5 * dt) {
         settled_to_rest_ = at_rest;
         settled_ke_J_ = ke;

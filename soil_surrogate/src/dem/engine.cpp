@@ -8,37 +8,27 @@
 #include <cmath>
 #include <cstring>
 #include <istream>
+#include <limits>
 #include <numbers>
 #include <ostream>
 #include <stdexcept>
+#include <string>
+#include <utility>
 
 #include <omp.h>
 
 namespace ntsu::soil_surrogate::dem {
 namespace {
 
-// ---- small vector algebra ------------------------------------------------------------------
-inline Vec3 operator+(Vec3 a, Vec3 b) { return {a.x + b.x, a.y + b.y, a.z + b.z}; }
-inline Vec3 operator-(Vec3 a, Vec3 b) { return {a.x - b.x, a.y - b.y, a.z - b.z}; }
-inline Vec3 operator-(Vec3 a) { return {-a.x, -a.y, -a.z}; }
-inline Vec3 operator*(double s, Vec3 a) { return {s * a.x, s * a.y, s * a.z}; }
-inline Vec3& operator+=(Vec3& a, Vec3 b) {
-  a.x += b.x;
-  a.y += b.y;
-  a.z += b.z;
-  return a;
-}
-inline Vec3& operator-=(Vec3& a, Vec3 b) {
-  a.x -= b.x;
-  a.y -= b.y;
-  a.z -= b.z;
-  return a;
-}
-inline double dot(Vec3 a, Vec3 b) { return a.x * b.x + a.y * b.y + a.z * b.z; }
-inline Vec3 cross(Vec3 a, Vec3 b) {
-  return {a.y * b.z - a.z * b.y, a.z * b.x - a.x * b.z, a.x * b.y - a.y * b.x};
-}
-inline double norm(Vec3 a) { return std::sqrt(dot(a, a)); }
+// ---- small vector algebra: the shapes' operators (one definition for the engine and the shapes)
+using shapes::cross;
+using shapes::dot;
+using shapes::norm;
+using shapes::operator+;
+using shapes::operator-;
+using shapes::operator*;
+using shapes::operator+=;
+using shapes::operator-=;
 
 /// Removes the component of a along the unit normal n (the history vector turns with the contact
 /// plane; over one step the turn is tiny, so the length change is of second order).
@@ -65,8 +55,7 @@ struct ContactForce {
 inline ContactForce hertz_mindlin(const ContactConstants& c, Vec3 n, double overlap, Vec3 vc, Vec3 wrel,
                                   double r_eff, double m_eff, double dt, Vec3& slip, Vec3& roll) {
   ContactForce out{};
-  const double sqrt_rd = std::sqrt(r_eff * overlap);
-  const double sn = 2.0 * c.e_star * sqrt_rd;
+  const double sn = shapes::hertz_normal_stiffness_N_per_m(c.e_star, r_eff, overlap);
   const double st = c.st_per_sn * sn;
   const double damp_n = c.gamma * std::sqrt(m_eff * sn);
   const double vn = dot(vc, n);
@@ -110,13 +99,8 @@ ContactConstants make_constants(double e_star, double g_star, double gamma, cons
   return {e_star, g_star, gamma, i.static_friction, i.rolling_friction, st_per_sn, std::sqrt(st_per_sn)};
 }
 
-double effective_modulus(const Material& a, const Material& b) {
-  return 1.0 / ((1.0 - a.poisson_ratio * a.poisson_ratio) / a.youngs_modulus_Pa() +
-                (1.0 - b.poisson_ratio * b.poisson_ratio) / b.youngs_modulus_Pa());
-}
-double effective_shear_modulus(const Material& a, const Material& b) {
-  return 1.0 / ((2.0 - a.poisson_ratio) / a.shear_modulus_Pa + (2.0 - b.poisson_ratio) / b.shear_modulus_Pa);
-}
+using shapes::effective_modulus;
+using shapes::effective_shear_modulus;
 
 using detail::read_pod;
 using detail::read_vec;
@@ -126,8 +110,60 @@ using detail::write_vec;
 double sphere_mass(double density, double r) { return density * 4.0 / 3.0 * std::numbers::pi * r * r * r; }
 
 constexpr std::uint64_t kStateMagic = 0x6e7473752d64656dULL;  // "ntsu-dem"
-constexpr std::uint32_t kStateVersion = 1;
+constexpr std::uint32_t kStateVersion = 2;  // 2: rigid bodies, fixed particles
 constexpr int kWalls = 5;
+
+/// Effective radius of a sphere of radius r on a body feature: the flats (and a sharp rim, whose
+/// edge radius is zero) take the sphere's own; a curved surface of radius Rc gives r Rc / (r + Rc)
+/// (the cylinder's mantle, Rc = R, is flat along its axis; the disc's rim, a half torus, is taken
+/// with its tube radius h, its sharper curvature).
+double body_effective_radius(const BodyPart& part, shapes::Feature feature, double r) {
+  switch (feature) {
+    case shapes::Feature::curved: return r * part.cylinder.radius_m / (r + part.cylinder.radius_m);
+    case shapes::Feature::rim:
+      if (part.kind == BodyPart::Kind::disc) return r * part.disc.half_thickness_m / (r + part.disc.half_thickness_m);
+      return r;
+    case shapes::Feature::face:
+    case shapes::Feature::end_face: return r;
+  }
+  return r;
+}
+
+bool finite(Vec3 a) { return std::isfinite(a.x) && std::isfinite(a.y) && std::isfinite(a.z); }
+
+/// Problems with a pose: non-finite values, or a rotation that is not orthonormal and right-handed
+/// within 1e-6 (poses composed over many steps drift by round-off only).
+void check_pose(const shapes::Pose& pose, const std::string& what, std::vector<std::string>& out) {
+  const shapes::Rotation& q = pose.rotation;
+  if (!finite(pose.position) || !finite(q.ex) || !finite(q.ey) || !finite(q.ez)) {
+    out.push_back(what + ": not finite");
+    return;
+  }
+  constexpr double tol = 1e-6;
+  const bool unit = std::abs(dot(q.ex, q.ex) - 1.0) < tol && std::abs(dot(q.ey, q.ey) - 1.0) < tol &&
+                    std::abs(dot(q.ez, q.ez) - 1.0) < tol;
+  const bool ortho = std::abs(dot(q.ex, q.ey)) < tol && std::abs(dot(q.ey, q.ez)) < tol && std::abs(dot(q.ez, q.ex)) < tol;
+  const bool right = norm(cross(q.ex, q.ey) - q.ez) < tol;
+  if (!(unit && ortho && right)) out.push_back(what + ": rotation is not orthonormal and right-handed");
+}
+
+void throw_problems(const std::string& head, const std::vector<std::string>& problems) {
+  if (problems.empty()) return;
+  std::string msg = head;
+  for (const auto& p : problems) msg += "\n  " + p;
+  throw InputError(msg);
+}
+
+/// Copies the per-particle blocks of `stride` entries of the particles kept (map[i] != npos).
+template <class T>
+void compact(std::vector<T>& v, std::size_t stride, const std::vector<std::uint32_t>& map) {
+  std::size_t out = 0;
+  for (std::size_t i = 0; i < map.size(); ++i) {
+    if (map[i] == UINT32_MAX) continue;
+    for (std::size_t k = 0; k < stride; ++k) v[out++] = v[i * stride + k];
+  }
+  v.resize(out);
+}
 
 }  // namespace
 
@@ -178,7 +214,8 @@ std::uint32_t Engine::add_particle(const Vec3& position_m, double radius_m) {
   mass_.push_back(m);
   inv_mass_.push_back(1.0 / m);
   inv_inertia_.push_back(1.0 / (0.4 * m * radius_m * radius_m));
-  kinematic_.push_back(0);
+  kinematic_.push_back(kFree);
+  max_radius_m_ = std::max(max_radius_m_, radius_m);
   for (int k = 0; k < kWalls; ++k) {
     wall_slip_.emplace_back();
     wall_roll_.emplace_back();
@@ -187,7 +224,16 @@ std::uint32_t Engine::add_particle(const Vec3& position_m, double radius_m) {
   cone_roll_.emplace_back();
   cone_f_.emplace_back();
   cone_part_.push_back(0);
+  body_slip_.resize(body_slip_.size() + parts_.size());
+  body_roll_.resize(body_roll_.size() + parts_.size());
+  body_touch_.resize(body_touch_.size() + parts_.size(), 0);
+  body_near_.push_back(0);
+  body_out_.resize(body_out_.size() + bodies_.size());
+  // until the next evaluation it feels its weight only (the first half kick of the next step)
+  if (forces_ready_) f_.back().z = -m * params_.gravity_m_per_s2;
+  // the lists must be rebuilt; extended by an empty row, they still carry the pairs' histories
   lists_valid_ = false;
+  if (pair_begin_.size() == radius_.size()) pair_begin_.push_back(pair_begin_.back());
   if (!bonds_.empty()) {  // the bond CSR covers every particle
     bond_begin_.push_back(bond_begin_.back());
   }
@@ -195,12 +241,180 @@ std::uint32_t Engine::add_particle(const Vec3& position_m, double radius_m) {
 }
 
 void Engine::set_kinematic(std::uint32_t i, const Vec3& velocity) {
-  kinematic_.at(i) = 1;
+  kinematic_.at(i) = kPrescribed;
   v_[i] = velocity;
   w_[i] = Vec3{};  // kinematic particles keep their mass for the contact laws
 }
-void Engine::set_velocity(std::uint32_t i, const Vec3& velocity) { v_.at(i) = velocity; }
-void Engine::set_angular_velocity(std::uint32_t i, const Vec3& omega) { w_.at(i) = omega; }
+void Engine::set_velocity(std::uint32_t i, const Vec3& velocity) {
+  if (kinematic_.at(i) == kFixed) throw std::logic_error("Engine: particle " + std::to_string(i) + " is fixed");
+  v_[i] = velocity;
+}
+void Engine::set_angular_velocity(std::uint32_t i, const Vec3& omega) {
+  if (kinematic_.at(i) == kFixed) throw std::logic_error("Engine: particle " + std::to_string(i) + " is fixed");
+  w_[i] = omega;
+}
+
+void Engine::set_fixed(std::uint32_t i, bool fixed) {
+  // at rest either way: a fixed particle has zero velocity and spin, and is freed from rest
+  kinematic_.at(i) = fixed ? kFixed : kFree;
+  v_[i] = Vec3{};
+  w_[i] = Vec3{};
+}
+
+// ---- rigid bodies --------------------------------------------------------------------------
+
+std::size_t Engine::add_body(const RigidBody& body, const shapes::Pose& pose, const shapes::Motion& motion) {
+  std::vector<std::string> problems;
+  if (body.parts.empty()) problems.emplace_back("a body needs at least one part");
+  const auto positive = [&](double v, const std::string& what) {
+    if (!(v > 0.0) || !std::isfinite(v)) problems.push_back(what + ": must be > 0 (got " + std::to_string(v) + ")");
+  };
+  for (std::size_t k = 0; k < body.parts.size(); ++k) {
+    const BodyPart& part = body.parts[k];
+    const std::string tag = "part " + std::to_string(k);
+    if (part.kind == BodyPart::Kind::disc) {
+      positive(part.disc.radius_m, tag + " disc radius_m");
+      positive(part.disc.half_thickness_m, tag + " disc half_thickness_m");
+      if (!(part.disc.half_thickness_m < part.disc.radius_m))
+        problems.push_back(tag + " disc: half_thickness_m must be below radius_m");
+    } else if (part.kind == BodyPart::Kind::cylinder) {
+      positive(part.cylinder.radius_m, tag + " cylinder radius_m");
+      positive(part.cylinder.half_width_m, tag + " cylinder half_width_m");
+    } else {
+      problems.push_back(tag + ": unknown kind");
+    }
+    check_pose(part.local, tag + " local pose", problems);
+  }
+  const Material& m = body.material;
+  positive(m.shear_modulus_Pa, "material shear_modulus_Pa");
+  if (!(m.poisson_ratio > -1.0 && m.poisson_ratio < 0.5))
+    problems.push_back("material poisson_ratio: must lie in (-1, 0.5) (got " + std::to_string(m.poisson_ratio) + ")");
+  const Interaction& in = body.interaction;
+  if (!(in.restitution > 0.0 && in.restitution <= 1.0))
+    problems.push_back("interaction restitution: must lie in (0, 1] (got " + std::to_string(in.restitution) + ")");
+  if (!(in.static_friction >= 0.0) || !std::isfinite(in.static_friction))
+    problems.push_back("interaction static_friction: must be >= 0 (got " + std::to_string(in.static_friction) + ")");
+  if (!(in.rolling_friction >= 0.0) || !std::isfinite(in.rolling_friction))
+    problems.push_back("interaction rolling_friction: must be >= 0 (got " + std::to_string(in.rolling_friction) + ")");
+  check_pose(pose, "pose", problems);
+  if (!finite(motion.velocity_m_per_s) || !finite(motion.angular_velocity_rad_per_s)) problems.emplace_back("motion: not finite");
+  throw_problems("DEM body " + std::to_string(bodies_.size()) + ":", problems);
+
+  const std::size_t old_parts = parts_.size(), old_bodies = bodies_.size();
+  append_body(body, pose, motion);
+  restride_body_arrays(old_parts, old_bodies);
+  return bodies_.size() - 1;
+}
+
+void Engine::append_body(const RigidBody& body, const shapes::Pose& pose, const shapes::Motion& motion) {
+  bodies_.push_back(body);
+  body_pose_.push_back(pose);
+  body_motion_.push_back(motion);
+  body_state_set_.push_back(0);
+  body_force_.emplace_back();
+  for (const BodyPart& part : body.parts) parts_.push_back(part);
+  part_begin_.push_back(static_cast<std::uint32_t>(parts_.size()));
+  body_law_.push_back({effective_modulus(params_.soil, body.material), effective_shear_modulus(params_.soil, body.material),
+                       hertz_damping_ratio(body.interaction.restitution)});
+}
+
+void Engine::restride_body_arrays(std::size_t old_parts, std::size_t old_bodies) {
+  // the new parts (and body) come last: each particle's block grows at its end, with no history
+  const std::size_t n = radius_.size(), np = parts_.size(), nb = bodies_.size();
+  std::vector<Vec3> slip(n * np), roll(n * np);
+  std::vector<std::uint8_t> touch(n * np, 0);
+  std::vector<SideOut> out(n * nb);
+  for (std::size_t i = 0; i < n; ++i) {
+    for (std::size_t p = 0; p < old_parts; ++p) {
+      slip[i * np + p] = body_slip_[i * old_parts + p];
+      roll[i * np + p] = body_roll_[i * old_parts + p];
+      touch[i * np + p] = body_touch_[i * old_parts + p];
+    }
+    for (std::size_t b = 0; b < old_bodies; ++b) out[i * nb + b] = body_out_[i * old_bodies + b];
+  }
+  body_slip_ = std::move(slip);
+  body_roll_ = std::move(roll);
+  body_touch_ = std::move(touch);
+  body_out_ = std::move(out);
+  body_near_.resize(n, 0);
+}
+
+void Engine::set_body_state(std::size_t b, const shapes::Pose& pose, const shapes::Motion& motion) {
+  if (b >= bodies_.size()) throw InputError("DEM body " + std::to_string(b) + " does not exist");
+  std::vector<std::string> problems;
+  check_pose(pose, "pose", problems);
+  if (!finite(motion.velocity_m_per_s) || !finite(motion.angular_velocity_rad_per_s)) problems.emplace_back("motion: not finite");
+  throw_problems("DEM body " + std::to_string(b) + " state:", problems);
+  body_pose_[b] = pose;
+  body_motion_[b] = motion;
+  body_state_set_[b] = 1;
+}
+
+Vec3 Engine::body_force_on_particle(std::size_t b, std::uint32_t i) const {
+  if (b >= bodies_.size() || i >= radius_.size()) throw std::out_of_range("Engine::body_force_on_particle");
+  return body_out_[i * bodies_.size() + b].f;
+}
+Vec3 Engine::body_torque_on_particle(std::size_t b, std::uint32_t i) const {
+  if (b >= bodies_.size() || i >= radius_.size()) throw std::out_of_range("Engine::body_torque_on_particle");
+  return body_out_[i * bodies_.size() + b].t;
+}
+
+void Engine::prepare_body_frames() {
+  // world poses and bounding boxes of the parts, and a box around each body's parts
+  part_frame_.resize(parts_.size());
+  body_frame_.resize(bodies_.size());
+  const double inf = std::numeric_limits<double>::infinity();
+  for (std::size_t b = 0; b < bodies_.size(); ++b) {
+    BodyFrame& bf = body_frame_[b];
+    bf.lo = {inf, inf, inf};
+    bf.hi = {-inf, -inf, -inf};
+    for (std::uint32_t p = part_begin_[b]; p < part_begin_[b + 1]; ++p) {
+      const BodyPart& part = parts_[p];
+      PartFrame& pf = part_frame_[p];
+      pf.pose = body_pose_[b].compose(part.local);
+      const bool disc = part.kind == BodyPart::Kind::disc;
+      pf.half_z = disc ? part.disc.half_thickness_m : part.cylinder.half_width_m;
+      pf.radial = disc ? part.disc.radius_m : part.cylinder.radius_m;
+      // extent along a world axis e of a solid with unit axis a: a cylinder's is
+      // R sqrt(1 - (a.e)^2) + w |a.e|; a rounded disc's (its core disc grown by h) is
+      // (R - h) sqrt(1 - (a.e)^2) + h
+      const Vec3 a = pf.pose.rotation.ez;
+      const auto extent = [&](double ak) {
+        const double s = std::sqrt(std::max(0.0, 1.0 - ak * ak));
+        return (disc ? (pf.radial - pf.half_z) * s + pf.half_z : pf.radial * s + pf.half_z * std::abs(ak)) +
+               max_radius_m_;
+      };
+      const Vec3 c = pf.pose.position;
+      const Vec3 ext{extent(a.x), extent(a.y), extent(a.z)};
+      pf.lo = c - ext;
+      pf.hi = c + ext;
+      bf.lo = {std::min(bf.lo.x, pf.lo.x), std::min(bf.lo.y, pf.lo.y), std::min(bf.lo.z, pf.lo.z)};
+      bf.hi = {std::max(bf.hi.x, pf.hi.x), std::max(bf.hi.y, pf.hi.y), std::max(bf.hi.z, pf.hi.z)};
+    }
+  }
+}
+
+void Engine::sum_body_forces() {
+  // the particles' loads on each body, in particle order (bit-identical whatever the threads)
+  const std::size_t n = radius_.size(), nb = bodies_.size(), np = parts_.size();
+  for (auto& f : body_force_) f = BodyForce{};
+  if (nb == 0) return;
+  for (std::size_t i = 0; i < n; ++i) {
+    if (!body_near_[i]) continue;
+    for (std::size_t b = 0; b < nb; ++b) {
+      std::uint32_t touching = 0;
+      for (std::uint32_t p = part_begin_[b]; p < part_begin_[b + 1]; ++p) touching += body_touch_[i * np + p];
+      if (touching == 0) continue;
+      const SideOut& o = body_out_[i * nb + b];
+      BodyForce& total = body_force_[b];
+      // reaction of the force at the contact point and of the rolling torque:
+      // (c - x_b) x f + m_r = (x_i - x_b) x f + t_i, t_i the torque on the particle about its centre
+      total.force_N -= o.f;
+      total.moment_N_m -= cross(x_[i] - body_pose_[b].position, o.f) + o.t;
+      total.contacts += touching;
+    }
+  }
+}
 
 void Engine::set_penetrometer(const std::optional<Penetrometer>& p) {
   cone_ = p;
@@ -404,6 +618,126 @@ std::size_t Engine::form_bonds() {
   return formed;
 }
 
+std::size_t Engine::add_bonds(const std::vector<std::pair<std::uint32_t, std::uint32_t>>& pairs) {
+  const std::size_t n = radius_.size();
+  std::vector<std::pair<std::uint32_t, std::uint32_t>> fresh;
+  fresh.reserve(pairs.size());
+  for (auto [i, j] : pairs) {
+    if (i >= n || j >= n || i == j)
+      throw InputError("add_bonds: no pair (" + std::to_string(i) + ", " + std::to_string(j) + ") among " +
+                       std::to_string(n) + " particles");
+    fresh.emplace_back(std::min(i, j), std::max(i, j));
+  }
+  std::sort(fresh.begin(), fresh.end());
+  // bonds_ is kept sorted by (i, j) (form_bonds, here, remove_particles and load keep the order)
+  const auto before = [](const Bond& b, const std::pair<std::uint32_t, std::uint32_t>& q) {
+    return b.i != q.first ? b.i < q.first : b.j < q.second;
+  };
+  for (std::size_t k = 0; k < fresh.size(); ++k) {
+    const bool twice = k > 0 && fresh[k] == fresh[k - 1];
+    const auto at = std::lower_bound(bonds_.begin(), bonds_.end(), fresh[k], before);
+    const bool bonded = at != bonds_.end() && at->i == fresh[k].first && at->j == fresh[k].second;
+    if (twice || bonded)
+      throw std::logic_error("add_bonds: the pair (" + std::to_string(fresh[k].first) + ", " +
+                             std::to_string(fresh[k].second) + ") is " + (twice ? "listed twice" : "already bonded"));
+  }
+  // at zero force now: the bond's forces and moments grow from here (incremental law)
+  const std::size_t old_count = bonds_.size();
+  for (auto [i, j] : fresh) {
+    Bond b;
+    b.i = i;
+    b.j = j;
+    b.radius_m = params_.bond.disc_radius_factor * std::min(radius_[i], radius_[j]);
+    bonds_.push_back(b);
+  }
+  std::inplace_merge(bonds_.begin(), bonds_.begin() + static_cast<std::ptrdiff_t>(old_count), bonds_.end(),
+                     [](const Bond& a, const Bond& b) { return a.i != b.i ? a.i < b.i : a.j < b.j; });
+  index_bonds();
+  counters_.bonds_formed += fresh.size();
+  return fresh.size();
+}
+
+std::vector<std::uint32_t> Engine::remove_particles(const std::vector<std::uint8_t>& keep) {
+  const std::size_t n = radius_.size();
+  if (keep.size() != n)
+    throw InputError("remove_particles: keep has " + std::to_string(keep.size()) + " entries for " +
+                     std::to_string(n) + " particles");
+  std::vector<std::uint32_t> map(n, UINT32_MAX);
+  std::uint32_t kept = 0;
+  for (std::size_t i = 0; i < n; ++i)
+    if (keep[i]) map[i] = kept++;
+
+  // the pair lists: the kept pairs in the same order (the map is monotone, so rows stay sorted by
+  // j), with their histories; lists that were valid stay valid (x_at_rebuild_ goes along)
+  if (pair_begin_.size() == n + 1) {
+    std::vector<std::uint32_t> begin(1, 0), pj;
+    std::vector<Vec3> slip, roll;
+    pj.reserve(pair_j_.size());
+    slip.reserve(pair_j_.size());
+    roll.reserve(pair_j_.size());
+    for (std::size_t i = 0; i < n; ++i) {
+      if (!keep[i]) continue;
+      for (std::uint32_t k = pair_begin_[i]; k < pair_begin_[i + 1]; ++k) {
+        if (!keep[pair_j_[k]]) continue;
+        pj.push_back(map[pair_j_[k]]);
+        slip.push_back(pair_slip_[k]);
+        roll.push_back(pair_roll_[k]);
+      }
+      begin.push_back(static_cast<std::uint32_t>(pj.size()));
+    }
+    pair_begin_ = std::move(begin);
+    pair_j_ = std::move(pj);
+    pair_slip_ = std::move(slip);
+    pair_roll_ = std::move(roll);
+  } else {
+    pair_begin_.clear();
+    pair_j_.clear();
+    pair_slip_.clear();
+    pair_roll_.clear();
+    lists_valid_ = false;
+  }
+
+  // the per-particle state and histories
+  const bool rebuilt_here = x_at_rebuild_.size() == n;
+  compact(x_, 1, map);
+  compact(v_, 1, map);
+  compact(w_, 1, map);
+  compact(f_, 1, map);
+  compact(t_, 1, map);
+  compact(radius_, 1, map);
+  compact(mass_, 1, map);
+  compact(inv_mass_, 1, map);
+  compact(inv_inertia_, 1, map);
+  compact(kinematic_, 1, map);
+  if (rebuilt_here) compact(x_at_rebuild_, 1, map);
+  compact(wall_slip_, kWalls, map);
+  compact(wall_roll_, kWalls, map);
+  compact(cone_slip_, 1, map);
+  compact(cone_roll_, 1, map);
+  compact(cone_f_, 1, map);
+  compact(cone_part_, 1, map);
+  compact(body_slip_, parts_.size(), map);
+  compact(body_roll_, parts_.size(), map);
+  compact(body_touch_, parts_.size(), map);
+  compact(body_near_, 1, map);
+  compact(body_out_, bodies_.size(), map);
+  max_radius_m_ = radius_.empty() ? 0.0 : *std::max_element(radius_.begin(), radius_.end());
+  if (pair_begin_.size() == static_cast<std::size_t>(kept) + 1) index_reverse_pairs();
+
+  // bonds between kept particles, renumbered (still sorted by (i, j))
+  std::vector<Bond> bonds;
+  bonds.reserve(bonds_.size());
+  for (Bond b : bonds_) {
+    if (!keep[b.i] || !keep[b.j]) continue;
+    b.i = map[b.i];
+    b.j = map[b.j];
+    bonds.push_back(b);
+  }
+  bonds_ = std::move(bonds);
+  index_bonds();
+  return map;
+}
+
 // ---- forces --------------------------------------------------------------------------------
 
 void Engine::pair_forces() {
@@ -516,6 +850,7 @@ void Engine::particle_forces_and_kick() {
                                    {0, box_.y_max_m, 0}, {0, 0, box_.z_min_m}};
   const Vec3 wall_normal[kWalls] = {{1, 0, 0}, {-1, 0, 0}, {0, 1, 0}, {0, -1, 0}, {0, 0, 1}};
   const bool walls = box_.walls;
+  const int first_wall = box_.x_walls ? 0 : 2;  // walls 0 and 1 are x_min and x_max
   const bool have_cone = cone_.has_value();
   Penetrometer cone = have_cone ? *cone_ : Penetrometer{};
   const double cone_h = cone.cone_height_m();
@@ -525,6 +860,11 @@ void Engine::particle_forces_and_kick() {
   const Vec3 cone_vel{0.0, 0.0, cone.velocity_z_m_per_s};
   const bool bonded = !bonds_.empty();
   const int nt = threads_;
+  // the bodies' contact constants
+  const std::size_t nb = bodies_.size(), np = parts_.size();
+  std::vector<ContactConstants> body_law(nb);
+  for (std::size_t b = 0; b < nb; ++b)
+    body_law[b] = make_constants(body_law_[b].e_star, body_law_[b].g_star, body_law_[b].gamma, bodies_[b].interaction);
 
 #pragma omp parallel for num_threads(nt) schedule(static)
   for (std::size_t i = 0; i < n; ++i) {
@@ -549,7 +889,7 @@ void Engine::particle_forces_and_kick() {
 
     // planar walls
     if (walls) {
-      for (int k = 0; k < kWalls; ++k) {
+      for (int k = first_wall; k < kWalls; ++k) {
         const double gap = dot(xi - wall_point[k], wall_normal[k]);
         Vec3& slip = wall_slip_[kWalls * i + k];
         Vec3& roll = wall_roll_[kWalls * i + k];
@@ -620,6 +960,64 @@ void Engine::particle_forces_and_kick() {
       if (!touching) slip = roll = Vec3{};
     }
 
+    // rigid bodies: culled by a box around each body, then around each part, then by the part's
+    // slab and radius in its own frame; only then the exact closest-point contact
+    if (nb != 0) {
+      const auto inside = [&](Vec3 lo, Vec3 hi) {
+        return xi.x > lo.x && xi.x < hi.x && xi.y > lo.y && xi.y < hi.y && xi.z > lo.z && xi.z < hi.z;
+      };
+      bool near = body_near_[i] != 0;  // touched something last time: its histories may need a reset
+      for (std::size_t b = 0; b < nb && !near; ++b) near = inside(body_frame_[b].lo, body_frame_[b].hi);
+      if (near) {
+        bool touching = false;
+        for (std::size_t b = 0; b < nb; ++b) {
+          const bool in_body = inside(body_frame_[b].lo, body_frame_[b].hi);
+          const shapes::Pose& pose = body_pose_[b];
+          const shapes::Motion& motion = body_motion_[b];
+          SideOut out{};
+          for (std::uint32_t p = part_begin_[b]; p < part_begin_[b + 1]; ++p) {
+            const std::size_t k = i * np + p;
+            const BodyPart& part = parts_[p];
+            const PartFrame& pf = part_frame_[p];
+            std::optional<shapes::ShapeContact> c;
+            if (in_body && inside(pf.lo, pf.hi)) {
+              const Vec3 local = pf.pose.rotation.apply_inverse(xi - pf.pose.position);
+              const double reach = pf.radial + ri;
+              if (std::abs(local.z) < pf.half_z + ri && local.x * local.x + local.y * local.y < reach * reach)
+                c = part.kind == BodyPart::Kind::disc ? shapes::contact(part.disc, pf.pose, xi, ri)
+                                                      : shapes::contact(part.cylinder, pf.pose, xi, ri);
+            }
+            Vec3& slip = body_slip_[k];
+            Vec3& roll = body_roll_[k];
+            if (!c) {
+              if (body_touch_[k]) {  // the contact just ended: forget its history
+                body_touch_[k] = 0;
+                slip = roll = Vec3{};
+              }
+              continue;
+            }
+            body_touch_[k] = 1;
+            touching = true;
+            // the particle's surface point against the body's point there; rolling against the
+            // body's spin
+            const Vec3 nrm = c->normal;
+            const double a = ri - c->overlap_m;
+            const Vec3 vc = vi - cross(a * wi, nrm) - motion.point_velocity(pose, c->point);
+            const Vec3 wrel = wi - motion.angular_velocity_rad_per_s;
+            const double r_eff = body_effective_radius(part, c->feature, ri);
+            const ContactForce cf =
+                hertz_mindlin(body_law[b], nrm, c->overlap_m, vc, wrel, r_eff, mi, dt, slip, roll);
+            out.f += cf.force;
+            out.t += -a * cross(nrm, cf.tangential) + cf.rolling;
+          }
+          body_out_[i * nb + b] = out;
+          f += out.f;
+          t += out.t;
+        }
+        body_near_[i] = touching ? 1 : 0;
+      }
+    }
+
     f.z -= mi * g;
     f_[i] = f;
     t_[i] = t;
@@ -644,6 +1042,7 @@ void Engine::particle_forces_and_kick() {
     }
   }
   cone_force_ = total;
+  sum_body_forces();
 }
 
 void Engine::compute_forces() {
@@ -662,13 +1061,15 @@ void Engine::compute_forces() {
   }
   pair_forces();
   bond_forces();
+  prepare_body_frames();
   particle_forces_and_kick();
+  forces_ready_ = true;
 }
 
 void Engine::step(std::uint64_t nsteps) {
   const std::size_t n = radius_.size();
   const double dt = params_.time_step_s;
-  if (!lists_valid_) {
+  if (!forces_ready_) {
     // forces of the current state, so the first half kick uses them (no kick applied)
     std::vector<Vec3> v0 = v_, w0 = w_;
     compute_forces();
@@ -686,6 +1087,13 @@ void Engine::step(std::uint64_t nsteps) {
       x_[i] += dt * v_[i];
     }
     if (cone_) cone_->apex_z_m += dt * cone_->velocity_z_m_per_s;
+    // bodies: where the caller put them for this step's end, else moved on at their motion
+    for (std::size_t b = 0; b < bodies_.size(); ++b) {
+      if (body_state_set_[b])
+        body_state_set_[b] = 0;
+      else
+        body_pose_[b] = shapes::advance(body_pose_[b], body_motion_[b], dt);
+    }
     time_s_ += dt;
     compute_forces();
     ++counters_.steps;
@@ -774,6 +1182,25 @@ void Engine::save(std::ostream& out) const {
   const std::uint8_t valid = lists_valid_;
   write_pod(out, valid);
   write_pod(out, cone_force_);
+  const std::uint8_t ready = forces_ready_;
+  write_pod(out, ready);
+  // bodies: definitions, states, loads, and the per particle x part histories
+  const std::uint64_t nb = bodies_.size();
+  write_pod(out, nb);
+  for (const RigidBody& b : bodies_) {
+    write_vec(out, b.parts);
+    write_pod(out, b.material);
+    write_pod(out, b.interaction);
+  }
+  write_vec(out, body_pose_);
+  write_vec(out, body_motion_);
+  write_vec(out, body_state_set_);
+  write_vec(out, body_force_);
+  write_vec(out, body_slip_);
+  write_vec(out, body_roll_);
+  write_vec(out, body_touch_);
+  write_vec(out, body_near_);
+  write_vec(out, body_out_);
   if (!out) throw std::runtime_error("checkpoint: write failed");
 }
 
@@ -821,9 +1248,36 @@ Engine Engine::load(std::istream& in, int threads) {
   std::uint8_t valid = 0;
   read_pod(in, valid);
   read_pod(in, e.cone_force_);
-  const std::size_t n = e.radius_.size();
-  if (e.x_.size() != n || e.v_.size() != n || e.wall_slip_.size() != kWalls * n || e.cone_slip_.size() != n)
+  std::uint8_t ready = 0;
+  read_pod(in, ready);
+  std::uint64_t nb = 0;
+  read_pod(in, nb);
+  if (nb > (1u << 20)) throw std::runtime_error("checkpoint: corrupt state");
+  for (std::uint64_t b = 0; b < nb; ++b) {
+    RigidBody body;
+    read_vec(in, body.parts);
+    read_pod(in, body.material);
+    read_pod(in, body.interaction);
+    if (body.parts.empty()) throw std::runtime_error("checkpoint: corrupt state");
+    e.append_body(body, {}, {});
+  }
+  read_vec(in, e.body_pose_);
+  read_vec(in, e.body_motion_);
+  read_vec(in, e.body_state_set_);
+  read_vec(in, e.body_force_);
+  read_vec(in, e.body_slip_);
+  read_vec(in, e.body_roll_);
+  read_vec(in, e.body_touch_);
+  read_vec(in, e.body_near_);
+  read_vec(in, e.body_out_);
+  const std::size_t n = e.radius_.size(), np = e.parts_.size();
+  if (e.x_.size() != n || e.v_.size() != n || e.wall_slip_.size() != kWalls * n || e.cone_slip_.size() != n ||
+      e.body_pose_.size() != nb || e.body_motion_.size() != nb || e.body_state_set_.size() != nb ||
+      e.body_force_.size() != nb || e.body_slip_.size() != n * np || e.body_roll_.size() != n * np ||
+      e.body_touch_.size() != n * np || e.body_near_.size() != n || e.body_out_.size() != n * nb)
     throw std::runtime_error("checkpoint: inconsistent engine state");
+  e.forces_ready_ = ready != 0;
+  e.max_radius_m_ = e.radius_.empty() ? 0.0 : *std::max_element(e.radius_.begin(), e.radius_.end());
   e.mass_.resize(n);
   for (std::size_t i = 0; i < n; ++i)
     e.mass_[i] = sphere_mass(params.soil.density_kg_per_m3, e.radius_[i]);

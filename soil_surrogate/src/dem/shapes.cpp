@@ -22,8 +22,6 @@ ShapeContact to_world(const Pose& pose, double overlap, Vec3 n_body, Vec3 p_body
 
 }  // namespace
 
-double norm(Vec3 a) { return std::sqrt(dot(a, a)); }
-
 Vec3 normalized(Vec3 a) {
   const double n = norm(a);
   if (!(n > 0.0)) throw InputError("cannot normalise a zero vector");
@@ -168,9 +166,8 @@ double effective_modulus(const Material& a, const Material& b) {
                 (1.0 - b.poisson_ratio * b.poisson_ratio) / b.youngs_modulus_Pa());
 }
 
-double hertz_normal_force_N(double e_star_Pa, double r_eff_m, double overlap_m) {
-  if (!(overlap_m > 0.0)) return 0.0;
-  return (4.0 / 3.0) * e_star_Pa * std::sqrt(r_eff_m) * overlap_m * std::sqrt(overlap_m);
+double effective_shear_modulus(const Material& a, const Material& b) {
+  return 1.0 / ((2.0 - a.poisson_ratio) / a.shear_modulus_Pa + (2.0 - b.poisson_ratio) / b.shear_modulus_Pa);
 }
 
 double hertz_contact_duration_s(double e_star_Pa, double r_eff_m, double m_eff_kg, double speed_m_per_s) {

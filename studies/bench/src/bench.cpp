@@ -6,7 +6,10 @@
 #include <chrono>
 #include <filesystem>
 
+#include <sys/resource.h>
+
 #include "ntsu/doe/sweep.hpp"
+#include "ntsu/run/dem_run.hpp"
 #include "ntsu/run/outputs.hpp"
 #include "ntsu/soil_surrogate/surrogate_soil.hpp"
 
@@ -96,6 +99,67 @@ std::string run_bench(const BenchOptions& b) {
       1e3 * gsl_mean, sim / gsl_best, gsl_best / cv_best, r.solver.steps, r.solver.rhs_evaluations,
       r.solver.jacobian_evaluations, r.solver.root_evaluations, r.series.size(), r.events.size(),
       1e6 * rhs_cost, 100.0 * rhs_total / cv_best, "") + studies_text;
+}
+
+std::string run_dem_mode_bench(const BenchOptions& b, const std::optional<std::filesystem::path>& json) {
+  SimulateOptions o = b.run;
+  o.settings.soil_model = "dem";
+  o.write_files = false;
+  o.dem.progress = false;
+  const RunBase in = resolve_run_base(o);
+  const auto seconds = [](Clock::time_point t0) { return std::chrono::duration<double>(Clock::now() - t0).count(); };
+
+  // 1. the DEM-mode run
+  auto t0 = Clock::now();
+  const DemRunReport dem = run_dem(in, o.dem, {}, false);
+  const double dem_wall = seconds(t0);
+  const double pss = dem.dem["performance"]["particle_steps_per_s"].get<double>();
+  rusage usage{};
+  getrusage(RUSAGE_SELF, &usage);
+  const double peak_MiB = static_cast<double>(usage.ru_maxrss) / 1024.0;  // ru_maxrss is in KiB on Linux
+  // 2. the bare engine on the particles that run started with, same threads
+  const double bare = bare_engine_particle_steps_per_s(in, o.dem, 400);
+  // 3. the surrogate run of the same settings (best of a few)
+  RunBase sur = in;
+  sur.settings.soil_model = "surrogate";
+  double sur_wall = 1e300;
+  for (int k = 0; k < 5; ++k) {
+    t0 = Clock::now();
+    (void)simulate(sur.unit, sur.soil, sur.settings);
+    sur_wall = std::min(sur_wall, seconds(t0));
+  }
+  const std::uint64_t particles = dem.dem["particles_max"].get<std::uint64_t>();
+  Json j;
+  j["ntsu_version"] = ntsu_version();
+  j["command"] = "bench --dem-mode";
+  j["inputs"] = dem.inputs;
+  j["dem_mode"] = {{"wall_time_s", dem_wall},
+                   {"simulated_s", in.settings.duration_s},
+                   {"particles_max", particles},
+                   {"dem_steps", dem.dem["dem_steps"]},
+                   {"particle_steps_per_s", pss},
+                   {"peak_memory_MiB", peak_MiB},
+                   {"moving_patch", dem.dem["moving_patch"]},
+                   {"patch_length_m", dem.dem["patch_length_m"]},
+                   {"threads", dem.dem["threads"]}};
+  j["bare_engine"] = {{"particle_steps_per_s", bare}, {"steps", 400}};
+  j["surrogate"] = {{"wall_time_s", sur_wall}};
+  j["ratios"] = {{"dem_mode_over_bare_engine_particle_steps", bare > 0.0 ? pss / bare : 0.0},
+                 {"dem_mode_over_surrogate_time", sur_wall > 0.0 ? dem_wall / sur_wall : 0.0}};
+  if (json) {
+    const std::filesystem::path dir = json->parent_path().empty() ? std::filesystem::path(".") : json->parent_path();
+    check_output_directory(dir);
+    write_files_atomically(dir, {{json->filename().string(), j.dump(2) + "\n"}});
+  }
+  return fmt::format(
+      "ntsu bench --dem-mode: {} s at {:.3g} m/s on {} ({} patch), {} threads\n"
+      "  DEM mode       {:10.1f} s wall, up to {} particles, {:.3e} particle-steps/s, peak memory {:.0f} MiB\n"
+      "  bare engine    {:.3e} particle-steps/s on the same particles (ratio {:.2f})\n"
+      "  surrogate      {:10.4f} s wall (best of 5); DEM mode / surrogate = {:.3g}\n",
+      in.settings.duration_s, in.settings.velocity_m_per_s, o.dem.bed_file ? o.dem.bed_file->string() : "?",
+      dem.dem["moving_patch"].get<bool>() ? fmt::format("{:.2f} m", dem.dem["patch_length_m"].get<double>()) : "whole-bed",
+      dem.dem["threads"].get<int>(), dem_wall, particles, pss, peak_MiB, bare, bare > 0.0 ? pss / bare : 0.0, sur_wall,
+      sur_wall > 0.0 ? dem_wall / sur_wall : 0.0);
 }
 
 }  // namespace ntsu::studies

@@ -12,8 +12,8 @@
 #include "ntsu/field_data/cone_target.hpp"
 #include "ntsu/field_data/dem_params.hpp"
 #include "ntsu/field_data/files.hpp"
-#include "ntsu/field_data/reference_data.hpp"
 #include "ntsu/soil_surrogate/dem/vtk.hpp"
+#include "ntsu/support/checkpoint.hpp"
 #include "ntsu/support/interrupt.hpp"
 #include "ntsu/support/progress.hpp"
 #include "ntsu/run/outputs.hpp"
@@ -80,15 +80,9 @@ Json setup_json(const dem::ConeTestSetup& s) {
   return j;
 }
 
-int resolve_threads(int t) {
-  if (t < 0) throw InputError(fmt::format("threads: must be >= 1, or 0 for every core (got {})", t));
-  if (t == 0) return static_cast<int>(std::max(1u, std::thread::hardware_concurrency()));
-  return t;
-}
-
 DemInputs resolve(const DemInputOptions& o, std::uint64_t seed) {
   DemInputs in;
-  in.threads = resolve_threads(o.threads);
+  in.threads = resolve_dem_threads(o.threads);
   std::optional<field_data::DemParamsFile> file;
   if (o.params_file) {
     file = field_data::load_dem_params(*o.params_file);
@@ -190,51 +184,29 @@ struct ConeRun {
 
 }  // namespace
 
+int resolve_dem_threads(int t) {
+  if (t < 0) throw InputError(fmt::format("threads: must be >= 1, or 0 for every core (got {})", t));
+  if (t == 0) return static_cast<int>(std::max(1u, std::thread::hardware_concurrency()));
+  return t;
+}
+
 ConeReport run_cone(const ConeOptions& o) {
   const DemInputs in = resolve(o.dem, o.seed);
   check_output_directory(o.out_dir);
-  const fs::path checkpoint = o.out_dir / "checkpoint.bin";
-  const fs::path checkpoint_inputs = o.out_dir / "checkpoint.json";
-  std::error_code ec;
-  const bool have_checkpoint = fs::exists(checkpoint, ec);
-  if (o.resume && !have_checkpoint)
-    throw InputError(fmt::format("--resume: {} holds no checkpoint to continue (no {})", o.out_dir.string(),
-                                            checkpoint.string()));
-  if (!o.resume && have_checkpoint)
-    throw InputError(fmt::format("{}: an unfinished cone test is saved there; add --resume to continue it, or "
-                                            "delete {} to start again",
-                                            o.out_dir.string(), checkpoint.string()));
+  const CheckpointFiles checkpoint{o.out_dir / "checkpoint.bin", o.out_dir / "checkpoint.json"};
+  check_resume(checkpoint, o.resume, "cone test");
 
   std::optional<dem::ConeTest> test;
   if (o.resume) {
-    // checkpoint.json records the inputs and the SHA-256 of checkpoint.bin: a damaged or foreign
-    // state is refused, never trusted.
-    Json saved;
-    try {
-      saved = Json::parse(field_data::read_text_file(checkpoint_inputs, "checkpoint record"));
-    } catch (const std::exception&) {  // missing or not JSON: refused just below, naming the file
-    }
-    if (!saved.is_object() || !saved.contains("inputs") || !saved.contains("checkpoint_bin_sha256") ||
-        !saved["checkpoint_bin_sha256"].is_string())
-      throw InputError(fmt::format("{}: unreadable or incomplete; the checkpoint cannot be matched to the inputs "
-                                   "(delete {} and {} to start again)",
-                                   checkpoint_inputs.string(), checkpoint_inputs.string(), checkpoint.string()));
-    if (saved["inputs"] != in.json)
-      throw InputError(fmt::format("--resume: the checkpoint in {} was made with other inputs:\n  saved: {}\n  now:   {}",
-                                              o.out_dir.string(), saved["inputs"].dump(), in.json.dump()));
-    const std::string bytes = field_data::read_text_file(checkpoint, "checkpoint");
-    if (field_data::sha256_hex(bytes) != saved["checkpoint_bin_sha256"].get<std::string>())
-      throw InputError(fmt::format("{}: damaged: its SHA-256 differs from the one {} recorded (delete both to start "
-                                   "again)",
-                                   checkpoint.string(), checkpoint_inputs.filename().string()));
+    const std::string bytes = load_checkpoint(checkpoint, nlohmann::json(in.json));
     std::istringstream bi(bytes, std::ios::binary);
     try {
       test.emplace(dem::ConeTest::load(bi, in.threads));
     } catch (const std::exception& e) {
-      throw InputError(checkpoint.string() + ": " + e.what());
+      throw InputError(checkpoint.state.string() + ": " + e.what());
     }
     if (bi.peek() != std::char_traits<char>::eof())
-      throw InputError(checkpoint.string() + ": damaged: bytes after the saved state");
+      throw InputError(checkpoint.state.string() + ": damaged: bytes after the saved state");
   } else {
     test.emplace(in.params, in.setup, in.threads);
   }
@@ -246,13 +218,7 @@ ConeReport run_cone(const ConeOptions& o) {
   auto last_checkpoint = t0;
   const std::uint64_t start_steps = t.engine().counters().steps;
   bool interrupted = false;
-  const auto save_checkpoint = [&] {
-    std::string bytes = checkpoint_bytes(t);
-    Json record;
-    record["inputs"] = in.json;
-    record["checkpoint_bin_sha256"] = field_data::sha256_hex(bytes);
-    write_files_atomically(o.out_dir, {{"checkpoint.json", record.dump(1) + "\n"}, {"checkpoint.bin", std::move(bytes)}});
-  };
+  const auto save = [&] { save_checkpoint(checkpoint, nlohmann::json(in.json), checkpoint_bytes(t)); };
   const auto snapshot = [&] {
     const std::uint64_t step = t.engine().counters().steps;
     const std::string title = fmt::format("ntsu {} cone seed {} step {} t={:.5f} s", ntsu_version(), o.seed, step, t.engine().time_s());
@@ -279,7 +245,7 @@ ConeReport run_cone(const ConeOptions& o) {
       break;
     }
     if (std::chrono::duration<double>(Clock::now() - last_checkpoint).count() >= o.checkpoint_every_s) {
-      save_checkpoint();
+      save();
       last_checkpoint = Clock::now();
     }
   }
@@ -291,11 +257,11 @@ ConeReport run_cone(const ConeOptions& o) {
 
   ConeReport rep;
   if (interrupted) {
-    save_checkpoint();
+    save();
     rep.interrupted = true;
     rep.summary_text = fmt::format(
         "ntsu cone: interrupted at {:.0f}% ({}); checkpoint saved in {}\n  continue with the same command and --resume\n",
-        100.0 * t.progress(), phase_label(t), checkpoint.string());
+        100.0 * t.progress(), phase_label(t), checkpoint.state.string());
     return rep;
   }
 
@@ -327,8 +293,7 @@ ConeReport run_cone(const ConeOptions& o) {
                       {"neighbour_rebuilds", t.engine().counters().neighbour_rebuilds}};
   write_files_atomically(o.out_dir, {{"cone_index.csv", cone_csv(c, t.samples(), in.json, o.seed)},
                                      {"summary.json", j.dump(2) + "\n"}});
-  fs::remove(checkpoint, ec);
-  fs::remove(checkpoint_inputs, ec);
+  remove_checkpoint(checkpoint);
 
   std::string text = fmt::format("ntsu cone: {} particles, bed {:.1f} mm ({}), {} bonds formed, {} broken\n",
                                  t.engine().particle_count(), (t.bed_surface_m() - t.setup().box.z_min_m) * 1e3,

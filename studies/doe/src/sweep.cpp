@@ -3,11 +3,15 @@
 #include "ntsu/support/interrupt.hpp"
 #include "ntsu/support/jobs.hpp"
 #include "ntsu/support/progress.hpp"
+#include "ntsu/field_data/bed_file.hpp"
+#include "ntsu/run/dem_run.hpp"
 
 #include <fmt/format.h>
 #include <unistd.h>
 
+#include <algorithm>
 #include <atomic>
+#include <functional>
 #include <chrono>
 #include <cmath>
 #include <functional>
@@ -26,6 +30,9 @@ using Clock = std::chrono::steady_clock;
 /// What every run starts from (read-only while the sweep runs): the resolved base runs.
 struct Base : RunBase {
   bool seed_per_run = false;
+  DemModeOptions dem;                  ///< the DEM mode's options (soil_model "dem")
+  Json dem_json;                       ///< what of them decides a run's result
+  std::function<bool()> stop_requested;  ///< the sweep's stop, for a DEM run in progress
 };
 
 /// One run's inputs, with its factor values applied.
@@ -255,6 +262,18 @@ Base load_base(const DoeOptions& o) {
   static_cast<RunBase&>(b) = resolve_run_base(o.base);
   b.seed_per_run = o.seed_per_run;
   const SimulateOptions& s = o.base;
+  if (b.settings.soil_model == "dem") {
+    b.dem = s.dem;
+    if (std::find(s.given.begin(), s.given.end(), "--jobs") != s.given.end() && o.jobs != 1)
+      throw InputError("--jobs: the DEM mode runs one run at a time, each on every DEM thread (use --threads)");
+    if (!s.dem.bed_file)
+      throw InputError("--bed: the DEM mode needs a prepared bed; make one with `ntsu bed --out FILE` and pass --bed FILE");
+    const field_data::BedFile bed = field_data::read_bed_file(*s.dem.bed_file);
+    b.dem_json = {{"bed_file", s.dem.bed_file->string()}, {"bed_sha256", bed.sha256},
+                  {"coupling_interval_s", s.dem.coupling_interval_s}, {"dem_step_s", s.dem.dem_step_s},
+                  {"patch_length_m", s.dem.patch_length_m ? Json(*s.dem.patch_length_m) : Json("default")},
+                  {"threads", resolve_jobs(s.dem.threads)}};
+  }
   Json j;
   j["unit_card"] = s.unit_card ? s.unit_card->string() : "built-in field_data/units/reference_unit.toml";
   j["soil_card"] = s.soil_card ? s.soil_card->string()
@@ -322,6 +341,7 @@ Outcome run_row(const Base& b, const Design& d, const DesignRow& row, const fs::
     in = resolve_run(b, d, row);
     out.seed = in->settings.seed;
     inputs = run_inputs_json(d, row, &*in);
+    if (!b.dem_json.is_null()) inputs["dem"] = b.dem_json;
   } catch (const std::exception& e) {
     resolve_error = e.what();
     inputs = run_inputs_json(d, row, nullptr);
@@ -339,13 +359,39 @@ Outcome run_row(const Base& b, const Design& d, const DesignRow& row, const fs::
   }
   if (!may_compute()) return out;  // stopped: stays "not run"
   out.computed = true;
+  std::optional<bool> dem_interrupted;
   Json solver;
   if (!in) {
     out.status = "failed";
     out.error = resolve_error;
   } else {
     try {
-      const RunResult r = simulate(in->unit, in->soil, in->settings);
+      RunResult r;
+      if (in->settings.soil_model == "dem") {
+        // the full DEM mode: one run at a time on every DEM thread, resumable inside the run
+        // (its checkpoint in runs/run_<test>/, continued by the next doe over the same DIR)
+        RunBase rb;
+        rb.unit = in->unit;
+        rb.soil = in->soil;
+        rb.settings = in->settings;
+        rb.json = inputs;
+        DemModeOptions dm = b.dem;
+        const fs::path dir = record_file.parent_path() / record_file.stem();
+        std::error_code ec;
+        dm.resume = fs::exists(dir / "checkpoint.bin", ec);
+        dm.progress = false;
+        dm.handle_signals = false;
+        dm.stop_requested = b.stop_requested;
+        DemRunReport rep = run_dem(rb, dm, dir, true);
+        if (rep.interrupted) {
+          out.status = "not run";
+          out.computed = false;
+          return out;
+        }
+        r = std::move(rep.result);
+      } else {
+        r = simulate(in->unit, in->soil, in->settings);
+      }
       out.status = "ok";
       out.metrics = metrics_json(r.metrics);
       solver = {{"steps", r.solver.steps},
@@ -387,7 +433,7 @@ std::vector<std::string> results_columns(const Design& d) {
 DoeReport run_doe(const DoeOptions& o) {
   const auto t0 = Clock::now();
   // Validate everything before anything is written.
-  const Base base = load_base(o);
+  Base base = load_base(o);
   const bool factors_given = o.factors_file.has_value();
   const std::vector<Factor> factors = factors_given ? load_factors(*o.factors_file) : default_factors();
   DesignSpec spec;
@@ -399,6 +445,13 @@ DoeReport run_doe(const DoeOptions& o) {
   rep.design = make_design(spec, factors, factors_given);
   const Design& d = rep.design;
   refuse_factor_options(o, d);
+  if (base.settings.soil_model == "dem") {
+    for (const Factor& f : d.factors)
+      if (f.target == FactorTarget::cone_index || f.target == FactorTarget::soil_parameter ||
+          f.target == FactorTarget::roughness_class)
+        throw InputError("factor '" + f.name + "': the DEM mode's soil is its bed (--bed), which a design factor "
+                         "cannot change; give a factors file (--factors) without soil factors");
+  }
   check_output_directory(o.out_dir);
 
   const fs::path runs_dir = o.out_dir / "runs";
@@ -407,7 +460,9 @@ DoeReport run_doe(const DoeOptions& o) {
   if (ec) throw OutputError("output directory " + runs_dir.string() + ": " + ec.message());
 
   const std::size_t n = d.rows.size();
-  const std::size_t jobs = std::max<std::size_t>(1, std::min<std::size_t>(static_cast<std::size_t>(resolve_jobs(o.jobs)), n));
+  const std::size_t jobs = base.settings.soil_model == "dem"
+                               ? 1
+                               : std::max<std::size_t>(1, std::min<std::size_t>(static_cast<std::size_t>(resolve_jobs(o.jobs)), n));
   rep.jobs = static_cast<int>(jobs);
 
   // The sweep on the job pool: each run writes only its own outcome and record file; base and
@@ -427,6 +482,7 @@ DoeReport run_doe(const DoeOptions& o) {
     }
     return true;
   };
+  base.stop_requested = stopping;
   ProgressBar bar("ntsu doe", o.progress);
   parallel_for(n, static_cast<int>(jobs), [&](std::size_t i) {
     if (stopping()) return;

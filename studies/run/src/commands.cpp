@@ -10,6 +10,7 @@
 
 #include "ntsu/field_data/cards.hpp"
 #include "ntsu/soil_surrogate/surrogate_soil.hpp"
+#include "ntsu/run/dem_run.hpp"
 #include "ntsu/run/outputs.hpp"
 
 namespace ntsu::studies {
@@ -22,7 +23,7 @@ namespace {
 std::string human_summary(const RunResult& r, const Json& inputs, double wall) {
   const RunMetrics& m = r.metrics;
   return fmt::format(
-      "ntsu {} simulate: {:.3g} m/s, SSC {:.3g} N/mm, CI {:.3g} MPa ({}), seed {}, {} s ({} "
+      "ntsu {} simulate: {:.3g} m/s, SSC {:.3g} N/mm, {}, seed {}, {} s ({} "
       "integrator)\n"
       "  seeding intensity   {:8.2f} mm   (furrow depth {:.2f} mm, cv {:.3f})\n"
       "  vertical force      {:8.1f} N    (std {:.1f} N; opener {:.1f}, gauge wheels {:.1f}, press {:.1f})\n"
@@ -32,7 +33,9 @@ std::string human_summary(const RunResult& r, const Json& inputs, double wall) {
       "  frame accel RMS     {:8.3f} m/s^2\n"
       "  {} events, {} steps, {} rhs evaluations, wall {:.2f} ms\n",
       ntsu_version(), inputs.value("velocity_m_per_s", 0.0), inputs.value("ssc_N_per_mm", 0.0),
-      inputs.value("cone_index_MPa", 0.0), inputs.value("soil_status", std::string()),
+      inputs.contains("bed_set")
+          ? fmt::format("DEM bed of set {}", inputs.value("bed_set", std::string()))
+          : fmt::format("CI {:.3g} MPa ({})", inputs.value("cone_index_MPa", 0.0), inputs.value("soil_status", std::string())),
       inputs.value("seed", std::uint64_t{0}), inputs.value("duration_s", 0.0),
       inputs.value("integrator", std::string()), m.seeding_intensity_mm, m.furrow_depth_mm,
       m.furrow_depth_cv, m.vertical_force_N, m.vertical_force_std_N, m.opener_vertical_force_N,
@@ -49,9 +52,22 @@ SimulateReport run_simulate(const SimulateOptions& o) {
   // Resolve and validate everything before any file is touched.
   const RunBase in = resolve_run_base(o);
   const RunSettings& settings = in.settings;
+  SimulateReport rep;
+  if (settings.soil_model == "dem") {
+    DemRunReport d = run_dem(in, o.dem, o.out_dir, o.write_files);
+    rep.result = std::move(d.result);
+    rep.wall_time_s = d.wall_time_s;
+    rep.interrupted = d.interrupted;
+    if (d.interrupted) {
+      rep.summary_text = d.text;
+      return rep;
+    }
+    rep.summary_text = human_summary(rep.result, d.inputs, rep.wall_time_s) + d.text;
+    if (o.write_files) rep.summary_text += "  wrote " + o.out_dir.string() + "/{timeseries.csv,events.csv,summary.json}\n";
+    return rep;
+  }
   if (o.write_files) check_output_directory(o.out_dir);
 
-  SimulateReport rep;
   const auto t0 = Clock::now();
   rep.result = simulate(in.unit, in.soil, settings);
   rep.wall_time_s = std::chrono::duration<double>(Clock::now() - t0).count();

@@ -138,6 +138,7 @@ Json run_summary(const RunResult& r, const Json& inputs, std::uint64_t seed) {
   Json j;
   j["ntsu_version"] = ntsu_version();
   j["command"] = "simulate";
+  j["soil_model"] = r.soil_model;
   j["seed"] = seed;
   j["inputs"] = inputs;
   const Json metrics = metrics_json(r.metrics);
@@ -152,11 +153,13 @@ Json run_summary(const RunResult& r, const Json& inputs, std::uint64_t seed) {
 }
 
 void write_run_outputs(const fs::path& dir, const RunResult& r, const Json& inputs,
-                       std::uint64_t seed) {
+                       std::uint64_t seed, const Json& extra) {
+  Json summary = run_summary(r, inputs, seed);
+  for (const auto& [k, v] : extra.items()) summary[k] = v;
   write_files_atomically(dir, {
                                   {"timeseries.csv", timeseries_csv(r, inputs, seed)},
                                   {"events.csv", events_csv(r, inputs, seed)},
-                                  {"summary.json", run_summary(r, inputs, seed).dump(2) + "\n"},
+                                  {"summary.json", summary.dump(2) + "\n"},
                               });
 }
 

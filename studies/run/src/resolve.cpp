@@ -36,6 +36,17 @@ void refuse_options(const SimulateOptions& o, const std::vector<std::pair<std::s
 }
 
 RunBase resolve_run_base(const SimulateOptions& o) {
+  if (o.settings.soil_model == "dem") {
+    const std::string why = "the DEM mode's soil is its bed (--bed), not a soil card or the surrogate's fields";
+    refuse_options(o, {{"--soil", why}, {"--cone-index", why}, {"--roughness", why}, {"--heterogeneity", why}});
+  } else {
+    std::vector<std::pair<std::string, std::string>> dem_only;
+    for (const auto& name : dem_mode_option_names())
+      dem_only.emplace_back(name, "an option of the full DEM mode (--soil-model dem)");
+    for (const char* name : {"--vtk-every", "--checkpoint-every", "--no-progress"})
+      dem_only.emplace_back(name, "an option of the full DEM mode (--soil-model dem)");
+    refuse_options(o, dem_only);
+  }
   std::vector<std::string> problems;
   if (o.soil_card && o.cone_index_MPa) problems.emplace_back("soil: give either --soil FILE or --cone-index MPA, not both");
   if (o.cone_index_MPa) {

@@ -8,6 +8,9 @@
 #include <utility>
 #include <sstream>
 #include <stdexcept>
+#include <cstring>
+#include <string_view>
+#include <type_traits>
 
 #include "ntsu/soil_surrogate/terrain.hpp"
 #include "ntsu/soil_surrogate/surrogate_soil.hpp"
@@ -128,6 +131,32 @@ class RunObserver final : public solvers::IntegrationObserver {
     return true;
   }
 
+  /// The observer's own state at an exchange point (the path is empty there).
+  struct Saved {
+    std::array<bool, kEventCount> in_contact{};
+    std::array<double, kEventCount> peak{};
+    double on_stop_since = 0.0, on_stop_time = 0.0, peak_handle_in_window = 0.0;
+    double interval_start = 0.0, t_start = 0.0;
+    long interval_index = 0;
+  };
+  [[nodiscard]] Saved saved() const {
+    return {in_contact_, peak_, on_stop_since_, on_stop_time_, peak_handle_in_window_, interval_start_, t_start_,
+            interval_index_};
+  }
+  void restore(const Saved& s) {
+    in_contact_ = s.in_contact;
+    peak_ = s.peak;
+    on_stop_since_ = s.on_stop_since;
+    on_stop_time_ = s.on_stop_time;
+    peak_handle_in_window_ = s.peak_handle_in_window;
+    interval_start_ = s.interval_start;
+    t_start_ = s.t_start;
+    interval_index_ = s.interval_index;
+  }
+  /// Set by the pipeline when a RunControl watches the exchanges.
+  std::function<bool(const solvers::DriveCursor&)> on_cursor;
+  bool stop_after_exchange(const solvers::DriveCursor& c) override { return on_cursor && on_cursor(c); }
+
   [[nodiscard]] StepStatistics finish(double t_end) {
     if (in_contact_[0]) close_stop_interval(t_end);
     return {peak_handle_in_window_, on_stop_time_};
@@ -183,6 +212,40 @@ class HeldLoads final : public model::SoilEnvironment {
   const model::StatefulSoil& soil_;
 };
 
+// ---- the pipeline's checkpoint (plain bytes: same machine, same build) ----
+
+template <class T>
+void put(std::string& out, const T& v) {
+  static_assert(std::is_trivially_copyable_v<T>);
+  out.append(reinterpret_cast<const char*>(&v), sizeof(T));
+}
+template <class T>
+void put_vec(std::string& out, const std::vector<T>& v) {
+  put(out, static_cast<std::uint64_t>(v.size()));
+  if (!v.empty()) out.append(reinterpret_cast<const char*>(v.data()), v.size() * sizeof(T));
+}
+struct Reader {
+  std::string_view in;
+  std::size_t at = 0;
+  template <class T>
+  void get(T& v) {
+    static_assert(std::is_trivially_copyable_v<T>);
+    if (at + sizeof(T) > in.size()) throw InputError("checkpoint: the run's state is truncated");
+    std::memcpy(&v, in.data() + at, sizeof(T));
+    at += sizeof(T);
+  }
+  template <class T>
+  void get_vec(std::vector<T>& v) {
+    std::uint64_t n = 0;
+    get(n);
+    if (n > (in.size() - at) / sizeof(T)) throw InputError("checkpoint: the run's state is truncated");
+    v.resize(n);
+    if (n) std::memcpy(v.data(), in.data() + at, n * sizeof(T));
+    at += n * sizeof(T);
+  }
+};
+constexpr std::uint64_t kRunStateMagic = 0x6e7473752d72756eULL;  // "ntsu-run"
+
 }  // namespace
 
 std::string_view EventRecord::name() const {
@@ -207,10 +270,7 @@ const std::vector<std::string>& soil_model_names() {
 
 std::vector<std::string> RunSettings::validate() const {
   std::vector<std::string> p;
-  if (soil_model == "dem") {
-    p.push_back("soil-model: 'dem', the full DEM mode (MODEL.md section 8), is not built yet; the only soil model "
-                "today is 'surrogate'");
-  } else if (soil_model != "surrogate") {
+  if (soil_model != "surrogate" && soil_model != "dem") {
     std::string names;
     for (const auto& n : soil_model_names()) names += (names.empty() ? "" : ", ") + n;
     p.push_back("soil-model: unknown soil model '" + soil_model + "'; allowed: " + names);
@@ -284,13 +344,17 @@ RunResult simulate(const model::UnitParams& unit_in, const soil_surrogate::SoilC
   const model::UnitParams unit = apply_overrides(unit_in, st);
   if (auto p = unit.validate(); !p.empty()) throw InputError(join(p));
   if (auto p = card.validate(); !p.empty()) throw InputError(join(p));
+  if (st.soil_model != "surrogate")
+    throw InputError("soil-model: '" + st.soil_model + "' runs need their own inputs (a bed for 'dem'): run them "
+                     "through run_dem (ntsu simulate --soil-model dem --bed FILE)");
   // Build the soil by name (validate() admits only the models that exist).
   const soil_surrogate::SurrogateSoil soil(card, terrain_settings(st), model::soil_body_geometry(unit),
                                            st.velocity_m_per_s);
   return simulate_on(unit, {st.soil_model, &soil, nullptr}, st);
 }
 
-RunResult simulate_on(const model::UnitParams& unit, const SoilSlot& slot, const RunSettings& st) {
+RunResult simulate_on(const model::UnitParams& unit, const SoilSlot& slot, const RunSettings& st,
+                      RunControl* control) {
   if ((slot.instantaneous == nullptr) == (slot.stateful == nullptr)) {
     throw InputError("soil: a run needs exactly one soil model, instantaneous or stateful");
   }
@@ -341,11 +405,75 @@ RunResult simulate_on(const model::UnitParams& unit, const SoilSlot& slot, const
   RunObserver observer(m, soil, latch, result, st.settle_s);
   if (slot.stateful) observer.couple(slot.stateful, &held->held, exchange_period);
   observer.start(0.0, y0);
+
+  std::optional<solvers::DriveCursor> resume;
+  if (control && slot.stateful) {
+    const auto channels_of = [](TimeSeries& ts) {
+      std::vector<std::vector<double>*> v{&ts.time_s};
+      for (const Channel& c : channels()) v.push_back(&(ts.*c.series));
+      return v;
+    };
+    if (!control->resume_state.empty()) {
+      Reader r{control->resume_state};
+      std::uint64_t magic = 0;
+      r.get(magic);
+      if (magic != kRunStateMagic) throw InputError("checkpoint: not an ntsu run state");
+      solvers::DriveCursor c;
+      r.get(c.t);
+      r.get_vec(c.y);
+      r.get(c.next_sample);
+      r.get(c.next_exchange);
+      r.get(c.steps);
+      r.get(c.samples);
+      r.get(c.roots);
+      r.get(c.exchanges);
+      solvers::RestartData restart;
+      r.get(restart);
+      r.get(latch);
+      RunObserver::Saved saved;
+      r.get(saved);
+      observer.restore(saved);
+      r.get(held->held);
+      for (auto* v : channels_of(result.series)) r.get_vec(*v);
+      r.get_vec(result.events);
+      if (r.at != r.in.size() || c.y.size() != model::kStateSize)
+        throw InputError("checkpoint: the run's state does not match this build");
+      integrator->restore(restart);
+      resume = std::move(c);
+    }
+    observer.on_cursor = [&](const solvers::DriveCursor& c) {
+      const auto state = [&] {
+        std::string out;
+        put(out, kRunStateMagic);
+        put(out, c.t);
+        put_vec(out, c.y);
+        put(out, c.next_sample);
+        put(out, c.next_exchange);
+        put(out, c.steps);
+        put(out, c.samples);
+        put(out, c.roots);
+        put(out, c.exchanges);
+        put(out, integrator->restart_data());
+        put(out, latch);
+        put(out, observer.saved());
+        put(out, held->held);
+        for (auto* v : channels_of(result.series)) put_vec(out, *v);
+        put_vec(out, result.events);
+        return out;
+      };
+      if (!control->after_exchange(c.t, state)) return false;
+      result.stopped = true;
+      result.stopped_at_s = c.t;
+      return true;
+    };
+  }
   const solvers::DriveResult drive = solvers::drive(*integrator, 0.0, y0, st.duration_s, 1.0 / st.sample_rate_Hz,
-                                                    observer, st.max_steps, exchange_period);
+                                                    observer, st.max_steps, exchange_period,
+                                                    resume ? &*resume : nullptr);
   result.exchanges = drive.exchanges;
-  result.step_statistics = observer.finish(st.duration_s);
   result.solver = integrator->statistics();
+  if (drive.stopped) return result;
+  result.step_statistics = observer.finish(st.duration_s);
   result.metrics = compute_metrics(result.series, result.events, result.step_statistics,
                                    {st.settle_s, st.duration_s, st.sample_rate_Hz});
   return result;

@@ -89,6 +89,19 @@ struct HandleParams {
   ContactParams contact{};
 };
 
+/// The soil-engaging bodies as rigid shapes for the full DEM mode (MODEL.md section 8); their sizes
+/// come from the sections above (disc and wheel radii and widths), these keys add what the planar
+/// model does not need.
+struct DemBodyParams {
+  double opener_included_angle_deg = 11.0;   ///< between the two discs (10-12 deg typical)
+  double opener_disc_thickness_m = 0.004;    ///< each disc (a rounded coin in the DEM)
+  double gauge_wheel_lateral_offset_m = 0.09;  ///< each wheel's mid-plane from the opener's
+  std::string wheel_material = "rubber";     ///< rubber | steel (gauge and press wheels)
+  std::string rolling = "prescribed";        ///< prescribed (-v/r) | driven (by the particle torques)
+  double opener_disc_spin_inertia_kg_m2 = 0.03;  ///< each disc, about its axle (driven rolling)
+  double press_wheel_spin_inertia_kg_m2 = 0.045;  ///< about its axle (driven rolling)
+};
+
 struct UnitParams {
   std::string name = "reference_unit";
   double gravity_m_per_s2 = 9.81;
@@ -99,6 +112,7 @@ struct UnitParams {
   GaugeWheelParams gauge_wheel{};
   PressWheelParams press_wheel{};
   HandleParams handle{};
+  DemBodyParams dem{};
 
   /// Every problem found, each naming the key and the allowed range; empty when valid.
   [[nodiscard]] std::vector<std::string> validate() const;

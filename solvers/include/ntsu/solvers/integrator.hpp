@@ -64,6 +64,14 @@ class SolverError : public ComputeError {
   std::vector<double> y_;
 };
 
+/// What a checkpoint keeps of an integrator so that, restored into a fresh one before
+/// initialize() at the same (t, y), it continues bit-identically: its step-size state and counters.
+struct RestartData {
+  double step_s = 0.0;  ///< the step the next initialize() starts with (0: the integrator's own choice)
+  bool started = false;
+  IntegratorStatistics accumulated{};
+};
+
 class Integrator {
  public:
   virtual ~Integrator() = default;
@@ -78,6 +86,10 @@ class Integrator {
   /// Dense output for t between the previous and the current time.
   virtual void interpolate(double t, std::span<double> y) const = 0;
   [[nodiscard]] virtual IntegratorStatistics statistics() const = 0;
+  /// The restart data as of the last initialize() (take it right after one).
+  [[nodiscard]] virtual RestartData restart_data() const = 0;
+  /// Makes the next initialize() start as the one restart_data() was taken after.
+  virtual void restore(const RestartData& data) = 0;
 };
 
 /// Names accepted by make_integrator: "cvode", "gsl".

@@ -45,6 +45,34 @@ struct ConeTestSetup {
 inline constexpr double kSettledSolidFraction = 0.59;
 inline constexpr double kMaxSolidFraction = 0.64;
 
+/// The jittered lattice on which the cone test and the bed (bed.hpp) generate their particles:
+/// sites 2.2 r_max apart, layer after layer from the floor of the bin, centred in x and y, odd layers
+/// shifted by half a spacing (but the last row and column), each centre jittered by up to 0.45 of
+/// the gap between neighbours.
+struct FillLattice {
+  double spacing_m = 0.0, jitter_m = 0.0, margin_m = 0.0;
+  int nx = 1, ny = 1;
+  double x0_m = 0.0, y0_m = 0.0;  ///< the first site
+  double z0_m = 0.0;              ///< the first layer: floor + margin
+  [[nodiscard]] std::uint64_t per_layer() const;
+  [[nodiscard]] std::uint64_t layers(std::uint64_t particles) const;
+  /// Height of the lattice of `particles` above the floor, margin + layers x spacing (m): a bin
+  /// this tall holds it.
+  [[nodiscard]] double height_m(std::uint64_t particles) const;
+};
+[[nodiscard]] FillLattice fill_lattice(const DemParams& p, const Box& box);
+/// Adds `particles` spheres at rest on the lattice, each with radius r0 x U(spread), its jitter and
+/// a random velocity of up to 0.05 m/s per component, all drawn from `seed` (splitmix64).
+void fill_jittered_lattice(Engine& engine, const FillLattice& lattice, std::uint64_t particles, std::uint64_t seed);
+
+/// The settling criterion: kinetic energy below `energy_fraction` x (total weight x bed height,
+/// the highest particle top above the floor but at least one radius).
+struct RestCheck {
+  bool at_rest = false;
+  double kinetic_energy_J = 0.0;
+};
+[[nodiscard]] RestCheck bed_at_rest(const Engine& engine, double energy_fraction);
+
 /// One recorded sample of the penetration.
 struct ConeSample {
   double depth_m = 0.0;        ///< of the cone base below the surface (negative above it)

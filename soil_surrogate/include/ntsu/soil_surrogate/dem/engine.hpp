@@ -1,33 +1,72 @@
 #pragma once
-/// The mini-DEM engine: spheres in a box with planar walls and an analytic rigid penetrometer (cone
-/// on a shaft), Hertz-Mindlin contacts with rolling friction, parallel bonds (see params.hpp for the
-/// laws). Velocity-Verlet at a fixed step; Verlet neighbour lists from a cell grid, rebuilt when a
-/// particle has moved half the skin; OpenMP threads.
+/// The mini-DEM engine: spheres in a box with planar walls, an analytic rigid penetrometer (cone
+/// on a shaft) and rigid bodies made of analytic shapes (discs, cylinders; shapes.hpp) that the
+/// caller moves, Hertz-Mindlin contacts with rolling friction, parallel bonds (see params.hpp for
+/// the laws). Velocity-Verlet at a fixed step; Verlet neighbour lists from a cell grid, rebuilt when
+/// a particle has moved half the skin; OpenMP threads.
 ///
 /// Deterministic whatever the thread count: every pair writes its own force, torque and history,
-/// and each particle sums the pairs it belongs to in a fixed order.
+/// and each particle sums the pairs it belongs to in a fixed order; the loads on the penetrometer
+/// and on the bodies are summed over the particles in index order.
+///
+/// Rigid bodies (MODEL.md section 8), kept apart the LIGGGHTS way: the shape (shapes::Disc,
+/// shapes::Cylinder, exact closest-point contact), the motion (prescribed by the caller,
+/// set_body_state, or advanced at constant shapes::Motion) and the contact law (the engine's
+/// Hertz-Mindlin with the body's material and interaction). Each particle x body part has its own
+/// contact history, reset when that contact ends. Effective radius R* per feature: r on a flat face
+/// (disc face, cylinder end face) and on a sharp cylinder rim, r R / (r + R) on a cylinder's curved
+/// surface, r h / (r + h) on a disc's rounded rim (h its half-thickness); m* = the particle's mass
+/// (the body is infinitely heavy).
 
 #include <array>
 #include <cstdint>
 #include <iosfwd>
 #include <optional>
+#include <utility>
 #include <vector>
 
 #include "ntsu/soil_surrogate/dem/params.hpp"
+#include "ntsu/soil_surrogate/dem/shapes.hpp"
+#include "ntsu/soil_surrogate/dem/vec3.hpp"
 
 namespace ntsu::soil_surrogate::dem {
 
-struct Vec3 {
-  double x = 0.0, y = 0.0, z = 0.0;
-};
-
 /// The bin: walls on x_min, x_max, y_min, y_max and z_min (the top is open); `walls` false gives
-/// free space (the bounds then only size the cell grid).
+/// free space (the bounds then only size the cell grid). Particles outside the bounds (above the
+/// top, or beyond x_min / x_max without x walls) fall into the grid's edge cells.
 struct Box {
   double x_min_m = -0.15, x_max_m = 0.15;
   double y_min_m = -0.15, y_max_m = 0.15;
   double z_min_m = 0.0, z_max_m = 0.6;
   bool walls = true;
+  bool x_walls = true;  ///< false: no walls at x_min and x_max (a moving patch); the others stay (when walls is true)
+};
+
+/// One analytic part of a rigid body: a disc or a cylinder (the field that `kind` names), placed in
+/// the body frame.
+struct BodyPart {
+  enum class Kind : std::uint8_t { disc, cylinder };
+  Kind kind = Kind::disc;
+  shapes::Disc disc{};
+  shapes::Cylinder cylinder{};
+  shapes::Pose local{};  ///< the part's pose in the body frame
+};
+
+/// A rigid body that the caller moves (prescribed motion): its parts and what it is made of.
+struct RigidBody {
+  std::vector<BodyPart> parts;
+  Material material{7850.0, 7.78e10, 0.3};  ///< steel by default; rubber for tyres
+  Interaction interaction{0.5, 0.5, 0.4};   ///< soil-body restitution, static and rolling friction
+};
+
+/// Force and moment of the particles on one body in the last force evaluation; moment about the
+/// body's pose.position (its reference point). Summed in particle order (deterministic).
+///   F = -sum_i f_i,   M = -sum_i [(c_i - x_b) x f_i + m_r,i] = -sum_i [(x_i - x_b) x f_i + t_i]
+/// with f_i the body's force on particle i at contact point c_i, m_r,i the rolling torque on it and
+/// t_i = (c_i - x_i) x f_i + m_r,i the body's torque on it about its centre.
+struct BodyForce {
+  Vec3 force_N{}, moment_N_m{};
+  std::uint32_t contacts = 0;  ///< particle-part contacts
 };
 
 /// A rigid penetrometer on the vertical axis through (axis_x, axis_y): a cone of the given
@@ -79,12 +118,53 @@ class Engine {
   /// Throws std::invalid_argument listing every problem of params.validate().
   Engine(const DemParams& params, const Box& box, int threads = 1);
 
-  /// Adds a sphere at rest (before the first step or between steps); returns its index.
+  /// Adds a sphere at rest (before the first step or between steps); returns its index. The
+  /// contact histories of the other particles are kept. Added between steps, its force until the
+  /// next evaluation is its weight.
   std::uint32_t add_particle(const Vec3& position_m, double radius_m);
   /// Moves particle i at a prescribed velocity (no forces act on it; for tests and grips).
   void set_kinematic(std::uint32_t i, const Vec3& velocity_m_per_s);
+  /// Sets particle i's velocity (std::logic_error for a fixed particle).
   void set_velocity(std::uint32_t i, const Vec3& velocity_m_per_s);
   void set_angular_velocity(std::uint32_t i, const Vec3& omega_rad_per_s);
+
+  // ---- rigid bodies (prescribed motion)
+  /// Adds a body (before the first step or between steps); returns its index. InputError on a bad
+  /// part (a non-positive or non-finite dimension, a disc half-thickness not below its radius, a
+  /// local rotation that is not orthonormal), a bad material or interaction, or no parts.
+  std::size_t add_body(const RigidBody& body, const shapes::Pose& pose = {}, const shapes::Motion& motion = {});
+  [[nodiscard]] std::size_t body_count() const { return bodies_.size(); }
+  [[nodiscard]] const RigidBody& body(std::size_t b) const { return bodies_.at(b); }
+  /// Where body b is and how it moves (velocity of pose.position, angular velocity, world frame).
+  /// step() evaluates the forces at the end of each step with the body where it is then: a caller
+  /// moving a body along a trajectory sets its state at t + dt before each step(1). Within one
+  /// step(n) call the engine advances the pose itself between steps with shapes::advance(pose,
+  /// motion, dt); so does a step whose body state was not set since the last step (step(n) is n
+  /// times step(1)). InputError for a non-finite state or a rotation that is not orthonormal.
+  void set_body_state(std::size_t b, const shapes::Pose& pose, const shapes::Motion& motion);
+  [[nodiscard]] const shapes::Pose& body_pose(std::size_t b) const { return body_pose_.at(b); }
+  [[nodiscard]] const shapes::Motion& body_motion(std::size_t b) const { return body_motion_.at(b); }
+  [[nodiscard]] const BodyForce& body_force(std::size_t b) const { return body_force_.at(b); }
+  /// Force of body b on particle i in the last force evaluation (action-reaction tests).
+  [[nodiscard]] Vec3 body_force_on_particle(std::size_t b, std::uint32_t i) const;
+  /// Torque of body b on particle i about its centre in the last force evaluation (the tangential
+  /// force's lever plus the rolling torque).
+  [[nodiscard]] Vec3 body_torque_on_particle(std::size_t b, std::uint32_t i) const;
+
+  // ---- moving-patch primitives
+  /// Fixes particle i at rest (kinematic, zero velocity and spin) or frees it again (at rest). A
+  /// fixed particle does not move but exerts and receives forces (pairs, bonds, walls, bodies).
+  void set_fixed(std::uint32_t i, bool fixed);
+  [[nodiscard]] bool is_fixed(std::uint32_t i) const { return kinematic_.at(i) == kFixed; }
+  /// Removes every particle with keep[i] == 0 (keep.size() == particle_count()), with its bonds and
+  /// contact histories; the rest keep their relative order, bonds and histories (pairs, walls,
+  /// bodies). Returns old index -> new index (UINT32_MAX for removed ones). The others continue as
+  /// they would have with the removed ones there, but for the forces that those exerted.
+  std::vector<std::uint32_t> remove_particles(const std::vector<std::uint8_t>& keep);
+  /// Bonds the given pairs at zero force now (both must exist, InputError otherwise; a pair already
+  /// bonded, intact or broken, or listed twice, is an error: std::logic_error). Disc radius as
+  /// form_bonds gives it. Returns the count.
+  std::size_t add_bonds(const std::vector<std::pair<std::uint32_t, std::uint32_t>>& pairs);
 
   void set_penetrometer(const std::optional<Penetrometer>& p);
   [[nodiscard]] const std::optional<Penetrometer>& penetrometer() const { return cone_; }
@@ -125,8 +205,9 @@ class Engine {
   [[nodiscard]] std::vector<ContactReport> contacts() const;
   [[nodiscard]] std::vector<BondReport> bonds() const;
 
-  /// Writes and reads the whole state (particles, histories, bonds, counters) in a binary format;
-  /// a restored engine continues bit-identically. load throws std::runtime_error on a bad stream.
+  /// Writes and reads the whole state (particles, histories, bonds, bodies and their states,
+  /// counters) in a binary format; a restored engine continues bit-identically. load throws
+  /// std::runtime_error on a bad stream.
   void save(std::ostream& out) const;
   [[nodiscard]] static Engine load(std::istream& in, int threads);
 
@@ -144,6 +225,26 @@ class Engine {
     bool broken = false;
   };
 
+  /// kinematic_ values: free, prescribed velocity (set_kinematic), fixed at rest (set_fixed).
+  static constexpr std::uint8_t kFree = 0, kPrescribed = 1, kFixed = 2;
+
+  /// A body part in the world for one force evaluation, with its culling bounds: its axis-aligned
+  /// bounding box grown by the largest particle radius (tight for the thin, tilted opener discs).
+  struct PartFrame {
+    shapes::Pose pose;
+    Vec3 lo, hi;
+    double half_z = 0.0;  ///< half extent along the part axis (h or w)
+    double radial = 0.0;  ///< largest distance from the axis (R)
+  };
+  /// The box around all of a body's part boxes.
+  struct BodyFrame {
+    Vec3 lo, hi;
+  };
+  /// Soil-body moduli and damping ratio of one body (derived from its material and interaction).
+  struct BodyLaw {
+    double e_star = 0.0, g_star = 0.0, gamma = 0.0;
+  };
+
   [[nodiscard]] std::array<int, 3> cell_coords(const Vec3& p) const;
   void rebuild_neighbours();
   void index_reverse_pairs();
@@ -152,6 +253,10 @@ class Engine {
   void pair_forces();
   void bond_forces();
   void particle_forces_and_kick();
+  void prepare_body_frames();
+  void sum_body_forces();
+  void restride_body_arrays(std::size_t old_parts, std::size_t old_bodies);
+  void append_body(const RigidBody& body, const shapes::Pose& pose, const shapes::Motion& motion);
 
   DemParams params_;
   Box box_;
@@ -170,8 +275,10 @@ class Engine {
   std::vector<Vec3> x_, v_, w_, f_, t_;
   std::vector<double> radius_, mass_, inv_mass_, inv_inertia_;
   std::vector<std::uint8_t> kinematic_;
+  double max_radius_m_ = 0.0;  ///< largest particle radius (culling of the body contacts)
   std::vector<Vec3> x_at_rebuild_;
   bool lists_valid_ = false;
+  bool forces_ready_ = false;  ///< f_, t_ hold the forces of the current state (the first half kick needs them)
 
   // Verlet pair list (j > i), CSR by first particle, with per-pair history and output
   std::vector<std::uint32_t> pair_begin_, pair_j_;
@@ -185,6 +292,23 @@ class Engine {
   std::vector<Vec3> wall_slip_, wall_roll_, cone_slip_, cone_roll_;
   std::vector<Vec3> cone_f_;            ///< force of the penetrometer on each particle
   std::vector<std::uint8_t> cone_part_;  ///< 0 none, 1 tip, 2 shaft
+
+  // rigid bodies: definitions, states, loads; parts numbered across bodies (part_begin_ by body)
+  std::vector<RigidBody> bodies_;
+  std::vector<shapes::Pose> body_pose_;
+  std::vector<shapes::Motion> body_motion_;
+  std::vector<std::uint8_t> body_state_set_;  ///< set_body_state since the last step: no advance
+  std::vector<BodyForce> body_force_;
+  std::vector<std::uint32_t> part_begin_{0};
+  std::vector<BodyPart> parts_;                ///< all parts, by body
+  std::vector<BodyLaw> body_law_;              ///< per body
+  // per particle x part (i * parts + p): history and whether in contact at the last evaluation
+  std::vector<Vec3> body_slip_, body_roll_;
+  std::vector<std::uint8_t> body_touch_;
+  std::vector<std::uint8_t> body_near_;        ///< per particle: touched some part at the last evaluation
+  std::vector<SideOut> body_out_;              ///< per particle x body (i * bodies + b): force, torque on it
+  std::vector<PartFrame> part_frame_;          ///< scratch of one evaluation
+  std::vector<BodyFrame> body_frame_;
 
   // bonds, CSR of (bond, side) per particle
   std::vector<Bond> bonds_;

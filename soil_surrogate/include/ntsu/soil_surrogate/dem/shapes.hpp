@@ -14,15 +14,16 @@
 ///             (rho = R), `end_face` (z = +-w), `rim` (the edge circles, closest point on an edge).
 ///
 /// Operators on Vec3 live in this nested namespace (`using namespace ...::dem::shapes`), so that
-/// they never meet the engine's own file-local ones.
+/// they never meet other files' local ones; the engine uses these same ones.
 
 #include <array>
+#include <cmath>
 #include <cstdint>
 #include <numbers>
 #include <optional>
 
-#include "ntsu/soil_surrogate/dem/engine.hpp"
 #include "ntsu/soil_surrogate/dem/params.hpp"
+#include "ntsu/soil_surrogate/dem/vec3.hpp"
 
 namespace ntsu::soil_surrogate::dem::shapes {
 
@@ -35,7 +36,19 @@ namespace ntsu::soil_surrogate::dem::shapes {
 [[nodiscard]] inline Vec3 cross(Vec3 a, Vec3 b) {
   return {a.y * b.z - a.z * b.y, a.z * b.x - a.x * b.z, a.x * b.y - a.y * b.x};
 }
-[[nodiscard]] double norm(Vec3 a);
+inline Vec3& operator+=(Vec3& a, Vec3 b) {
+  a.x += b.x;
+  a.y += b.y;
+  a.z += b.z;
+  return a;
+}
+inline Vec3& operator-=(Vec3& a, Vec3 b) {
+  a.x -= b.x;
+  a.y -= b.y;
+  a.z -= b.z;
+  return a;
+}
+[[nodiscard]] inline double norm(Vec3 a) { return std::sqrt(dot(a, a)); }
 /// a / |a|; throws InputError for a zero vector.
 [[nodiscard]] Vec3 normalized(Vec3 a);
 
@@ -139,14 +152,23 @@ struct WheelPair {
                                    Vec3 axle_centre = {});
 
 // ---- the contact law ------------------------------------------------------------------------
-// engine.cpp keeps its Hertz-Mindlin function and E* in an anonymous namespace; these are the
-// same formulas (to be folded into the engine when the shapes join its force loop).
+// The one definition of the Hertz moduli and spring: the engine's Hertz-Mindlin (engine.cpp) is
+// built on these.
 
-/// E* = 1 / ((1 - nu_a^2) / E_a + (1 - nu_b^2) / E_b), as engine.cpp's effective_modulus.
+/// E* = 1 / ((1 - nu_a^2) / E_a + (1 - nu_b^2) / E_b).
 [[nodiscard]] double effective_modulus(const Material& a, const Material& b);
-/// Elastic Hertz normal force 4/3 E* sqrt(R*) d^1.5 (0 for d <= 0): the spring of the engine's
-/// hertz_mindlin ((2/3) S_n d with S_n = 2 E* sqrt(R* d)), without damping.
-[[nodiscard]] double hertz_normal_force_N(double e_star_Pa, double r_eff_m, double overlap_m);
+/// G* = 1 / ((2 - nu_a) / G_a + (2 - nu_b) / G_b) (Mindlin's tangential stiffness 8 G* sqrt(R* d)).
+[[nodiscard]] double effective_shear_modulus(const Material& a, const Material& b);
+/// Hertz normal stiffness S_n = dF_n/dd = 2 E* sqrt(R* d) (N/m; d > 0).
+[[nodiscard]] inline double hertz_normal_stiffness_N_per_m(double e_star_Pa, double r_eff_m, double overlap_m) {
+  return 2.0 * e_star_Pa * std::sqrt(r_eff_m * overlap_m);
+}
+/// Elastic Hertz normal force 4/3 E* sqrt(R*) d^1.5 = (2/3) S_n d (0 for d <= 0): the spring of the
+/// engine's Hertz-Mindlin, without damping.
+[[nodiscard]] inline double hertz_normal_force_N(double e_star_Pa, double r_eff_m, double overlap_m) {
+  if (!(overlap_m > 0.0)) return 0.0;
+  return (2.0 / 3.0) * hertz_normal_stiffness_N_per_m(e_star_Pa, r_eff_m, overlap_m) * overlap_m;
+}
 /// Duration of an elastic Hertz impact at normal speed v: 2.9432 d_max / v with
 /// d_max = (15 m* v^2 / (16 E* sqrt(R*)))^(2/5), i.e. 2.868 (m*^2 / (R* E*^2 v))^(1/5).
 [[nodiscard]] double hertz_contact_duration_s(double e_star_Pa, double r_eff_m, double m_eff_kg,

@@ -3,6 +3,8 @@
 /// (--studies) the paper design and an LHS sweep on 1 and 2 jobs. The DEM kernel bench is in
 /// dem_studies/cone.hpp (run_dem_bench).
 
+#include <filesystem>
+#include <optional>
 #include <string>
 
 #include "ntsu/run/commands.hpp"
@@ -19,5 +21,13 @@ struct BenchOptions {
 /// Times the run (default: the centre point) and reports simulated seconds per wall second,
 /// against real time and against the GSL cross-check integrator on the same run.
 [[nodiscard]] std::string run_bench(const BenchOptions& options);
+
+/// The full DEM mode against the surrogate (ntsu bench --dem-mode): one DEM-mode run of
+/// options.run (default the centre point; options.run.dem names the bed and the DEM settings),
+/// the bare engine on the same particles and thread count, and the surrogate run of the same
+/// settings, all in this one call. Reports wall time, particles, particle-steps per second and
+/// their ratio to the bare engine's, peak memory, and the DEM / surrogate time ratio. `json`:
+/// also write the figures there.
+[[nodiscard]] std::string run_dem_mode_bench(const BenchOptions& options, const std::optional<std::filesystem::path>& json);
 
 }  // namespace ntsu::studies

@@ -36,6 +36,9 @@ struct DemInputOptions {
   int threads = 0;  ///< 0: every core
 };
 
+/// The DEM's thread count: 0 means every core; InputError below 0.
+[[nodiscard]] int resolve_dem_threads(int threads);
+
 struct ConeOptions {
   DemInputOptions dem;
   std::uint64_t seed = 1;

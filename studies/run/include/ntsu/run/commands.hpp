@@ -17,6 +17,7 @@ struct SimulateReport {
   RunResult result;
   std::string summary_text;  ///< short human summary
   double wall_time_s = 0.0;
+  bool interrupted = false;  ///< a DEM-mode run stopped by a signal (its checkpoint saved)
 };
 
 /// Loads the cards, validates everything, checks the output directory, runs, writes the outputs.

@@ -42,7 +42,8 @@ using field_data::write_file_atomically;
 using field_data::write_files_atomically;
 
 /// Writes DIR/timeseries.csv, DIR/events.csv and DIR/summary.json (creating DIR).
+/// `extra`: keys added to summary.json (a soil model's own, e.g. "dem").
 void write_run_outputs(const std::filesystem::path& dir, const RunResult& r, const Json& inputs,
-                       std::uint64_t seed);
+                       std::uint64_t seed, const Json& extra = Json::object());
 
 }  // namespace ntsu::studies

@@ -12,6 +12,7 @@
 
 #include <nlohmann/json.hpp>
 
+#include "ntsu/run/dem_options.hpp"
 #include "ntsu/run/run.hpp"
 
 namespace ntsu::studies {
@@ -29,6 +30,8 @@ struct SimulateOptions {
   bool write_files = true;
   /// The options the user gave (e.g. "--velocity"), for refusing those a command cannot honour.
   std::vector<std::string> given;
+  /// The full DEM mode's own options (settings.soil_model == "dem").
+  DemModeOptions dem{};
 };
 
 /// The resolved base of a command's runs: cards loaded, units converted, everything validated.

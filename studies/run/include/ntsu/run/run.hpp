@@ -13,6 +13,7 @@
 
 #include <array>
 #include <cstdint>
+#include <functional>
 #include <optional>
 #include <string>
 #include <string_view>
@@ -30,7 +31,7 @@ namespace ntsu::studies {
 [[nodiscard]] const std::vector<std::string>& soil_model_names();
 
 struct RunSettings {
-  std::string soil_model = "surrogate";     ///< one of soil_model_names()
+  std::string soil_model = "surrogate";     ///< one of soil_model_names() (dem: run through dem_run.hpp)
   double velocity_m_per_s = 1.94;           ///< working velocity, 0.1-10 m/s
   std::optional<double> ssc_N_per_mm;       ///< downforce-spring stiffness; unit card's if unset
   std::optional<std::string> contact_law;   ///< handle contact law; unit card's if unset
@@ -103,6 +104,18 @@ struct RunResult {
   model::UnitParams unit;  ///< as run (SSC and contact law applied)
   std::string soil_model;  ///< the soil model's name
   long exchanges = 0;      ///< coupling exchanges (stateful soils; 0 for the surrogate)
+  bool stopped = false;    ///< stopped early by RunControl (a checkpoint holds the rest)
+  double stopped_at_s = 0.0;
+};
+
+/// Checkpoints of a long run with a stateful soil. After each exchange the pipeline calls
+/// after_exchange(t, state): `state()` serializes the pipeline's own state (the unit, the
+/// integrator's restart data, the series and events so far; not the soil, which the caller saves
+/// beside it); returning true stops the run there. A run given `resume_state` (bytes from such a
+/// state(), with the soil restored by the caller to the same exchange) continues bit-identically.
+struct RunControl {
+  std::function<bool(double t, const std::function<std::string()>& state)> after_exchange;
+  std::string resume_state;
 };
 
 /// The soil of a run as the pipeline plugs it in: an instantaneous soil or a stateful one.
@@ -127,6 +140,6 @@ struct SoilSlot {
 /// The pipeline's build-drive-metrics on a given soil (the seam's test entry: any soil model).
 /// `unit` must already have the run's overrides applied and be valid.
 [[nodiscard]] RunResult simulate_on(const model::UnitParams& unit, const SoilSlot& soil,
-                                    const RunSettings& settings);
+                                    const RunSettings& settings, RunControl* control = nullptr);
 
 }  // namespace ntsu::studies

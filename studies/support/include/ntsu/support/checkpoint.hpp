@@ -1,0 +1,28 @@
+#pragma once
+/// The one checkpoint of ntsu's long jobs (cone test, bed, co-simulation): the job's state as a binary
+/// file, and beside it (same directory) a JSON record of the inputs it was made with and the state's
+/// SHA-256:
+///   record = {"inputs": {...}, "checkpoint_bin_sha256": "<hex>"}
+/// Both are written atomically together (field_data's one atomic writer). A resume is refused, never
+/// trusted, when the record is unreadable, the inputs differ or the state's checksum does not match;
+/// every refusal is an InputError naming the file.
+
+#include <filesystem>
+#include <string>
+
+#include <nlohmann/json.hpp>
+
+namespace ntsu::studies {
+
+/// A checkpoint: a binary state file and, beside it (same directory), a JSON record of the inputs and the state's SHA-256.
+struct CheckpointFiles { std::filesystem::path state, record; };
+/// Refuses (InputError) --resume without a checkpoint, and a checkpoint left there without --resume (telling to add --resume or delete the files). `what` names the job ("cone test", "bed").
+void check_resume(const CheckpointFiles& f, bool resume, const std::string& what);
+/// Saves both files atomically.
+void save_checkpoint(const CheckpointFiles& f, const nlohmann::json& inputs, std::string state_bytes);
+/// Reads and verifies; InputError naming the file when the record is unreadable, the inputs differ (saved and now shown), or the state's SHA-256 differs. Returns the state bytes.
+/// The inputs that differ are listed by JSON pointer, "  /setup/seed: saved 1, now 2".
+[[nodiscard]] std::string load_checkpoint(const CheckpointFiles& f, const nlohmann::json& inputs);
+void remove_checkpoint(const CheckpointFiles& f);
+
+}  // namespace ntsu::studies

@@ -1,0 +1,179 @@
+#!/usr/bin/env bash
+# ntsu simulate --soil-model dem (the full DEM mode) on a coarse test bed (12 mm particles, a few
+# thousand of them: tests/cli/dem_coarse.toml): its outputs against a surrogate run's, determinism,
+# a checkpoint resumed bit-identically, bad input refused before any work (exit 2, nothing
+# written), the moving patch against the whole bed, the coupling interval halved, and doe.
+#
+# usage: bash dem_mode.sh PATH_TO_NTSU CASE
+
+source "$(dirname "${BASH_SOURCE[0]}")/common.sh" "$@"
+
+RUN_TIMEOUT=280
+COARSE=$HERE/dem_coarse.toml
+
+# coarse_bed FILE LENGTH: a coarse bed of LENGTH m (0.4 m wide, 60 mm deep) into FILE
+coarse_bed() {
+  run make_bed bed --params "$COARSE" --length "$2" --width 0.4 --height 0.06 --seed 3 --threads 2 \
+    --no-progress --out "$1"
+  expect_rc 0
+  [ -s "$1" ] || { fail "no bed file $1"; finish; }
+}
+# a short DEM run on the coarse bed: the unit drops in and works for a while
+DEM=(--soil-model dem --dem-step 1e-4 --threads 2 --no-progress)
+DEM_DEFAULT_STEP=(--soil-model dem --threads 2 --no-progress)
+DEM_SWEEP=(--soil-model dem --dem-step 1e-4 --threads 2)
+
+# summary_core FILE: summary.json without its wall-clock lines (what a resumed run may change)
+summary_core() { grep -vE '"(wall_time_s|particle_steps_per_s|particle_steps_this_session|resumed)"' "$1"; }
+# json_number FILE KEY: the first number after "KEY":
+json_number() { grep -oE "\"$2\": *-?[0-9.eE+-]+" "$1" | head -n 1 | sed 's/.*: *//'; }
+
+case "$CASE" in
+  outputs)
+    coarse_bed bed.bed 1.1
+    run dem simulate "${DEM[@]}" --bed bed.bed --duration 0.3 --settle 0.1 --out d
+    expect_rc 0
+    run sur simulate --duration 0.3 --settle 0.1 --out s
+    expect_rc 0
+    for f in timeseries.csv events.csv summary.json; do [ -s "d/$f" ] || fail "d/$f missing"; done
+    # the same columns and metric keys as a surrogate run
+    [ "$(grep -v '^#' d/timeseries.csv | head -n 1)" = "$(grep -v '^#' s/timeseries.csv | head -n 1)" ] ||
+      fail "timeseries.csv columns differ from a surrogate run's"
+    keys() { grep -oE '^  "[a-z_0-9]+"' "$1" | sort; }
+    missing=$(comm -23 <(keys s/summary.json) <(keys d/summary.json))
+    [ -z "$missing" ] || fail "summary.json of the DEM run lacks: $missing"
+    grep -q '"soil_model": "dem"' d/summary.json || fail "soil_model is not dem"
+    sha=$(head -n 1 bed.bed | grep -oE '"payload_sha256":"[0-9a-f]+"' | sed 's/.*:"//; s/"//')
+    grep -q "\"bed_sha256\": \"$sha\"" d/summary.json || fail "the summary does not record the bed's checksum $sha"
+    for k in particles_max particle_steps_per_s coupling_interval_s dem_step_s; do
+      grep -q "\"$k\"" d/summary.json || fail "summary.json lacks $k"
+    done
+    # the unit landed: the soil carried it over the metrics window
+    v=$(json_number d/summary.json vertical_force_N)
+    awk -v v="$v" 'BEGIN { exit !(v > 300) }' || fail "mean vertical soil force $v N: the unit did not land on the bed"
+    grep -qE '^[^#].*gauge_wheel_touches_soil' d/events.csv || fail "no gauge-wheel touch-down event"
+    ;;
+
+  deterministic_resume)
+    coarse_bed bed.bed 1.1
+    run full simulate "${DEM[@]}" --bed bed.bed --duration 0.25 --settle 0.1 --out a
+    expect_rc 0
+    run again simulate "${DEM[@]}" --bed bed.bed --duration 0.25 --settle 0.1 --out b
+    expect_rc 0
+    cmp -s a/timeseries.csv b/timeseries.csv || fail "two identical runs differ (timeseries.csv)"
+    # interrupted after 120 intervals (0.12 s: the wheels are in the soil), then resumed
+    run part simulate "${DEM[@]}" --bed bed.bed --duration 0.25 --settle 0.1 --out c --stop-after-intervals 120
+    expect_rc 130
+    [ -s c/checkpoint.bin ] && [ -s c/checkpoint.json ] || fail "no checkpoint after the interruption"
+    [ ! -e c/summary.json ] || fail "an interrupted run wrote summary.json"
+    run refused simulate "${DEM[@]}" --bed bed.bed --duration 0.25 --settle 0.1 --out c
+    expect_rc 2; err_has "--resume"
+    run other simulate "${DEM[@]}" --bed bed.bed --duration 0.25 --settle 0.1 --out c --resume --ssc 8
+    expect_rc 2; err_has "other inputs"
+    run resumed simulate "${DEM[@]}" --bed bed.bed --duration 0.25 --settle 0.1 --out c --resume
+    expect_rc 0
+    cmp -s a/timeseries.csv c/timeseries.csv || fail "the resumed run's timeseries.csv differs from the uninterrupted run's"
+    cmp -s a/events.csv c/events.csv || fail "the resumed run's events.csv differs"
+    diff <(summary_core a/summary.json) <(summary_core c/summary.json) >&2 || fail "the resumed run's summary differs"
+    [ ! -e c/checkpoint.bin ] || fail "the checkpoint of a finished run was left behind"
+    ;;
+
+  bad_input)
+    coarse_bed bed.bed 1.1
+    cp bed.bed damaged.bed
+    size=$(stat -c %s damaged.bed)
+    printf '\x55' | dd of=damaged.bed bs=1 seek=$((size - 100)) conv=notrunc status=none
+    has() { err_has "$@"; }
+    c_set() { has "scaled_1" "bed.bed"; }
+    expect_bad_input 2 c_set "${DEM[@]}" --bed bed.bed --set scaled_1
+    c_step() { has "--dem-step" "stability limit"; }
+    expect_bad_input 2 c_step "${DEM_DEFAULT_STEP[@]}" --bed bed.bed --dem-step 0.01
+    c_patch() { has "--patch-length" "longer than the bed"; }
+    expect_bad_input 2 c_patch "${DEM[@]}" --bed bed.bed --patch-length 1.5
+    c_whole() { has "--patch-length 0" "shorten --duration"; }
+    expect_bad_input 2 c_whole "${DEM[@]}" --bed bed.bed --patch-length 0
+    c_zero() { has "--coupling-interval"; }
+    expect_bad_input 2 c_zero "${DEM[@]}" --bed bed.bed --coupling-interval 0
+    expect_bad_input 2 c_zero "${DEM[@]}" --bed bed.bed --coupling-interval -0.001
+    expect_bad_input 2 c_zero "${DEM[@]}" --bed bed.bed --coupling-interval 0.00015
+    c_missing() { has "no-such.bed"; }
+    expect_bad_input 2 c_missing "${DEM[@]}" --bed no-such.bed
+    c_damaged() { has "damaged.bed"; }
+    expect_bad_input 2 c_damaged "${DEM[@]}" --bed damaged.bed
+    c_nobed() { has "--bed" "ntsu bed"; }
+    expect_bad_input 2 c_nobed "${DEM[@]}"
+    c_ci() { has "--cone-index" "bed"; }
+    expect_bad_input 2 c_ci "${DEM[@]}" --bed bed.bed --cone-index 0.2
+    c_sur() { has "--bed" "--soil-model dem"; }
+    expect_bad_input 2 c_sur --bed bed.bed
+    ;;
+
+  patch_vs_whole)
+    # The moving patch against the whole bed on the same 0.35 s run (0.68 m of travel on a 2 m
+    # bed). Tolerance: the mean vertical soil force over the last 0.15 s agrees within 10 %. Why:
+    # the patch's fixed buffers stand in for the soil beyond it, and a particle at the patch's
+    # front is freed from rest where the whole bed's particle has felt the approaching wheels for
+    # a few centimetres; with 24 mm particles that is two particle diameters of a 1.0 m window.
+    coarse_bed bed.bed 2.0
+    run patch simulate "${DEM[@]}" --bed bed.bed --duration 0.35 --settle 0.2 --out p
+    expect_rc 0
+    run whole simulate "${DEM[@]}" --bed bed.bed --duration 0.35 --settle 0.2 --patch-length 0 --out w
+    expect_rc 0
+    a=$(json_number p/summary.json vertical_force_N)
+    b=$(json_number w/summary.json vertical_force_N)
+    echo "vertical force: patch $a N, whole bed $b N" >&2
+    awk -v a="$a" -v b="$b" 'BEGIN { d = a - b; if (d < 0) d = -d; exit !(b > 300 && d <= 0.10 * b) }' ||
+      fail "patch $a N and whole bed $b N differ by more than 10 %"
+    ;;
+
+  coupling_halved)
+    # Halving the coupling interval (1 ms -> 0.5 ms, with the DEM step 1e-4 s: 10 -> 5 steps per
+    # exchange) changes the mean vertical soil force by less than 5 % and the furrow depth by less
+    # than 2 mm: the held load lags the bodies by at most one interval (1 ms, 2 mm of travel).
+    coarse_bed bed.bed 1.1
+    run c1 simulate "${DEM[@]}" --bed bed.bed --duration 0.3 --settle 0.15 --out c1
+    expect_rc 0
+    run c2 simulate "${DEM[@]}" --bed bed.bed --duration 0.3 --settle 0.15 --coupling-interval 0.0005 --out c2
+    expect_rc 0
+    a=$(json_number c1/summary.json vertical_force_N)
+    b=$(json_number c2/summary.json vertical_force_N)
+    fa=$(json_number c1/summary.json furrow_depth_mm)
+    fb=$(json_number c2/summary.json furrow_depth_mm)
+    echo "vertical force: 1 ms $a N, 0.5 ms $b N; furrow depth $fa mm, $fb mm" >&2
+    awk -v a="$a" -v b="$b" 'BEGIN { d = a - b; if (d < 0) d = -d; exit !(b > 300 && d <= 0.05 * b) }' ||
+      fail "vertical force $a N (1 ms) and $b N (0.5 ms) differ by more than 5 %"
+    awk -v a="$fa" -v b="$fb" 'BEGIN { d = a - b; if (d < 0) d = -d; exit !(d <= 2.0) }' ||
+      fail "furrow depth $fa mm (1 ms) and $fb mm (0.5 ms) differ by more than 2 mm"
+    ;;
+
+  doe)
+    coarse_bed bed.bed 1.1
+    cat >design.csv <<'EOF'
+test,velocity_m_per_s,ssc_N_per_mm
+1,1.5,6
+2,1.94,6
+EOF
+    cat >factors.toml <<'EOF'
+[[factor]]
+name = "velocity_m_per_s"
+key = "velocity_m_per_s"
+levels = [1.5, 1.94, 2.4]
+[[factor]]
+name = "ssc_N_per_mm"
+key = "ssc_N_per_mm"
+levels = [2.0, 6.0, 10.0]
+EOF
+    run doe doe "${DEM_SWEEP[@]}" --bed bed.bed --duration 0.2 --settle 0.1 --design design.csv --factors factors.toml --out o
+    expect_rc 0
+    [ -s o/results.csv ] || fail "no results.csv"
+    [ "$(grep -c ',ok,' o/results.csv)" -eq 2 ] || fail "results.csv does not hold two ok runs"
+    run jobs doe "${DEM_SWEEP[@]}" --bed bed.bed --duration 0.2 --settle 0.1 --design design.csv --factors factors.toml --jobs 2 --out o2
+    expect_rc 2; err_has "--jobs"
+    ;;
+
+  *)
+    echo "unknown case $CASE" >&2
+    exit 2
+    ;;
+esac
+finish
