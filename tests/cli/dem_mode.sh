@@ -24,7 +24,7 @@ DEM_DEFAULT_STEP=(--soil-model dem --threads 2 --no-progress)
 DEM_SWEEP=(--soil-model dem --dem-step 1e-4 --threads 2)
 
 # summary_core FILE: summary.json without its wall-clock lines (what a resumed run may change)
-summary_core() { grep -vE '"(wall_time_s|particle_steps_per_s|particle_steps_this_session|resumed)"' "$1"; }
+summary_core() { grep -vE '"(wall_time_s|peak_memory_MiB|particle_steps_per_s|particle_steps_this_session|resumed)"' "$1"; }
 # json_number FILE KEY: the first number after "KEY":
 json_number() { grep -oE "\"$2\": *-?[0-9.eE+-]+" "$1" | head -n 1 | sed 's/.*: *//'; }
 

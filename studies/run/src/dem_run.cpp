@@ -2,6 +2,8 @@
 
 #include <fmt/format.h>
 
+#include <sys/resource.h>
+
 #include <chrono>
 #include <cmath>
 #include <cstring>
@@ -221,8 +223,12 @@ DemRunReport run_dem(const RunBase& in, const DemModeOptions& o, const fs::path&
              {"particles_retired", c.particles_retired},
              {"bed_tiles_used", soil.bed_tiles_used()},
              {"bonds_broken", c.bonds_broken},
+             {"neighbour_rebuilds", soil.engine().counters().neighbour_rebuilds},
              {"threads", threads}};
+  rusage usage{};
+  getrusage(RUSAGE_SELF, &usage);
   rep.dem["performance"] = {{"wall_time_s", rep.wall_time_s},
+                            {"peak_memory_MiB", static_cast<double>(usage.ru_maxrss) / 1024.0},
                             {"particle_steps_this_session", c.particle_steps - particle_steps0},
                             {"particle_steps_per_s", pss},
                             {"resumed", o.resume}};
