@@ -6,7 +6,9 @@ function(ntsu_test name)
   target_link_libraries(${name} PRIVATE ntsu::studies GSL::gsl GTest::gtest GTest::gtest_main fmt::fmt
                                         ntsu_warnings)
   target_compile_definitions(${name} PRIVATE NTSU_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
-  gtest_discover_tests(${name} DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 300)
+  # OpenMP threads sleep while they wait: on a shared or small machine spinning DEM threads starve
+  # each other (10-50x slower)
+  gtest_discover_tests(${name} DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 300 ENVIRONMENT OMP_WAIT_POLICY=PASSIVE)
 endfunction()
 
 include(GoogleTest)
