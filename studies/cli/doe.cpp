@@ -17,6 +17,7 @@ Command add_doe(CLI::App& app) {
              "response surfaces DIR/rsm.txt, DIR/rsm.json");
   add_run_options(*doe_cmd, doe.base);
   add_dem_mode_options(*doe_cmd, doe.base.dem, false);
+  doe.base.dem_mode_allowed = true;
   doe_cmd->add_option("--design", doe.design, "paper, box-behnken, full-factorial, lhs, or a CSV of runs")
       ->type_name("NAME|FILE.csv")
       ->capture_default_str();

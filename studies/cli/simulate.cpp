@@ -16,6 +16,7 @@ Command add_simulate(CLI::App& app) {
       "2.5 s, settle 1.0 s)");
   add_run_options(*simulate, sim);
   add_dem_mode_options(*simulate, sim.dem, true);
+  sim.dem_mode_allowed = true;
   simulate->add_option("--out", sim.out_dir, "Output directory (created if needed)")
       ->type_name("DIR")
       ->capture_default_str();

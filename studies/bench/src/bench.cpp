@@ -104,6 +104,7 @@ std::string run_bench(const BenchOptions& b) {
 std::string run_dem_mode_bench(const BenchOptions& b, const std::optional<std::filesystem::path>& json) {
   SimulateOptions o = b.run;
   o.settings.soil_model = "dem";
+  o.dem_mode_allowed = true;
   o.write_files = false;
   o.dem.progress = false;
   const RunBase in = resolve_run_base(o);

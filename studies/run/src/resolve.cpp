@@ -36,6 +36,9 @@ void refuse_options(const SimulateOptions& o, const std::vector<std::pair<std::s
 }
 
 RunBase resolve_run_base(const SimulateOptions& o) {
+  if (o.settings.soil_model == "dem" && !o.dem_mode_allowed)
+    throw InputError("--soil-model dem: this command runs the surrogate only; the full DEM mode runs in `ntsu "
+                     "simulate`, `ntsu doe` and `ntsu bench --dem-mode`");
   if (o.settings.soil_model == "dem") {
     const std::string why = "the DEM mode's soil is its bed (--bed), not a soil card or the surrogate's fields";
     refuse_options(o, {{"--soil", why}, {"--cone-index", why}, {"--roughness", why}, {"--heterogeneity", why}});

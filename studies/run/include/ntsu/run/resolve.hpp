@@ -32,6 +32,9 @@ struct SimulateOptions {
   std::vector<std::string> given;
   /// The full DEM mode's own options (settings.soil_model == "dem").
   DemModeOptions dem{};
+  /// Whether the command runs the DEM mode at all (simulate, doe, bench --dem-mode); the others
+  /// refuse --soil-model dem.
+  bool dem_mode_allowed = false;
 };
 
 /// The resolved base of a command's runs: cards loaded, units converted, everything validated.
