@@ -1,6 +1,7 @@
 // Mini-DEM engine: contact laws against analytic results, bonds, walls and penetrometer, packing,
 // determinism and checkpoints, parameter checks, and the calibration loop on a known answer.
 
+#include "dem_test_support.hpp"
 #include <gtest/gtest.h>
 
 #include <cmath>
@@ -23,20 +24,8 @@ namespace {
 
 constexpr double kR = 0.005;
 
-/// Free space, no gravity, the study's soil.
-dem::DemParams free_params() {
-  dem::DemParams p;
-  p.gravity_m_per_s2 = 0.0;
-  p.bond.normal_stiffness_per_area_N_per_m3 = p.bond.shear_stiffness_per_area_N_per_m3 = 0.0;
-  return p;
-}
-dem::Box free_box() {
-  dem::Box b;
-  b.walls = false;
-  b.x_min_m = b.y_min_m = b.z_min_m = -0.05;
-  b.x_max_m = b.y_max_m = b.z_max_m = 0.05;
-  return b;
-}
+dem::DemParams free_params() { return ntsu::test::free_dem_params(); }
+dem::Box free_box() { return ntsu::test::free_dem_box(0.05); }
 
 double hertz_e_star(const dem::Material& a, const dem::Material& b) {
   return 1.0 / ((1 - a.poisson_ratio * a.poisson_ratio) / a.youngs_modulus_Pa() +

@@ -5,6 +5,7 @@
 // trajectory contract, and the moving-patch primitives (fixed particles, removal, added bonds and
 // particles, open x ends).
 
+#include "dem_test_support.hpp"
 #include <gtest/gtest.h>
 
 #include <algorithm>
@@ -31,20 +32,8 @@ constexpr double kR = 0.005;
 const dem::Material kSteel{7850.0, 7.78e10, 0.3};
 const dem::Material kRubber{1150.0, 1.7e6, 0.45};  // a tyre rubber: E about 5 MPa
 
-/// Free space, no gravity, no bonds.
-dem::DemParams free_params() {
-  dem::DemParams p;
-  p.gravity_m_per_s2 = 0.0;
-  p.bond.normal_stiffness_per_area_N_per_m3 = p.bond.shear_stiffness_per_area_N_per_m3 = 0.0;
-  return p;
-}
-dem::Box free_box() {
-  dem::Box b;
-  b.walls = false;
-  b.x_min_m = b.y_min_m = b.z_min_m = -0.3;
-  b.x_max_m = b.y_max_m = b.z_max_m = 0.3;
-  return b;
-}
+dem::DemParams free_params() { return ntsu::test::free_dem_params(); }
+dem::Box free_box() { return ntsu::test::free_dem_box(0.3); }
 
 dem::BodyPart disc_part(double radius, double half_thickness, const Pose& local = {}) {
   dem::BodyPart p;
