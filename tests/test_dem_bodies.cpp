@@ -55,8 +55,30 @@ Pose part_pose(const dem::Engine& e, std::size_t b, std::size_t p) {
   return e.body_pose(b).compose(e.body(b).parts[p].local);
 }
 
+dem::BodyPart wedge_part(const Wedge& wedge, const Pose& local = {}) {
+  dem::BodyPart p;
+  p.kind = dem::BodyPart::Kind::wedge;
+  p.wedge = wedge;
+  p.local = local;
+  return p;
+}
+/// A wedge whose faces lean 0.1 rad off the x-y plane, 10 mm either side of it at the axis.
+Wedge test_wedge(double radius) {
+  Wedge w;
+  w.normal = {Vec3{std::sin(0.1), 0.0, std::cos(0.1)}, Vec3{std::sin(0.1), 0.0, -std::cos(0.1)}};
+  w.offset_m = {0.01 * std::cos(0.1), 0.01 * std::cos(0.1)};
+  w.radius_m = radius;
+  w.half_width_m = 0.01 + radius * std::tan(0.1);
+  return w;
+}
+
 std::optional<ShapeContact> part_contact(const dem::BodyPart& part, const Pose& pose, Vec3 x, double r) {
-  return part.kind == dem::BodyPart::Kind::disc ? contact(part.disc, pose, x, r) : contact(part.cylinder, pose, x, r);
+  switch (part.kind) {
+    case dem::BodyPart::Kind::disc: return contact(part.disc, pose, x, r);
+    case dem::BodyPart::Kind::cylinder: return contact(part.cylinder, pose, x, r);
+    case dem::BodyPart::Kind::wedge: return contact(part.wedge, pose, x, r);
+  }
+  return std::nullopt;
 }
 
 double sphere_mass(double r, const dem::DemParams& p) {
@@ -88,6 +110,10 @@ std::vector<FeatureCase> feature_cases() {
        Feature::curved, kR * R_c / (kR + R_c)},
       {"cylinder end face", cylinder_part(R_c, w, local), {0.03, -0.04, -w}, {0, 0, -1}, Feature::end_face, kR},
       {"cylinder rim", cylinder_part(R_c, w, local), {R_c, 0, w}, {s, 0, s}, Feature::rim, kR},
+      {"wedge face", wedge_part(test_wedge(R_c), local), {-0.02, 0.03, 0.01 - (-0.02) * std::tan(0.1)},
+       {std::sin(0.1), 0.0, std::cos(0.1)}, Feature::face, kR},
+      {"wedge curved surface", wedge_part(test_wedge(R_c), local), {0.0, R_c, 0.002}, {0, 1, 0}, Feature::curved,
+       kR * R_c / (kR + R_c)},
   };
 }
 
@@ -136,6 +162,43 @@ TEST(DemBodyContact, SphereHeldOnEachFeatureFeelsTheHertzForce) {
       EXPECT_EQ(e.positions()[0].x, centre.x);  // fixed: it stays put
     }
   }
+}
+
+TEST(DemShapes, OpenerBootClosesTheVBetweenTheDiscsAndNothingElse) {
+  const double R = 0.19, h = 0.002, r = kR;
+  const DoubleDisc dd = double_disc_opener(R, h, 11.0 * std::numbers::pi / 180.0);
+  const Vec3 mid = 0.5 * (dd.poses[0].position + dd.poses[1].position);
+  for (std::size_t k = 0; k < 2; ++k) {
+    const Pose& disc = dd.poses[k];
+    Vec3 into = disc.rotation.ez;  // from disc k into the V
+    if (dot(into, mid - disc.position) < 0.0) into = -1.0 * into;
+    // the inner face, half way out behind the centre: a sphere 3 mm into the V is 3 mm + r inside
+    // the boot, pushed back towards disc k
+    const Vec3 on_face = disc.position + h * into - (0.5 * R) * disc.rotation.ex;
+    const auto in_v = contact(dd.boot, dd.boot_pose, on_face + 0.003 * into, r);
+    ASSERT_TRUE(in_v.has_value()) << k;
+    EXPECT_NEAR(in_v->overlap_m, r + 0.003, 1e-12) << k;
+    EXPECT_NEAR(dot(in_v->normal, into), -1.0, 1e-12) << k;
+    EXPECT_EQ(in_v->feature, Feature::face);
+    // a sphere on the disc's outer face touches the disc only: the disc's thickness lies between
+    const Vec3 outside = disc.position - (h + 0.9 * r) * into - (0.5 * R) * disc.rotation.ex;
+    EXPECT_TRUE(contact(dd.disc, disc, outside, r).has_value()) << k;
+    EXPECT_FALSE(contact(dd.boot, dd.boot_pose, outside, r).has_value()) << k;
+  }
+  // ahead of the meeting point and under the rims the boot is not there
+  const Vec3 ahead = dd.meeting_point + (r + 0.001) * Vec3{std::sin(std::numbers::pi / 4.0), 0.0, -std::cos(std::numbers::pi / 4.0)};
+  EXPECT_FALSE(contact(dd.boot, dd.boot_pose, ahead, r).has_value());
+  const Vec3 below = dd.poses[0].position - (R + 0.5 * r) * dd.poses[0].rotation.ey;  // under its rim
+  EXPECT_TRUE(contact(dd.disc, dd.poses[0], below, r).has_value());
+  EXPECT_FALSE(contact(dd.boot, dd.boot_pose, below, r).has_value());
+  // the culling bound holds: no point of the boot lies beyond its half-width
+  for (double a = 0.0; a < 2.0 * std::numbers::pi; a += 0.1)
+    for (double z : {-0.2, -0.1, -0.05, 0.05, 0.1, 0.2}) {
+      const Vec3 body{dd.boot.radius_m * std::cos(a), dd.boot.radius_m * std::sin(a), z};
+      if (std::abs(z) <= dd.boot.half_width_m) continue;
+      const bool inside = dot(dd.boot.normal[0], body) <= dd.boot.offset_m[0] && dot(dd.boot.normal[1], body) <= dd.boot.offset_m[1];
+      EXPECT_FALSE(inside) << a << " " << z;
+    }
 }
 
 namespace {

@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <functional>
 #include <istream>
 #include <limits>
 #include <numbers>
@@ -277,6 +278,21 @@ void DemSoil::build_bodies(const model::UnitParams& unit) {
     slot.spin_inertia_kg_m2 = unit.dem.press_wheel_spin_inertia_kg_m2;
     slots_.push_back(slot);
   }
+  // the opener's boot: the V between the discs closed, fixed to the frame (it does not turn)
+  {
+    RigidBody body = steel;
+    BodyPart part;
+    part.kind = BodyPart::Kind::wedge;
+    part.wedge = dd.boot;
+    part.local = dd.boot_pose;
+    part.local.position = part.local.position - lowest;
+    body.parts.push_back(part);
+    BodySlot slot;
+    slot.engine_body = engine_->add_body(body);
+    slot.seam_body = SoilBody::opener;
+    slot.spins = false;
+    slots_.push_back(slot);
+  }
 }
 
 void DemSoil::set_bodies(const model::BodyStates& states) {
@@ -289,7 +305,7 @@ void DemSoil::set_bodies(const model::BodyStates& states) {
     if (s.angle_rad != 0.0) pose.rotation = Rotation::axis_angle({0.0, -1.0, 0.0}, s.angle_rad);
     const Vec3 axis = pose.rotation.apply(slot.spin_axis);
     // rolling: the seam's spin is -v/r about z, i.e. +v/r in the rolling sense here
-    const double spin = driven_ ? spin_rad_per_s_[k] : -s.angular_velocity_rad_per_s;
+    const double spin = !slot.spins ? 0.0 : driven_ ? spin_rad_per_s_[k] : -s.angular_velocity_rad_per_s;
     Motion motion;
     motion.angular_velocity_rad_per_s = spin * axis;
     // the origin's velocity as a point of the spinning body: v_centre + w x (origin - centre)
@@ -416,7 +432,7 @@ model::BodyLoads DemSoil::advance(double /*t0*/, double /*t1*/, std::span<const 
       const std::size_t b = index(slots_[k].seam_body);
       force[b] = force[b] + f.force_N;
       moment[b] = moment[b] + f.moment_N_m;
-      if (driven_) {
+      if (driven_ && slots_[k].spins) {
         // the particles' torque about the spin axle turns the disc or wheel
         const Pose& pose = engine_->body_pose(slots_[k].engine_body);
         const Vec3 c = pose.rotation.apply(slots_[k].centre_from_origin);
@@ -517,11 +533,12 @@ std::string DemSoil::bodies_vtk(const std::string& title) const {
   constexpr int kSides = 48;
   std::vector<Vec3> points;
   std::vector<std::array<std::size_t, 3>> tris;
-  const auto ring = [&](const Pose& pose, double radius, double z) {
+  const auto ring = [&](const Pose& pose, double radius, auto&& z_at) {
     const std::size_t first = points.size();
     for (int k = 0; k < kSides; ++k) {
       const double a = 2.0 * std::numbers::pi * k / kSides;
-      points.push_back(pose.to_world({radius * std::cos(a), radius * std::sin(a), z}));
+      const double x = radius * std::cos(a), y = radius * std::sin(a);
+      points.push_back(pose.to_world({x, y, z_at(x, y)}));
     }
     return first;
   };
@@ -529,13 +546,35 @@ std::string DemSoil::bodies_vtk(const std::string& title) const {
     const Pose& body_pose = engine_->body_pose(b);
     for (const BodyPart& part : engine_->body(b).parts) {
       const Pose pose = body_pose.compose(part.local);
-      const double r = part.kind == BodyPart::Kind::disc ? part.disc.radius_m : part.cylinder.radius_m;
+      // a disc or cylinder between z = -h and +h; the wedge between its two planes (pinched to
+      // their middle where they cross)
+      double r = part.kind == BodyPart::Kind::disc ? part.disc.radius_m : part.cylinder.radius_m;
       const double h = part.kind == BodyPart::Kind::disc ? part.disc.half_thickness_m : part.cylinder.half_width_m;
-      const std::size_t lo = ring(pose, r, -h), hi = ring(pose, r, h);
+      std::function<std::array<double, 2>(double, double)> span = [h](double, double) {
+        return std::array<double, 2>{-h, h};
+      };
+      if (part.kind == BodyPart::Kind::wedge) {
+        const shapes::Wedge& w = part.wedge;
+        r = w.radius_m;
+        span = [&w](double x, double y) {
+          std::array<double, 2> z{-w.half_width_m, w.half_width_m};  // lower, upper
+          for (std::size_t k = 0; k < 2; ++k) {
+            const Vec3 n = w.normal[k];
+            if (std::abs(n.z) < 1e-12) continue;
+            const double zk = (w.offset_m[k] - n.x * x - n.y * y) / n.z;
+            if (n.z > 0.0) z[1] = std::min(z[1], zk);
+            else z[0] = std::max(z[0], zk);
+          }
+          if (z[0] > z[1]) z[0] = z[1] = 0.5 * (z[0] + z[1]);
+          return z;
+        };
+      }
+      const std::size_t lo = ring(pose, r, [&](double x, double y) { return span(x, y)[0]; });
+      const std::size_t hi = ring(pose, r, [&](double x, double y) { return span(x, y)[1]; });
       const std::size_t c_lo = points.size();
-      points.push_back(pose.to_world({0.0, 0.0, -h}));
+      points.push_back(pose.to_world({0.0, 0.0, span(0.0, 0.0)[0]}));
       const std::size_t c_hi = points.size();
-      points.push_back(pose.to_world({0.0, 0.0, h}));
+      points.push_back(pose.to_world({0.0, 0.0, span(0.0, 0.0)[1]}));
       for (int k = 0; k < kSides; ++k) {
         const std::size_t a = static_cast<std::size_t>(k), bnext = static_cast<std::size_t>((k + 1) % kSides);
         tris.push_back({lo + a, lo + bnext, hi + bnext});

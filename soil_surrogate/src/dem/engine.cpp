@@ -110,7 +110,7 @@ using detail::write_vec;
 double sphere_mass(double density, double r) { return density * 4.0 / 3.0 * std::numbers::pi * r * r * r; }
 
 constexpr std::uint64_t kStateMagic = 0x6e7473752d64656dULL;  // "ntsu-dem"
-constexpr std::uint32_t kStateVersion = 2;  // 2: rigid bodies, fixed particles
+constexpr std::uint32_t kStateVersion = 3;  // 2: rigid bodies, fixed particles; 3: wedge parts
 constexpr int kWalls = 5;
 
 /// Effective radius of a sphere of radius r on a body feature: the flats (and a sharp rim, whose
@@ -119,7 +119,10 @@ constexpr int kWalls = 5;
 /// with its tube radius h, its sharper curvature).
 double body_effective_radius(const BodyPart& part, shapes::Feature feature, double r) {
   switch (feature) {
-    case shapes::Feature::curved: return r * part.cylinder.radius_m / (r + part.cylinder.radius_m);
+    case shapes::Feature::curved: {
+      const double rc = part.kind == BodyPart::Kind::wedge ? part.wedge.radius_m : part.cylinder.radius_m;
+      return r * rc / (r + rc);
+    }
     case shapes::Feature::rim:
       if (part.kind == BodyPart::Kind::disc) return r * part.disc.half_thickness_m / (r + part.disc.half_thickness_m);
       return r;
@@ -280,6 +283,13 @@ std::size_t Engine::add_body(const RigidBody& body, const shapes::Pose& pose, co
     } else if (part.kind == BodyPart::Kind::cylinder) {
       positive(part.cylinder.radius_m, tag + " cylinder radius_m");
       positive(part.cylinder.half_width_m, tag + " cylinder half_width_m");
+    } else if (part.kind == BodyPart::Kind::wedge) {
+      positive(part.wedge.radius_m, tag + " wedge radius_m");
+      positive(part.wedge.half_width_m, tag + " wedge half_width_m");
+      for (const Vec3& n : part.wedge.normal)
+        if (!finite(n) || std::abs(dot(n, n) - 1.0) > 1e-9) problems.push_back(tag + " wedge normal: must be a unit vector");
+      for (double d : part.wedge.offset_m)
+        if (!std::isfinite(d)) problems.push_back(tag + " wedge offset_m: not finite");
     } else {
       problems.push_back(tag + ": unknown kind");
     }
@@ -373,8 +383,9 @@ void Engine::prepare_body_frames() {
       PartFrame& pf = part_frame_[p];
       pf.pose = body_pose_[b].compose(part.local);
       const bool disc = part.kind == BodyPart::Kind::disc;
-      pf.half_z = disc ? part.disc.half_thickness_m : part.cylinder.half_width_m;
-      pf.radial = disc ? part.disc.radius_m : part.cylinder.radius_m;
+      const bool wedge = part.kind == BodyPart::Kind::wedge;  // bounded as a cylinder
+      pf.half_z = disc ? part.disc.half_thickness_m : wedge ? part.wedge.half_width_m : part.cylinder.half_width_m;
+      pf.radial = disc ? part.disc.radius_m : wedge ? part.wedge.radius_m : part.cylinder.radius_m;
       // extent along a world axis e of a solid with unit axis a: a cylinder's is
       // R sqrt(1 - (a.e)^2) + w |a.e|; a rounded disc's (its core disc grown by h) is
       // (R - h) sqrt(1 - (a.e)^2) + h
@@ -984,8 +995,11 @@ void Engine::particle_forces_and_kick() {
               const Vec3 local = pf.pose.rotation.apply_inverse(xi - pf.pose.position);
               const double reach = pf.radial + ri;
               if (std::abs(local.z) < pf.half_z + ri && local.x * local.x + local.y * local.y < reach * reach)
-                c = part.kind == BodyPart::Kind::disc ? shapes::contact(part.disc, pf.pose, xi, ri)
-                                                      : shapes::contact(part.cylinder, pf.pose, xi, ri);
+                switch (part.kind) {
+                  case BodyPart::Kind::disc: c = shapes::contact(part.disc, pf.pose, xi, ri); break;
+                  case BodyPart::Kind::cylinder: c = shapes::contact(part.cylinder, pf.pose, xi, ri); break;
+                  case BodyPart::Kind::wedge: c = shapes::contact(part.wedge, pf.pose, xi, ri); break;
+                }
             }
             Vec3& slip = body_slip_[k];
             Vec3& roll = body_roll_[k];

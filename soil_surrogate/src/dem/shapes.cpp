@@ -122,6 +122,29 @@ std::optional<ShapeContact> contact(const Cylinder& cyl, const Pose& pose, Vec3 
   return to_world(pose, overlap, n, q, f);
 }
 
+std::optional<ShapeContact> contact(const Wedge& wedge, const Pose& pose, Vec3 centre_m, double sphere_radius_m) {
+  require_positive(wedge.radius_m, "wedge radius");
+  require_positive(wedge.half_width_m, "wedge half-width");
+  require_positive(sphere_radius_m, "sphere radius");
+  const Vec3 c = pose.to_body(centre_m);
+  // the largest of the signed distances to the two planes and to the cylinder
+  const double rho = std::hypot(c.x, c.y);
+  double dist = rho - wedge.radius_m;
+  Vec3 n = rho > kTiny ? Vec3{c.x / rho, c.y / rho, 0.0} : Vec3{1.0, 0.0, 0.0};
+  Feature f = Feature::curved;
+  for (std::size_t k = 0; k < 2; ++k) {
+    const double s = dot(wedge.normal[k], c) - wedge.offset_m[k];
+    if (s > dist) {
+      dist = s;
+      n = wedge.normal[k];
+      f = Feature::face;
+    }
+  }
+  const double overlap = sphere_radius_m - dist;
+  if (!(overlap > 0.0)) return std::nullopt;
+  return to_world(pose, overlap, n, c - dist * n, f);
+}
+
 DoubleDisc double_disc_opener(double radius_m, double half_thickness_m, double included_angle_rad,
                               Vec3 meeting_point, double meeting_angle_rad) {
   require_positive(radius_m, "opener disc radius");
@@ -145,6 +168,26 @@ DoubleDisc double_disc_opener(double radius_m, double half_thickness_m, double i
     const Rotation tilt = Rotation::axis_angle(tangent, k == 0 ? -half : half);
     out.poses[static_cast<std::size_t>(k)] = {meeting_point + radius_m * tilt.apply(to_centre), tilt * upright};
   }
+  // the boot: between the inner faces (each disc's axis, turned towards the mid-plane, points into
+  // the V; its inner face lies h along it from the centre)
+  const Vec3 mid = 0.5 * (out.poses[0].position + out.poses[1].position);
+  out.boot_pose = {mid, upright};
+  Wedge& w = out.boot;
+  w.radius_m = radius_m - 2.0 * half_thickness_m;
+  double widest = 0.0;
+  for (std::size_t k = 0; k < 2; ++k) {
+    const Pose& disc = out.poses[k];
+    Vec3 into = disc.rotation.ez;
+    if (dot(into, mid - disc.position) < 0.0) into = -into;
+    const Vec3 outward = -into;  // world (opener) frame
+    w.normal[k] = upright.apply_inverse(outward);
+    w.offset_m[k] = dot(outward, disc.position - mid) - half_thickness_m;
+    // over the cylinder, |z| is largest where the plane is farthest from the mid-plane
+    const Vec3 nk = w.normal[k];
+    const double across = std::hypot(nk.x, nk.y);
+    if (std::abs(nk.z) > kTiny) widest = std::max(widest, (std::abs(w.offset_m[k]) + across * w.radius_m) / std::abs(nk.z));
+  }
+  w.half_width_m = widest;
   return out;
 }
 

@@ -116,6 +116,7 @@ class DemSoil final : public model::StatefulSoil {
     Vec3 spin_axis{0.0, 1.0, 0.0};  ///< unit, engine axes; the rolling sense is +
     double radius_m = 0.0;         ///< rolling radius
     double spin_inertia_kg_m2 = 0.0;
+    bool spins = true;             ///< false: fixed to the frame (the opener's boot)
   };
 
   void build_bodies(const model::UnitParams& unit);

@@ -42,13 +42,14 @@ struct Box {
   bool x_walls = true;  ///< false: no walls at x_min and x_max (a moving patch); the others stay (when walls is true)
 };
 
-/// One analytic part of a rigid body: a disc or a cylinder (the field that `kind` names), placed in
-/// the body frame.
+/// One analytic part of a rigid body: a disc, a cylinder or a wedge (the field that `kind` names),
+/// placed in the body frame.
 struct BodyPart {
-  enum class Kind : std::uint8_t { disc, cylinder };
+  enum class Kind : std::uint8_t { disc, cylinder, wedge };
   Kind kind = Kind::disc;
   shapes::Disc disc{};
   shapes::Cylinder cylinder{};
+  shapes::Wedge wedge{};
   shapes::Pose local{};  ///< the part's pose in the body frame
 };
 

@@ -12,6 +12,10 @@
 ///             half torus). Features: `face` (the flat faces z = +-h), `rim` (the rounded edge).
 ///   Cylinder  radius R, half-width w, flat end faces z = +-w and sharp rims. Features: `curved`
 ///             (rho = R), `end_face` (z = +-w), `rim` (the edge circles, closest point on an edge).
+///   Wedge     the intersection of two half-spaces n_k . p <= d_k and the cylinder rho <= R about
+///             body z: the closed V between an opener's discs. Features: `face` (a plane),
+///             `curved` (the cylinder). Its distance is the largest of the three signed distances:
+///             exact inside and over the faces, a lower bound (at most sqrt 2 short) beside an edge.
 ///
 /// Operators on Vec3 live in this nested namespace (`using namespace ...::dem::shapes`), so that
 /// they never meet other files' local ones; the engine uses these same ones.
@@ -121,23 +125,39 @@ struct Cylinder {
   double half_width_m = 0.025;
 };
 
+/// The V between the discs of a double-disc opener, closed (real openers fill it with the seed
+/// boot and keep it clear with inner scrapers): soil that enters it would be carried by the turning
+/// discs into their meeting point and crushed there.
+struct Wedge {
+  std::array<Vec3, 2> normal{Vec3{0.0, 1.0, 0.0}, Vec3{0.0, -1.0, 0.0}};  ///< unit, outward, body frame
+  std::array<double, 2> offset_m{0.01, 0.01};  ///< inside: normal[k] . p <= offset_m[k]
+  double radius_m = 0.15;      ///< the bounding cylinder about body z through the body origin
+  double half_width_m = 0.05;  ///< |z| <= half_width_m over the whole solid (to cull far spheres)
+};
+
 /// The contact of a sphere (centre in world coordinates, radius) with the shape at pose, or none
-/// when the overlap is not positive. Both throw InputError for a non-positive dimension (and for a
+/// when the overlap is not positive. All throw InputError for a non-positive dimension (and for a
 /// disc half-thickness not below its radius).
 [[nodiscard]] std::optional<ShapeContact> contact(const Disc& disc, const Pose& pose, Vec3 centre_m,
                                                   double sphere_radius_m);
 [[nodiscard]] std::optional<ShapeContact> contact(const Cylinder& cylinder, const Pose& pose, Vec3 centre_m,
+                                                  double sphere_radius_m);
+[[nodiscard]] std::optional<ShapeContact> contact(const Wedge& wedge, const Pose& pose, Vec3 centre_m,
                                                   double sphere_radius_m);
 
 /// Double-disc opener in the opener's body frame (engine axes: x forward, z up, y lateral). Each
 /// disc starts in the travel plane (its axis along y) with the point of its edge at meeting_angle_rad
 /// forward of its lowest point on meeting_point; it is then turned by half the included angle about
 /// the edge tangent at that point, one disc each way, so that the two meet there only and open
-/// backwards and upwards. poses[0] is the left disc (centre at +y), poses[1] the right.
+/// backwards and upwards. poses[0] is the left disc (centre at +y), poses[1] the right. `boot` closes
+/// the V between their inner faces, within a cylinder of radius R - 2h about the lateral axis through
+/// the middle of the two centres (at boot_pose, body z along -y), 2h inside the rims.
 struct DoubleDisc {
   Disc disc;
   std::array<Pose, 2> poses;
   Vec3 meeting_point{};
+  Wedge boot;
+  Pose boot_pose;
 };
 [[nodiscard]] DoubleDisc double_disc_opener(double radius_m, double half_thickness_m, double included_angle_rad,
                                             Vec3 meeting_point = {}, double meeting_angle_rad = std::numbers::pi / 4.0);
