@@ -64,7 +64,7 @@ TEST(Cards, EveryProblemIsReportedWithFileLineAndKey) {
     EXPECT_NE(e.problems()[0].find("gauge_wheel.colour"), std::string::npos);
   }
   text = replace(text, "colour = \"green\"", "");
-  text = replace(text, "length_m = 0.25", "length_m = 0.0");
+  text = replace(text, "\nlength_m = 0.25", "\nlength_m = 0.0");
   try {
     (void)field_data::parse_unit_card(text, "my_unit.toml");
     FAIL();
@@ -79,7 +79,7 @@ TEST(Cards, EveryProblemIsReportedWithFileLineAndKey) {
     };
     EXPECT_NE(std::string(e.what()).find("my_unit.toml:" + std::to_string(line_of("mass_kg = -84.0")) + ": frame.mass_kg"),
               std::string::npos) << e.what();
-    EXPECT_NE(std::string(e.what()).find("my_unit.toml:" + std::to_string(line_of("length_m = 0.0")) + ": arm.length_m"),
+    EXPECT_NE(std::string(e.what()).find("my_unit.toml:" + std::to_string(line_of("\nlength_m = 0.0") + 1) + ": arm.length_m"),
               std::string::npos) << e.what();
   }
 }

@@ -56,7 +56,7 @@ TEST(Kinematics, AccelerationsSatisfyLagrangeEquationsOfTheEnergy) {
   // mass_matrix() by central differences; q'' from derivatives().
   model::UnitParams p = field_data::builtin_unit();
   p.spring.stiffness_N_per_m = 6000.0;
-  p.spring.force_at_working_height_N = 150.0;
+  p.spring.free_length_m = 0.30;  // compressed over the whole test state
   const model::RowUnit u(p, test::conservative(), 1.94);
   const model::NoSoil soil;
   const model::ContactLatch latch;

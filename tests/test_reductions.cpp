@@ -31,22 +31,26 @@ double measured_period(const test::Trajectory& tr, std::size_t coord, double x_e
 TEST(Reductions, ArmLockedLinkageIsOneDofOscillator) {
   model::UnitParams p = test::bare_unit();
   p.spring.stiffness_N_per_m = 100e3;  // stiff enough to hold the unit up without soil
+  // a compression spring holds the unit up when its bracket is below the link: a unit that sinks
+  // shortens it; free long enough that it stays compressed
+  p.spring.bracket_from_toolbar_pivot.y_m = -0.25;
+  p.spring.free_length_m = 0.265;
   model::ModelSwitches sw = test::conservative();
   sw.locked[model::kArm] = true;
   const model::RowUnit u(p, sw, 1.94);
 
-  // Hand-derived 1-DOF model: V(phi) = -W L sin(phi) - (m_l g L/2) sin(phi) + k/2 (l_w - l)^2,
+  // Hand-derived 1-DOF model: V(phi) = -W L sin(phi) - (m_l g L/2) sin(phi) + k/2 (l_0 - l)^2,
   // l(phi) = |B - S|, S = a (-cos phi, -sin phi), B = (bx, by); T = M_eff phi'^2 / 2.
   const double g = p.gravity_m_per_s2, L = p.linkage.link_length_m, k = p.spring.stiffness_N_per_m;
   const double a = p.spring.link_attachment_from_pivot_m;
   const double bx = p.spring.bracket_from_toolbar_pivot.x_m, by = p.spring.bracket_from_toolbar_pivot.y_m;
   const double m_group = p.frame.mass_kg + p.arm.mass_kg + p.gauge_wheel.mass_kg;
   const double M_eff = m_group * L * L + p.linkage.links_mass_kg * L * L / 3.0;
-  const double lw = std::hypot(bx + a, by);
+  const double l0 = p.spring.free_length_m;
   auto V = [&](double phi) {
     const double l = std::hypot(bx + a * std::cos(phi), by + a * std::sin(phi));
     return -(m_group * L + p.linkage.links_mass_kg * L / 2) * g * std::sin(phi) +
-           0.5 * k * (lw - l) * (lw - l);
+           0.5 * k * (l0 - l) * (l0 - l);
   };
   auto dV = [&](double phi) { const double h = 1e-6; return (V(phi + h) - V(phi - h)) / (2 * h); };
   double phi_eq = 0.0;  // Newton on V'(phi) = 0

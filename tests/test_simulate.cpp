@@ -54,7 +54,7 @@ TEST(Simulate, EquilibriumVerticalForceIsCarriedWeightPlusSpring) {
     s.duration_s = 4.0;
     s.settle_s = 3.0;
     model::UnitParams unit = field_data::builtin_unit();
-    unit.spring.force_at_working_height_N = 120.0;  // a preloaded spring, so it counts
+    unit.spring.free_length_m = model::derive_geometry(unit).spring_working_length_m + 0.02;  // preloaded, so it counts
     const auto r = studies::simulate(unit, field_data::builtin_soil_for_cone_index(0.18), s);
     const auto& ts = r.series;
     const std::size_t i = ts.size() - 1;

@@ -65,7 +65,7 @@ model::UnitParams parse_unit_card(std::string_view text, const std::string& sour
   s.stiffness_N_per_m = 1000.0 * r.number("spring", "stiffness_N_per_mm");
   s.bracket_from_toolbar_pivot = {r.number("spring", "bracket_x_m"), r.number("spring", "bracket_y_m")};
   s.link_attachment_from_pivot_m = r.number("spring", "link_attachment_m");
-  s.force_at_working_height_N = r.number("spring", "force_at_working_height_N");
+  s.free_length_m = r.number("spring", "free_length_m");
 
   auto& f = u.frame;
   f.mass_kg = r.number("frame", "mass_kg");

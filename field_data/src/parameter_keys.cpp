@@ -37,7 +37,7 @@ const std::vector<KeyEntry<model::UnitParams>>& unit_table() {
       NTSU_UNIT_KEY("spring.bracket_x_m", spring.bracket_from_toolbar_pivot.x_m, 1.0),
       NTSU_UNIT_KEY("spring.bracket_y_m", spring.bracket_from_toolbar_pivot.y_m, 1.0),
       NTSU_UNIT_KEY("spring.link_attachment_m", spring.link_attachment_from_pivot_m, 1.0),
-      NTSU_UNIT_KEY("spring.force_at_working_height_N", spring.force_at_working_height_N, 1.0),
+      NTSU_UNIT_KEY("spring.free_length_m", spring.free_length_m, 1.0),
       NTSU_UNIT_KEY("frame.mass_kg", frame.mass_kg, 1.0),
       NTSU_UNIT_KEY("frame.com_x_m", frame.com_from_link_pivot.x_m, 1.0),
       NTSU_UNIT_KEY("frame.com_y_m", frame.com_from_link_pivot.y_m, 1.0),

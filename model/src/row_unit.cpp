@@ -132,7 +132,8 @@ Mat3 assemble_mass(const std::array<Body, 5>& b, std::size_t count, Vec3* convec
   return M;
 }
 
-/// Downforce spring: length l, dl/dq and compressive force F = F_pre + k (l_w - l).
+/// Downforce spring: length l, dl/dq and compressive force F = k max(0, l_0 - l) (a compression
+/// spring: it pushes, never pulls).
 struct SpringState {
   double length_m;
   Eigen::RowVector3d dlength_dq;
@@ -147,8 +148,7 @@ SpringState downforce_spring(const RowUnit& m, const Kinematics& k) {
   SpringState st;
   st.length_m = l;
   st.dlength_dq = (d / l).transpose() * S.J;
-  st.force_N = s.force_at_working_height_N +
-               s.stiffness_N_per_m * (m.geometry.spring_working_length_m - l);
+  st.force_N = s.stiffness_N_per_m * std::max(0.0, s.free_length_m - l);
   return st;
 }
 
@@ -451,9 +451,8 @@ Energy energy(const RowUnit& model, double t, std::span<const double> y) {
     e.potential_J += b[i].mass_kg * p.gravity_m_per_s2 * b[i].centroid.r.y();
   }
   const SpringState s = downforce_spring(model, k);
-  const double stretch = model.geometry.spring_working_length_m - s.length_m;
-  e.potential_J += 0.5 * p.spring.stiffness_N_per_m * stretch * stretch +
-                   p.spring.force_at_working_height_N * stretch;
+  const double compression = std::max(0.0, p.spring.free_length_m - s.length_m);
+  e.potential_J += 0.5 * p.spring.stiffness_N_per_m * compression * compression;
   if (p.press_wheel.enabled) {
     const auto& pw = p.press_wheel;
     const double d = k.q(kPressArm) - model.geometry.press_free_angle_rad;

@@ -66,7 +66,7 @@ std::vector<std::string> UnitParams::validate() const {
   c.finite("spring.bracket_y_m", spring.bracket_from_toolbar_pivot.y_m);
   c.in_range("spring.link_attachment_m", spring.link_attachment_from_pivot_m, 0.0,
              linkage.link_length_m);
-  c.in_range("spring.force_at_working_height_N", spring.force_at_working_height_N, -1.0e4, 1.0e4);
+  c.in_range("spring.free_length_m", spring.free_length_m, 0.01, 5.0);
 
   c.positive("frame.mass_kg", frame.mass_kg);
   for (auto [key, p] : {std::pair{"frame.com", frame.com_from_link_pivot},

@@ -27,13 +27,14 @@ struct LinkageParams {
   double pivot_damping_N_m_s_per_rad = 5.0;
 };
 
-/// Downforce (profiling) spring between a toolbar bracket point and a point on the upper link.
-/// Force at the working height (phi = 0) is the preload; positive preload pushes the unit down.
+/// Downforce (profiling) spring between a toolbar bracket point and a point on the upper link: a
+/// compression spring, F = SSC x max(0, free length - length). It pushes the unit down, never pulls
+/// it up; a free length above the length at working height is its preload there.
 struct SpringParams {
   double stiffness_N_per_m = 6000.0;  ///< SSC; set per run from --ssc (N/mm in the CLI)
   Point2 bracket_from_toolbar_pivot{-0.30, 0.25};
   double link_attachment_from_pivot_m = 0.30;  ///< distance along the link from T
-  double force_at_working_height_N = 0.0;
+  double free_length_m = 0.25;                 ///< unloaded length (the working length 0.25 m: no preload)
 };
 
 /// Frame with opener, hoppers and devices; translates with the link tip P without rotating.
