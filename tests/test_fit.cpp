@@ -93,6 +93,36 @@ TEST(Fit, CrossValidationPredictsHeldOutRunsOfAReferenceTheModelMade) {
   EXPECT_THROW((void)studies::cross_validate(ref, o, 2), ntsu::InputError);
 }
 
+TEST(Fit, ResponsesChooseTheObjectiveAndAreChecked) {
+  // Seeding intensity alone still pins the coefficients that made the table.
+  const double bearing = 2.45;
+  auto ref = synthetic_reference(bearing, 0.05);
+  studies::FitOptions o;
+  o.parameters = {"opener.bearing_coefficient", "opener.speed_coefficient_s2_per_m2"};
+  o.base = short_runs();
+  o.jobs = 2;
+  o.responses = {"seeding_intensity_mm"};
+  const studies::FitResult r = studies::fit_reference(ref, o);
+  ASSERT_EQ(r.responses, std::vector<std::string>{"seeding_intensity_mm"});
+  ASSERT_EQ(r.scales.size(), 1u);
+  EXPECT_EQ(r.scales[0], 1.0);  // no replicated runs in this table: the fallback scale
+  EXPECT_NEAR(r.parameters[0].value, bearing, 0.05 * bearing);
+  const auto refused = [&](std::vector<std::string> responses, const std::string& needle) {
+    o.responses = std::move(responses);
+    try {
+      (void)studies::fit_reference(ref, o);
+      ADD_FAILURE() << "accepted; wanted an error with " << needle;
+    } catch (const ntsu::InputError& e) {
+      EXPECT_NE(std::string(e.what()).find(needle), std::string::npos) << e.what();
+    }
+  };
+  refused({"furrow_colour"}, "allowed: seeding_intensity_mm, vertical_force_N, max_amplitude_mm");
+  refused({"vertical_force_N", "vertical_force_N"}, "listed twice");
+  refused({}, "at least one response");
+  ref[2].max_amplitude_mm = NAN;  // a table without that response for one run
+  refused({"max_amplitude_mm"}, "no max_amplitude_mm value for test 3");
+}
+
 TEST(Fit, ReplicateScaleIsThePureErrorStandardDeviation) {
   std::vector<studies::ReferenceRun> runs{{1, 1.94, 6, 0.18, 36.0, 1000, 0}, {2, 1.94, 6, 0.18, 38.0, 1004, 0},
                                           {3, 2.5, 6, 0.18, 30.0, 990, 0}};

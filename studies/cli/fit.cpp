@@ -10,8 +10,9 @@ namespace ntsu::cli {
 Command add_fit(CLI::App& app) {
   static studies::FitOptions fit;
   auto* fit_cmd = app.add_subcommand(
-      "fit", "Fits card coefficients by nonlinear least squares (GSL) so that the simulated "
-             "seeding_intensity_mm and vertical_force_N match reference runs; writes DIR/fit.txt, "
+      "fit", "Fits card coefficients by nonlinear least squares (GSL) so that the simulated responses "
+             "(--responses; default seeding_intensity_mm and vertical_force_N) match reference runs, "
+             "each scaled by the pure-error sd of the reference's replicated runs; writes DIR/fit.txt, "
              "DIR/fit.json and the calibrated cards");
   add_run_options(*fit_cmd, fit.base);
   fit_cmd->add_option("--reference", fit.reference,
@@ -22,6 +23,12 @@ Command add_fit(CLI::App& app) {
   fit_cmd->add_option("--parameters", fit.parameters, "Card keys to fit, comma-separated")
       ->delimiter(',')
       ->type_name("KEY,...")
+      ->capture_default_str();
+  fit_cmd->add_option("--responses", fit.responses,
+                      "Responses in the objective, comma-separated: seeding_intensity_mm, vertical_force_N, "
+                      "max_amplitude_mm (each scaled by the sd of the reference's replicated runs)")
+      ->delimiter(',')
+      ->type_name("NAME,...")
       ->capture_default_str();
   fit_cmd->add_option("--out", fit.out_dir, "Output directory")->type_name("DIR")->capture_default_str();
   fit_cmd->add_option("--jobs", fit.jobs, "Threads (0: all cores)")->capture_default_str();

@@ -396,6 +396,13 @@ case "$CASE" in
     expect_refused_out check fit --reference "$REF_TABLE" --velocity 2
     ;;
 
+  # a response fit cannot match, before any run
+  fit_responses)
+    RUN_TIMEOUT=20
+    check() { err_has "responses" "furrow_colour" "allowed: seeding_intensity_mm, vertical_force_N, max_amplitude_mm"; }
+    expect_refused_out check fit --reference "$REF_TABLE" --responses seeding_intensity_mm,furrow_colour
+    ;;
+
   # 21. cone: the seed is unsigned, -1 is refused (a small bed stopped after 1000 steps by the test
   # hook, so that a run that is wrongly accepted ends in a second)
   cone_seed_negative)

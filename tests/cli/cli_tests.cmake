@@ -66,6 +66,7 @@ set(NTSU_CLI_BAD_INPUT_CASES
     fit_max_step
     optimize_rtol
     fit_velocity
+    fit_responses
     cone_seed_negative)
 
 set(NTSU_CLI_OUTPUT_CASES

@@ -9,6 +9,7 @@
 #include <gsl/gsl_vector.h>
 
 #include <algorithm>
+#include <array>
 #include <atomic>
 #include <cmath>
 #include <fstream>
@@ -121,6 +122,48 @@ double replicate_sd(const std::vector<ReferenceRun>& runs, double ReferenceRun::
   return df > 0 ? std::sqrt(ss / static_cast<double>(df)) : NAN;
 }
 
+namespace {
+
+/// The responses a fit can match: the reference's column and the run's metric.
+struct ResponseDef {
+  const char* name;
+  double ReferenceRun::*reference;
+  double RunMetrics::*simulated;
+  const char* unit;
+  double fallback_scale;  ///< when the reference has no replicated runs
+};
+constexpr std::array<ResponseDef, 3> kResponses{{
+    {"seeding_intensity_mm", &ReferenceRun::seeding_intensity_mm, &RunMetrics::seeding_intensity_mm, "mm", 1.0},
+    {"vertical_force_N", &ReferenceRun::vertical_force_N, &RunMetrics::vertical_force_N, "N", 10.0},
+    {"max_amplitude_mm", &ReferenceRun::max_amplitude_mm, &RunMetrics::max_amplitude_mm, "mm", 1.0},
+}};
+
+const ResponseDef& response_def(const std::string& name) {
+  for (const auto& r : kResponses)
+    if (name == r.name) return r;
+  throw InputError("responses: unknown response '" + name +
+                   "'; allowed: seeding_intensity_mm, vertical_force_N, max_amplitude_mm");
+}
+
+/// The fitted responses, checked: known, each once, and present in every reference run.
+std::vector<const ResponseDef*> fitted_responses(const std::vector<ReferenceRun>& runs, const FitOptions& o) {
+  if (o.responses.empty()) throw InputError("responses: give at least one response to fit");
+  std::vector<const ResponseDef*> out;
+  for (const auto& name : o.responses) {
+    const ResponseDef& r = response_def(name);
+    if (std::find(out.begin(), out.end(), &r) != out.end())
+      throw InputError("responses: '" + name + "' is listed twice");
+    for (const auto& run : runs)
+      if (!std::isfinite(run.*r.reference))
+        throw InputError(fmt::format("responses: {} has no {} value for test {} (fit it only where every run has one)",
+                                     o.reference.string(), name, run.test));
+    out.push_back(&r);
+  }
+  return out;
+}
+
+}  // namespace
+
 FitResult fit_reference(const std::vector<ReferenceRun>& runs, const FitOptions& o) {
   if (o.parameters.empty()) throw InputError("parameters: give at least one card key to fit");
   for (const auto& k : o.parameters) {
@@ -131,17 +174,20 @@ FitResult fit_reference(const std::vector<ReferenceRun>& runs, const FitOptions&
                                   "'; soil-card keys:" + allowed + "; or any numeric unit-card key such as frame.mass_kg");
     }
   }
-  const std::size_t n = 2 * runs.size(), p = o.parameters.size();
+  const std::vector<const ResponseDef*> fitted_defs = fitted_responses(runs, o);
+  const std::size_t nr = fitted_defs.size();
+  const std::size_t n = nr * runs.size(), p = o.parameters.size();
   if (n <= p) {
     throw InputError(fmt::format("reference: {} runs give {} residuals, not more than the {} parameters",
                                             runs.size(), n, p));
   }
   const RunFactory factory(o.base);
   FitResult result;
-  result.seeding_scale_mm = replicate_sd(runs, &ReferenceRun::seeding_intensity_mm);
-  result.force_scale_N = replicate_sd(runs, &ReferenceRun::vertical_force_N);
-  if (!(result.seeding_scale_mm > 0.0)) result.seeding_scale_mm = 1.0;
-  if (!(result.force_scale_N > 0.0)) result.force_scale_N = 10.0;
+  for (const ResponseDef* r : fitted_defs) {
+    const double s = replicate_sd(runs, r->reference);
+    result.responses.emplace_back(r->name);
+    result.scales.push_back(s > 0.0 ? s : r->fallback_scale);
+  }
 
   std::vector<double> x0(p);
   for (std::size_t j = 0; j < p; ++j) {
@@ -155,9 +201,10 @@ FitResult fit_reference(const std::vector<ReferenceRun>& runs, const FitOptions&
     const FitOptions* o;
     const RunFactory* f;
     const std::vector<double>* x0;
+    const std::vector<const ResponseDef*>* defs;
     FitResult* res;
     std::vector<RunMetrics> last;
-  } ctx{&runs, &o, &factory, &x0, &result, {}};
+  } ctx{&runs, &o, &factory, &x0, &fitted_defs, &result, {}};
   auto residuals = [](const gsl_vector* z, void* data, gsl_vector* r) -> int {
     auto* c = static_cast<Ctx*>(data);
     const std::size_t m = c->runs->size();
@@ -173,12 +220,14 @@ FitResult fit_reference(const std::vector<ReferenceRun>& runs, const FitOptions&
         ok[i] = 0;  // an invalid parameter value: a large residual steers the fit away
       }
     });
+    const std::size_t nresp = c->defs->size();
     for (std::size_t i = 0; i < m; ++i) {
       const ReferenceRun& ref = (*c->runs)[i];
-      const double r1 = ok[i] ? (metrics[i].seeding_intensity_mm - ref.seeding_intensity_mm) / c->res->seeding_scale_mm : 1e3;
-      const double r2 = ok[i] ? (metrics[i].vertical_force_N - ref.vertical_force_N) / c->res->force_scale_N : 1e3;
-      gsl_vector_set(r, 2 * i, r1);
-      gsl_vector_set(r, 2 * i + 1, r2);
+      for (std::size_t k = 0; k < nresp; ++k) {
+        const ResponseDef& d = *(*c->defs)[k];
+        const double res = ok[i] ? (metrics[i].*d.simulated - ref.*d.reference) / c->res->scales[k] : 1e3;
+        gsl_vector_set(r, nresp * i + k, res);
+      }
     }
     c->last = std::move(metrics);
     ++c->res->evaluations;
@@ -251,9 +300,10 @@ CrossValidation cross_validate(const std::vector<ReferenceRun>& runs, const FitO
     throw InputError(fmt::format("cv: {} folds for {} runs; allowed 2 to {}", folds, n, n));
   }
   const std::size_t smallest_train = n - (n + static_cast<std::size_t>(folds) - 1) / static_cast<std::size_t>(folds);
-  if (2 * smallest_train <= o.parameters.size()) {
+  const std::size_t nr = std::max<std::size_t>(1, o.responses.size());
+  if (nr * smallest_train <= o.parameters.size()) {
     throw InputError(fmt::format("cv: {} folds leave {} runs to fit ({} residuals), not more than the {} parameters",
-                                 folds, smallest_train, 2 * smallest_train, o.parameters.size()));
+                                 folds, smallest_train, nr * smallest_train, o.parameters.size()));
   }
   CrossValidation cv;
   cv.folds = folds;
@@ -327,27 +377,32 @@ std::string run_fit(const FitOptions& o) {
       throw InputError(fmt::format("cv: '{}' folds; allowed loo, or 2 to {} (the runs of {})", k, runs.size(),
                                    o.reference.string()));
   }
+  (void)fitted_responses(runs, o);
   check_output_directory(o.out_dir);
   const FitResult r = fit_reference(runs, o);
   std::vector<CrossValidation> cvs;
   for (int k : o.cross_validation) cvs.push_back(cross_validate(runs, o, k == 0 ? static_cast<int>(runs.size()) : k));
 
+  std::vector<std::string> terms;
+  for (std::size_t k = 0; k < r.responses.size(); ++k)
+    terms.push_back(fmt::format("(({} sim - ref) / {:.4g} {})^2", r.responses[k], r.scales[k],
+                                response_def(r.responses[k]).unit));
   std::string txt = fmt::format(
       "ntsu {} fit: {} reference runs from {}\n"
-      "objective: sum of ((Y1 sim - ref) / {:.4g} mm)^2 + ((Y2 sim - ref) / {:.4g} N)^2 "
-      "(scales: pure-error sd of the replicated runs)\n"
+      "objective: sum of {} (scales: pure-error sd of the replicated runs)\n"
       "chi2 {:.6g} -> {:.6g} after {} iterations, {} evaluations ({})\n\n"
       "{:<40} {:>12} {:>12} {:>12} {:>26}\n",
-      ntsu_version(), runs.size(), o.reference.string(), r.seeding_scale_mm, r.force_scale_N,
-      r.chi2_initial, r.chi2, r.iterations, r.evaluations, r.stop_reason, "parameter", "initial",
-      "fitted", "std error", "95% confidence interval");
+      ntsu_version(), runs.size(), o.reference.string(), fmt::join(terms, " + "), r.chi2_initial, r.chi2,
+      r.iterations, r.evaluations, r.stop_reason, "parameter", "initial", "fitted", "std error",
+      "95% confidence interval");
   Json j;
   j["ntsu_version"] = ntsu_version();
   j["command"] = "fit";
   j["reference"] = o.reference.string();
   j["inputs"] = settings_json(o.base.settings);
   j["seed"] = o.base.settings.seed;
-  j["objective_scales"] = {{"seeding_intensity_mm", r.seeding_scale_mm}, {"vertical_force_N", r.force_scale_N}};
+  j["responses"] = r.responses;
+  for (std::size_t k = 0; k < r.responses.size(); ++k) j["objective_scales"][r.responses[k]] = r.scales[k];
   j["chi2_initial"] = r.chi2_initial;
   j["chi2"] = r.chi2;
   j["iterations"] = r.iterations;
@@ -387,7 +442,9 @@ std::string run_fit(const FitOptions& o) {
     jc["failed_fits"] = cv.failed_fits;
     for (const auto& e : cv.errors) {
       txt += fmt::format("  {:<22} {:>4} {:>10.4g} {:>10.4g} {:>+10.4g}{}\n", e.response, e.n, e.mae, e.rmse, e.bias,
-                         e.response == "max_amplitude_mm" ? "  (not fitted)" : "");
+                         std::find(r.responses.begin(), r.responses.end(), e.response) == r.responses.end()
+                             ? "  (not fitted)"
+                             : "");
       jc["errors"][e.response] = {{"n", e.n}, {"mae", e.mae}, {"rmse", e.rmse}, {"bias", e.bias}};
     }
     for (std::size_t i = 0; i < runs.size(); ++i) {

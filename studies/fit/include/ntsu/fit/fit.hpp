@@ -52,6 +52,9 @@ struct FitOptions {
   /// Cross-validation schemes reported next to the fit: 0 = leave-one-out, k >= 2 = k-fold
   /// (run i in fold i mod k, in table order). Empty: none.
   std::vector<int> cross_validation{0, 4};
+  /// Responses in the objective, each scaled by the pure-error sd of the reference's replicated
+  /// runs: any of seeding_intensity_mm, vertical_force_N, max_amplitude_mm.
+  std::vector<std::string> responses{"seeding_intensity_mm", "vertical_force_N"};
 };
 
 /// Prediction error of one response on runs left out of the fit.
@@ -95,8 +98,8 @@ struct FitResidual {
 struct FitResult {
   std::vector<FittedParameter> parameters;
   std::vector<FitResidual> runs;
-  double seeding_scale_mm = 0.0;  ///< s1
-  double force_scale_N = 0.0;     ///< s2
+  std::vector<std::string> responses;  ///< fitted, in the residuals' order
+  std::vector<double> scales;          ///< each response's scale (its unit)
   double chi2_initial = 0.0;
   double chi2 = 0.0;
   int iterations = 0;
