@@ -509,24 +509,40 @@ void Engine::rebuild_neighbours() {
     }
   };
 
+  // one search: each thread lists the partners of a contiguous range of particles (each row
+  // sorted by j), then the rows are laid end to end in particle order (the same list whatever
+  // the thread count)
   std::vector<std::uint32_t> count(n + 1, 0);
   const int nt = threads_;
-#pragma omp parallel for num_threads(nt) schedule(static)
-  for (std::size_t i = 0; i < n; ++i) {
-    std::uint32_t c = 0;
-    for_partners(i, [&](std::uint32_t) { ++c; });
-    count[i + 1] = c;
+  std::vector<std::vector<std::uint32_t>> chunk(static_cast<std::size_t>(std::max(1, nt)));
+  std::vector<std::size_t> chunk_begin(chunk.size() + 1, n);
+#pragma omp parallel num_threads(nt)
+  {
+    const std::size_t t = static_cast<std::size_t>(omp_get_thread_num());
+    const std::size_t parts = static_cast<std::size_t>(omp_get_num_threads());
+    const std::size_t lo = n * t / parts, hi = n * (t + 1) / parts;
+    chunk_begin[t] = lo;  // threads beyond the team keep n and an empty chunk
+    std::vector<std::uint32_t>& rows = chunk[t];
+    rows.reserve(pair_j_.size() / parts + 1024);  // about the last list's share
+    for (std::size_t i = lo; i < hi; ++i) {
+      const std::size_t first = rows.size();
+      for_partners(i, [&](std::uint32_t j) { rows.push_back(j); });
+      std::sort(rows.begin() + static_cast<std::ptrdiff_t>(first), rows.end());
+      count[i + 1] = static_cast<std::uint32_t>(rows.size() - first);
+    }
   }
   for (std::size_t i = 0; i < n; ++i) count[i + 1] += count[i];
 
   std::vector<std::uint32_t> new_j(count[n]);
   std::vector<Vec3> new_slip(count[n]), new_roll(count[n]);
+#pragma omp parallel for num_threads(nt) schedule(static)
+  for (std::size_t t = 0; t < chunk.size(); ++t) {
+    if (chunk_begin[t] < n && !chunk[t].empty())
+      std::copy(chunk[t].begin(), chunk[t].end(), new_j.begin() + count[chunk_begin[t]]);
+  }
   const bool have_old = !pair_begin_.empty() && pair_begin_.size() == n + 1;
 #pragma omp parallel for num_threads(nt) schedule(static)
   for (std::size_t i = 0; i < n; ++i) {
-    std::uint32_t k = count[i];
-    for_partners(i, [&](std::uint32_t j) { new_j[k++] = j; });
-    std::sort(new_j.begin() + count[i], new_j.begin() + count[i + 1]);
     if (!have_old) continue;
     // carry the history of pairs that were already listed (both lists sorted by j)
     std::uint32_t o = pair_begin_[i];
