@@ -34,7 +34,7 @@ Command add_bench(CLI::App& app) {
   static bool bench_dem_mode = false;
   bench_cmd->add_flag("--dem-mode", bench_dem_mode,
                       "Time the full DEM mode (--bed FILE) against the bare engine on the same particles and the "
-                      "surrogate run of the same settings; --duration 0.05 for a quick check");
+                      "surrogate run of the same settings; --duration 0.05 --settle 0.02 for a quick check");
   bench_cmd->add_option("--bed", bench.run.dem.bed_file, "DEM mode: the bed file")->type_name("FILE");
   bench_cmd->add_option("--patch-length", bench.run.dem.patch_length_m, "DEM mode: patch length (m), 0: the whole bed")
       ->type_name("M");

@@ -180,6 +180,7 @@ set(NTSU_CLI_DEM_MODE_CASES
     bad_input
     patch_vs_whole
     coupling_halved
+    bench_quick
     doe)
 foreach(case IN LISTS NTSU_CLI_DEM_MODE_CASES)
   add_test(NAME cli.dem.mode.${case}

@@ -146,6 +146,16 @@ case "$CASE" in
       fail "furrow depth $fa mm (1 ms) and $fb mm (0.5 ms) differ by more than 2 mm"
     ;;
 
+  # the quick variant of the benchmark that `ntsu bench --help` names runs and reports its ratios
+  bench_quick)
+    coarse_bed bed.bed 1.1
+    run bench bench --dem-mode --bed bed.bed --duration 0.05 --settle 0.02 --threads 2 --json b.json
+    expect_rc 0
+    [ -s b.json ] || fail "no b.json"
+    for k in dem_mode_over_bare_engine_particle_steps dem_mode_over_surrogate_time peak_memory_MiB particles_max; do
+      grep -q "\"$k\"" b.json || fail "b.json lacks $k"
+    done
+    ;;
   doe)
     coarse_bed bed.bed 1.1
     cat >design.csv <<'EOF'
