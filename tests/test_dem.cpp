@@ -480,3 +480,16 @@ TEST(DemCalibration, RecoversAKnownBondScale) {
   EXPECT_NEAR(r.best_evaluation().scale / known, 1.0, 0.05) << "found " << r.best_evaluation().scale;
   EXPECT_LE(r.evaluations.size(), 8u);
 }
+
+TEST(DemCone, BedSurfaceIsTheMeanTopOfEveryWholeColumn) {
+  // one particle in each 10 mm column of a 300 x 300 mm bin (10 mm edges left out: 28 x 28
+  // columns), tops at 50 mm except along the last column in x, at 80 mm
+  const double r = 0.004;
+  dem::Engine e(free_params(), ntsu::test::free_dem_box(0.15), 1);
+  for (int cx = 0; cx < 28; ++cx)
+    for (int cy = 0; cy < 28; ++cy) {
+      const double top = cx == 27 ? 0.08 : 0.05;
+      e.add_particle({-0.14 + 0.01 * (cx + 0.5), -0.14 + 0.01 * (cy + 0.5), top - r}, r);
+    }
+  EXPECT_NEAR(dem::bed_surface_height_m(e), (27.0 * 0.05 + 0.08) / 28.0, 1e-12);
+}

@@ -346,8 +346,11 @@ ConeTest ConeTest::load(std::istream& in, int threads) {
 double bed_surface_height_m(const Engine& engine) {
   const Box& b = engine.box();
   const double column = 0.010, edge = 0.010;
-  const int nx = std::max(1, static_cast<int>((b.x_max_m - b.x_min_m - 2.0 * edge) / column));
-  const int ny = std::max(1, static_cast<int>((b.y_max_m - b.y_min_m - 2.0 * edge) / column));
+  // whole columns across the bin less its edges ((0.3 - 0.02) / 0.01 is 27.999... in floating
+  // point: truncated without the tolerance, it dropped the last row and column)
+  const auto whole = [&](double span) { return std::max(1, static_cast<int>(std::floor(span / column + 1e-9))); };
+  const int nx = whole(b.x_max_m - b.x_min_m - 2.0 * edge);
+  const int ny = whole(b.y_max_m - b.y_min_m - 2.0 * edge);
   std::vector<double> top(static_cast<std::size_t>(nx) * static_cast<std::size_t>(ny), -std::numeric_limits<double>::infinity());
   const auto& x = engine.positions();
   const auto& r = engine.radii();
