@@ -5,7 +5,7 @@
 #   run     (settings, pipeline, metrics, outputs)   <- support
 #   rsm     (response surfaces, ANOVA)               <- field_data's table
 #   doe     (designs, sweep)                         <- run, rsm
-#   fit     (fit, compare, optimize)                 <- run
+#   fit     (fit, compare, optimize, validate --against dem) <- run, doe, plot
 #   dem     (cone, calibrate, bed)                   <- run, support
 #   field   (accelerometer records, validate)        <- run
 #   plot    (gnuplot)                                <- run, rsm
@@ -35,8 +35,8 @@ target_link_libraries(ntsu_rsm PUBLIC ntsu::table nlohmann_json::nlohmann_json P
 ntsu_studies_library(doe doe/src/design.cpp doe/src/sweep.cpp)
 target_link_libraries(ntsu_doe PUBLIC ntsu::run ntsu::rsm PRIVATE tomlplusplus::tomlplusplus)
 
-ntsu_studies_library(fit fit/src/fit.cpp)
-target_link_libraries(ntsu_fit PUBLIC ntsu::run ntsu::doe PRIVATE GSL::gsl)
+ntsu_studies_library(fit fit/src/fit.cpp fit/src/validate_dem.cpp)
+target_link_libraries(ntsu_fit PUBLIC ntsu::run ntsu::doe ntsu::plot PRIVATE GSL::gsl)
 
 ntsu_studies_library(dem dem/src/cone.cpp dem/src/bed.cpp)
 target_link_libraries(ntsu_dem PUBLIC ntsu::run)

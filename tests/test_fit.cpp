@@ -1,5 +1,6 @@
 // ntsu fit / compare / optimize (issue 3): the calibration loop on a problem with a known answer.
 #include <gtest/gtest.h>
+#include <fmt/format.h>
 
 #include <cmath>
 #include <filesystem>
@@ -213,4 +214,61 @@ TEST(Fit, ShippedCalibratedCardsAreWhatTheFitGives) {
   const auto card = field_data::load_soil_card(NTSU_SOURCE_DIR "/field_data/calibrated/loam_ci018.toml");
   EXPECT_EQ(card.status, "calibrated");
   EXPECT_NEAR(card.opener.bearing_coefficient, r.parameters[0].value, 1e-8 * r.parameters[0].value);
+}
+
+TEST(ValidateAgainstDem, RecoversKnownOffsetsFromATableTheSurrogateMade) {
+  // A "DEM" table made by the surrogate itself, offset by known amounts per metric: the validation
+  // must find exactly those differences, and judge the goals by them (3 mm, 30 N, 2 mm per run).
+  const fs::path dir = fs::temp_directory_path() / ("ntsu-validate-dem-" + std::to_string(::getpid()));
+  fs::remove_all(dir);
+  fs::create_directories(dir);
+  const studies::SimulateOptions base = short_runs();
+  const double d_seeding = 2.5, d_force = -40.0, d_amplitude = 1.0;  // within, beyond, within
+  std::ofstream t(dir / "dem.csv");
+  t << "test,working_velocity_m_per_s,spring_stiffness_N_per_mm,cone_index_MPa,seeding_intensity_mm,"
+       "vertical_force_N,max_amplitude_mm,duration_s,settle_s\n";
+  int test = 1;
+  for (double v : {1.39, 2.5}) {
+    for (double ci : {0.12, 0.25}) {
+      studies::RunSettings st = base.settings;
+      st.velocity_m_per_s = v;
+      st.ssc_N_per_mm = 6.0;
+      const auto m = studies::simulate(field_data::builtin_unit(), field_data::builtin_soil_for_cone_index(ci), st).metrics;
+      // the surrogate is off by +d from the DEM
+      t << fmt::format("{},{},6,{},{},{},{},{},{}\n", test++, v, ci, m.seeding_intensity_mm - d_seeding,
+                       m.vertical_force_N - d_force, m.max_amplitude_mm - d_amplitude, st.duration_s, st.settle_s);
+    }
+  }
+  t.close();
+  studies::DemValidationOptions o;
+  o.results = dir / "dem.csv";
+  o.base = base;
+  o.out_dir = dir / "out";
+  o.jobs = 2;
+  const std::string txt = studies::run_validate_against_dem(o);
+  std::ifstream in(dir / "out" / "validation_dem.json");
+  const auto j = nlohmann::json::parse(in);
+  const std::pair<const char*, double> expected[] = {
+      {"seeding_intensity_mm", d_seeding}, {"vertical_force_N", d_force}, {"max_amplitude_mm", d_amplitude}};
+  for (const auto& [metric, d] : expected) {
+    const auto& r = j["responses"][metric];
+    EXPECT_EQ(r["n"].get<int>(), 4) << metric;
+    EXPECT_NEAR(r["bias"].get<double>(), d, 1e-9 * std::abs(d)) << metric << "\n" << txt;
+    EXPECT_NEAR(r["mae"].get<double>(), std::abs(d), 1e-9 * std::abs(d)) << metric;
+    EXPECT_NEAR(r["correlation"].get<double>(), 1.0, 1e-12) << metric;
+    for (const auto& [factor, e] : r["main_effects"].items()) EXPECT_TRUE(e["sign_agrees"].get<bool>()) << metric << " " << factor;
+  }
+  EXPECT_TRUE(j["goals"]["seeding_intensity_mm"]["met"].get<bool>());
+  EXPECT_FALSE(j["goals"]["vertical_force_N"]["met"].get<bool>());
+  EXPECT_EQ(j["goals"]["vertical_force_N"]["within"].get<int>(), 0);
+  EXPECT_TRUE(j["goals"]["max_amplitude_mm"]["met"].get<bool>());
+  EXPECT_NE(txt.find("vertical_force_N       within 30 N: 0 of 4 runs"), std::string::npos) << txt;
+
+  // the same table against a surrogate of another duration is refused, and nothing is written
+  studies::DemValidationOptions other = o;
+  other.base.settings.duration_s = 2.0;
+  other.out_dir = dir / "refused";
+  EXPECT_THROW((void)studies::run_validate_against_dem(other), ntsu::InputError);
+  EXPECT_FALSE(fs::exists(dir / "refused"));
+  fs::remove_all(dir);
 }

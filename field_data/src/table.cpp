@@ -2,6 +2,7 @@
 
 #include "ntsu/field_data/files.hpp"
 
+#include <limits>
 #include <fmt/format.h>
 
 #include <charconv>
@@ -171,11 +172,19 @@ std::size_t Table::index_of(std::string_view column) const {
   throw TableError(fmt::format("{}: no column '{}' (columns: {})", source_, column, column_list()));
 }
 
-std::vector<double> Table::numeric(std::string_view column) const {
+std::vector<double> Table::numeric(std::string_view column) const { return numbers(column, false); }
+
+std::vector<double> Table::numeric_or_empty(std::string_view column) const { return numbers(column, true); }
+
+std::vector<double> Table::numbers(std::string_view column, bool empty_is_nan) const {
   const std::size_t c = index_of(column);
   std::vector<double> values(cells_.size());
   for (std::size_t r = 0; r < cells_.size(); ++r) {
     const std::string& cell = cells_[r][c];
+    if (cell.empty() && empty_is_nan) {
+      values[r] = std::numeric_limits<double>::quiet_NaN();
+      continue;
+    }
     if (cell.empty()) {
       throw TableError(fmt::format("{}:{}: column '{}': empty cell, a number is needed", source_,
                                    lines_[r], column));

@@ -14,6 +14,7 @@ DEM_TARGET=$SRC/field_data/dem/targets/loam_ci018.csv
 
 # bad_table NAME SED_SCRIPT: writes $W/NAME, the reference table edited by sed, and sets TABLE to its
 # path (aborts the case if the edit changed nothing).
+DEM_TABLE=$SRC/tests/cli/dem_results_fixture.csv
 bad_table() {
   TABLE=$W/$1
   sed -e "$2" "$REF_TABLE" >"$TABLE" || exit 1
@@ -295,6 +296,33 @@ case "$CASE" in
     bad_table res.csv '4s/,55\.60,/,abc,/'
     check() { err_has "res.csv:4" "seeding_intensity_mm" "abc"; }
     expect_refused_out check compare --reference "$REF_TABLE" --results "$TABLE"
+    ;;
+  # 17b. validate --against dem: a DEM table without a factor column, with a bad cell, with runs of
+  # another duration than the surrogate's; options of the other mode
+  validate_dem_missing_column)
+    cut -d, -f1,2,3,5- "$DEM_TABLE" >"$W/dem.csv"
+    check() { err_has "dem.csv" "cone_index_MPa"; }
+    expect_refused_out check validate --against dem --results "$W/dem.csv"
+    ;;
+  validate_dem_bad_cell)
+    sed 's/^3,2.50,6,0.12,50.0,/3,2.50,6,0.12,fifty,/' "$DEM_TABLE" >"$W/dem.csv"
+    check() { err_has "dem.csv:5" "seeding_intensity_mm" "fifty"; }
+    expect_refused_out check validate --against dem --results "$W/dem.csv"
+    ;;
+  validate_dem_duration)
+    sed -e 's/,status$/,status,duration_s/' -e 's/,ok$/,ok,2.5/' -e 's/,failed$/,failed,2.5/' "$DEM_TABLE" >"$W/dem.csv"
+    check() { err_has "dem.csv:4" "duration_s" "2.5" "--duration"; }
+    expect_refused_out check validate --against dem --results "$W/dem.csv" --duration 1.5 --settle 0.5
+    ;;
+  validate_dem_options)
+    check() { err_has "--sim" "--against field"; }
+    expect_refused_out check validate --against dem --results "$DEM_TABLE" --sim "$W"
+    check() { err_has "--results" "--against dem"; }
+    expect_refused_out check validate --results "$DEM_TABLE" --sim "$W"
+    check() { err_has "--velocity" "DEM table"; }
+    expect_refused_out check validate --against dem --results "$DEM_TABLE" --velocity 2
+    check() { err_has "--results" "required"; }
+    expect_refused_out check validate --against dem
     ;;
   plot_reference_missing)
     run doe doe --duration 1.2 --settle 0.4 --no-rsm --out "$W/doe"

@@ -50,6 +50,10 @@ set(NTSU_CLI_BAD_INPUT_CASES
     compare_reference_missing
     compare_reference_bad_cell
     compare_results_bad_cell
+    validate_dem_missing_column
+    validate_dem_bad_cell
+    validate_dem_duration
+    validate_dem_options
     plot_reference_missing
     plot_reference_bad_cell
     plot_reference_missing_run_dir
@@ -100,6 +104,7 @@ set(NTSU_CLI_STUDY_CASES
     fit_unknown_key
     fit_missing_column
     compare_self
+    validate_dem_fixture
     optimize_inverted_bounds
     optimize_small
     doe_paper

@@ -43,6 +43,35 @@ case "$CASE" in
     grep -q "seeding_intensity_mm: MAE 0, bias +0, correlation 1.000" "$OUT_FILE" || fail "self-comparison is not exact"
     [ -s "$W/cmp/compare.json" ] || fail "compare.json not written"
     ;;
+  validate_dem_fixture)
+    # the surrogate beside a (made-up) DEM table: one row per run and metric, the goals, the plots
+    run val validate --against dem --results "$SRC/tests/cli/dem_results_fixture.csv" --jobs 2 --out "$W/val"
+    expect_rc 0
+    for f in validation_dem.txt validation_dem.json validation_dem.csv dem_runs.csv design.csv surrogate/results.csv; do
+      [ -s "$W/val/$f" ] || fail "$f not written"
+    done
+    grep -q "3 of 4 DEM runs have status ok" "$OUT_FILE" || fail "the failed DEM run is not reported"
+    # 3 runs x 3 metrics with values on both sides + furrow depth on 2 runs (test 9 has none)
+    [ "$(grep -c '^[0-9]' "$W/val/validation_dem.csv")" -eq 11 ] || fail "expected 11 run-metric rows"
+    grep -q '^9,seeding_intensity_mm,20,' "$W/val/validation_dem.csv" || fail "test 9's DEM value is not in its row"
+    python3 - "$W/val/validation_dem.json" <<'PY' || fail "validation_dem.json: statistics do not match its rows"
+import json, sys
+j = json.load(open(sys.argv[1]))
+assert j["against"] == "dem" and "ntsu_version" in j and "seed" in j
+for m in ("seeding_intensity_mm", "vertical_force_N", "max_amplitude_mm"):
+    runs = [r for r in j["runs"] if r.get(m) is not None and r.get(m + "_dem") is not None]
+    mae = sum(abs(r[m] - r[m + "_dem"]) for r in runs) / len(runs)
+    assert abs(mae - j["responses"][m]["mae"]) < 1e-9 * max(1, mae), (m, mae)
+    g = j["goals"][m]
+    tol = {"seeding_intensity_mm": 3, "vertical_force_N": 30, "max_amplitude_mm": 2}[m]
+    assert g["tolerance"] == tol and g["within"] == sum(abs(r[m] - r[m + "_dem"]) <= tol for r in runs)
+    assert g["met"] == (g["within"] == len(runs) and g["signs_agree"] == g["main_effects"])
+PY
+    if command -v gnuplot >/dev/null; then
+      [ -s "$W/val/plots/simulated_vs_reference_vertical_force_N.png" ] || fail "no 1:1 plot"
+      [ -s "$W/val/plots/main_effects_seeding_intensity_mm.svg" ] || fail "no main-effect plot"
+    fi
+    ;;
   optimize_inverted_bounds)
     run opt optimize --cone-index 0.18 --velocity-bounds 2.5,1.39 --out "$W/opt"
     expect_rc 2; err_is_error; err_has "velocity low 2.5 must be below high 1.39"

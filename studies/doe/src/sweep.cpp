@@ -171,15 +171,6 @@ std::string json_cell(const Json& v) {
   return v.dump();
 }
 
-const std::vector<std::string>& metric_columns() {
-  static const std::vector<std::string> c = [] {
-    std::vector<std::string> names;
-    const Json all = metrics_json(RunMetrics{});
-    for (const auto& [k, v] : all.items()) names.push_back(k);
-    return names;
-  }();
-  return c;
-}
 
 std::string seeding_text(const Design& d, const Base& b) {
   for (const Factor& f : d.factors) {
@@ -210,7 +201,7 @@ std::string results_csv_text(const Design& d, const Base& b, const std::vector<D
   for (const DoeRow& r : rows) {
     out += std::to_string(r.test);
     for (const Level& v : r.values) out += "," + json_cell(level_json(v));
-    for (const auto& m : metric_columns()) {
+    for (const auto& m : metric_names()) {
       out += ",";
       if (r.metrics.is_object() && r.metrics.contains(m)) out += json_cell(r.metrics[m]);
     }
@@ -314,7 +305,7 @@ void refuse_factor_options(const DoeOptions& o, const Design& d) {
 bool complete_metrics(const Json& rec) {
   if (!rec.contains("metrics") || !rec["metrics"].is_object()) return false;
   const Json& m = rec["metrics"];
-  for (const auto& name : metric_columns()) {
+  for (const auto& name : metric_names()) {
     if (!m.contains(name) || !m[name].is_number()) return false;
   }
   return true;
@@ -425,7 +416,7 @@ Outcome run_row(const Base& b, const Design& d, const DesignRow& row, const fs::
 std::vector<std::string> results_columns(const Design& d) {
   std::vector<std::string> c{"test"};
   for (const Factor& f : d.factors) c.push_back(f.name);
-  for (const auto& m : metric_columns()) c.push_back(m);
+  for (const auto& m : metric_names()) c.push_back(m);
   for (const char* s : {"seed", "status", "error", "source"}) c.emplace_back(s);
   return c;
 }

@@ -505,114 +505,157 @@ std::string run_fit(const FitOptions& o) {
   return txt;
 }
 
-std::string run_compare(const CompareOptions& o) {
-  const auto ref = read_reference_runs(o.reference);
-  const Table res = Table::read_csv(o.results);
-  const auto tests = res.numeric("test");
-  if (!o.out_dir.empty()) check_output_directory(o.out_dir);
-  struct Response {
-    const char* name;
-    double ReferenceRun::*ref;
+TableComparison compare_tables(const Table& reference, const Table& results, const ComparisonSides& sides) {
+  // the reference's runs and factor settings (every cell a number)
+  const std::vector<double> ref_test = reference.numeric("test");
+  struct FactorColumn {
+    const char* name;    ///< in the text and JSON
+    const char* column;  ///< of the reference table
+    std::vector<double> values;
   };
-  const Response responses[] = {{"seeding_intensity_mm", &ReferenceRun::seeding_intensity_mm},
-                                {"vertical_force_N", &ReferenceRun::vertical_force_N},
-                                {"max_amplitude_mm", &ReferenceRun::max_amplitude_mm}};
+  std::vector<FactorColumn> factors = {{"velocity", "working_velocity_m_per_s", {}},
+                                       {"ssc", "spring_stiffness_N_per_mm", {}},
+                                       {"cone_index", "cone_index_MPa", {}}};
+  for (auto& f : factors) f.values = reference.numeric(f.column);
+  const std::vector<double> res_test = results.numeric("test");
+
   // join by test number
-  std::map<int, std::size_t> row_of;
-  for (std::size_t i = 0; i < tests.size(); ++i) row_of[static_cast<int>(std::lround(tests[i]))] = i;
-  std::vector<const ReferenceRun*> matched;
-  std::vector<std::size_t> rows;
-  for (const auto& r : ref) {
-    if (auto it = row_of.find(r.test); it != row_of.end()) {
-      matched.push_back(&r);
-      rows.push_back(it->second);
+  std::map<long, std::size_t> row_of;
+  for (std::size_t i = 0; i < res_test.size(); ++i) row_of[std::lround(res_test[i])] = i;
+  std::vector<std::size_t> ref_rows, res_rows;
+  for (std::size_t i = 0; i < ref_test.size(); ++i) {
+    if (auto it = row_of.find(std::lround(ref_test[i])); it != row_of.end()) {
+      ref_rows.push_back(i);
+      res_rows.push_back(it->second);
     }
   }
-  if (matched.size() < 2) {
-    throw InputError(fmt::format("compare: only {} test numbers of {} appear in {}", matched.size(),
-                                            o.reference.string(), o.results.string()));
+  if (ref_rows.size() < sides.min_matched) {
+    throw InputError(fmt::format("{}: only {} test numbers of {} appear in it (at least {} needed)", results.source(),
+                                 ref_rows.size(), reference.source(), sides.min_matched));
   }
-  std::string txt = fmt::format("ntsu {} compare: {} runs matched by test number ({} vs {})\n", ntsu_version(),
-                                matched.size(), o.results.string(), o.reference.string());
+
+  // responses: every metric that both tables have, in metrics_json's order
+  TableComparison out;
+  for (const std::string& m : metric_names()) {
+    if (!reference.has_column(m) || !results.has_column(m)) continue;
+    const std::vector<double> rv = reference.numeric_or_empty(m), sv = results.numeric_or_empty(m);
+    ResponseComparison c;
+    c.name = m;
+    for (std::size_t k = 0; k < ref_rows.size(); ++k) {
+      const double a = rv[ref_rows[k]], b = sv[res_rows[k]];
+      if (!std::isfinite(a) || !std::isfinite(b)) continue;
+      c.tests.push_back(static_cast<int>(std::lround(ref_test[ref_rows[k]])));
+      c.reference.push_back(a);
+      c.results.push_back(b);
+      c.factor_values.push_back({factors[0].values[ref_rows[k]], factors[1].values[ref_rows[k]],
+                                 factors[2].values[ref_rows[k]]});
+    }
+    c.n = c.reference.size();
+    if (c.n < sides.min_matched) continue;
+    const double ma = mean(c.reference), mb = mean(c.results);
+    double sab = 0, saa = 0, sbb = 0;
+    for (std::size_t k = 0; k < c.n; ++k) {
+      const double d = c.results[k] - c.reference[k];
+      c.mae += std::abs(d);
+      c.bias += d;
+      c.max_abs_difference = std::max(c.max_abs_difference, std::abs(d));
+      sab += (c.reference[k] - ma) * (c.results[k] - mb);
+      saa += (c.reference[k] - ma) * (c.reference[k] - ma);
+      sbb += (c.results[k] - mb) * (c.results[k] - mb);
+    }
+    c.mae /= static_cast<double>(c.n);
+    c.bias /= static_cast<double>(c.n);
+    c.correlation = saa > 0 && sbb > 0 ? sab / std::sqrt(saa * sbb) : NAN;
+    // main effects: mean at the factor's high level minus mean at its low level
+    for (std::size_t fi = 0; fi < factors.size(); ++fi) {
+      double lo = std::numeric_limits<double>::infinity(), hi = -lo;
+      for (const auto& x : c.factor_values) {
+        lo = std::min(lo, x[fi]);
+        hi = std::max(hi, x[fi]);
+      }
+      if (!(hi > lo)) continue;
+      std::vector<double> ref_lo, ref_hi, res_lo, res_hi;
+      for (std::size_t k = 0; k < c.n; ++k) {
+        if (c.factor_values[k][fi] == lo) {
+          ref_lo.push_back(c.reference[k]);
+          res_lo.push_back(c.results[k]);
+        }
+        if (c.factor_values[k][fi] == hi) {
+          ref_hi.push_back(c.reference[k]);
+          res_hi.push_back(c.results[k]);
+        }
+      }
+      const double er = mean(ref_hi) - mean(ref_lo), es = mean(res_hi) - mean(res_lo);
+      c.main_effects.push_back({factors[fi].name, er, es, (er > 0) == (es > 0)});
+    }
+    out.responses.push_back(std::move(c));
+  }
+
+  // the report
+  const std::string& rl = sides.reference;
+  const std::string& sl = sides.results;
+  out.text = fmt::format("{} runs matched by test number ({} vs {})\n", ref_rows.size(), results.source(),
+                         reference.source());
+  Json& j = out.json;
+  j["reference"] = reference.source();
+  j["results"] = results.source();
+  j["labels"] = {{"reference", rl}, {"results", sl}};
+  j["matched_runs"] = ref_rows.size();
+  for (const ResponseComparison& c : out.responses) {
+    out.text += fmt::format("\n{}: MAE {:.4g}, bias {:+.4g}, correlation {} (n = {})\n", c.name, c.mae, c.bias,
+                            std::isfinite(c.correlation) ? fmt::format("{:.3f}", c.correlation) : "-", c.n);
+    Json jr{{"mae", c.mae},
+            {"bias", c.bias},
+            {"max_abs_difference", c.max_abs_difference},
+            {"correlation", std::isfinite(c.correlation) ? Json(c.correlation) : Json(nullptr)},
+            {"n", c.n}};
+    for (const EffectSign& e : c.main_effects) {
+      out.text += fmt::format("  main effect of {:<10} (high - low): {} {:+.4g}, {} {:+.4g}: sign {}\n", e.factor, rl,
+                              e.reference, sl, e.results, e.sign_agrees ? "agrees" : "DIFFERS");
+      jr["main_effects"][e.factor] = {{rl, e.reference}, {sl, e.results}, {"sign_agrees", e.sign_agrees}};
+    }
+    j["responses"][c.name] = jr;
+  }
+  // per run: the study's three responses in the text, every compared response in the JSON
+  const std::vector<std::string> study = {"seeding_intensity_mm", "vertical_force_N", "max_amplitude_mm"};
+  out.text += fmt::format("\n{:>4} {:>6} {:>5} {:>6}", "test", "v", "SSC", "CI");
+  for (const std::string& m : study) {
+    if (reference.has_column(m) && results.has_column(m)) out.text += fmt::format(" | {:>22}", m + " " + rl.substr(0, 3) + "/" + sl.substr(0, 3));
+  }
+  out.text += "\n";
+  j["runs"] = Json::array();
+  for (std::size_t k = 0; k < ref_rows.size(); ++k) {
+    const std::size_t i = ref_rows[k];
+    out.text += fmt::format("{:>4} {:>6.2f} {:>5.0f} {:>6.2f}", std::lround(ref_test[i]), factors[0].values[i],
+                            factors[1].values[i], factors[2].values[i]);
+    Json row{{"test", std::lround(ref_test[i])}};
+    for (const std::string& m : metric_names()) {
+      if (!reference.has_column(m) || !results.has_column(m)) continue;
+      const double a = reference.numeric_or_empty(m)[i], b = results.numeric_or_empty(m)[res_rows[k]];
+      const auto cell = [](double x) { return std::isfinite(x) ? Json(x) : Json(nullptr); };
+      row[m + "_" + rl] = cell(a);
+      row[m] = cell(b);
+      if (std::find(study.begin(), study.end(), m) != study.end()) {
+        const auto num = [](double x) { return std::isfinite(x) ? fmt::format("{:.4g}", x) : std::string("-"); };
+        out.text += fmt::format(" | {:>10} {:>11}", num(a), num(b));
+      }
+    }
+    out.text += "\n";
+    j["runs"].push_back(row);
+  }
+  return out;
+}
+
+std::string run_compare(const CompareOptions& o) {
+  const Table ref = Table::read_csv(o.reference);
+  const Table res = Table::read_csv(o.results);
+  if (!o.out_dir.empty()) check_output_directory(o.out_dir);
+  TableComparison c = compare_tables(ref, res, ComparisonSides{"reference", "simulated", 2});
+  const std::string txt = fmt::format("ntsu {} compare: ", ntsu_version()) + c.text;
   Json j;
   j["ntsu_version"] = ntsu_version();
   j["command"] = "compare";
-  j["reference"] = o.reference.string();
-  j["results"] = o.results.string();
-  struct ReferenceFactor {
-    const char* name;
-    double ReferenceRun::*value;
-  };
-  const ReferenceFactor factors[] = {{"velocity", &ReferenceRun::velocity_m_per_s},
-                            {"ssc", &ReferenceRun::ssc_N_per_mm},
-                            {"cone_index", &ReferenceRun::cone_index_MPa}};
-  for (const auto& resp : responses) {
-    if (!res.has_column(resp.name)) continue;
-    const auto sim_all = res.numeric(resp.name);
-    std::vector<double> a, b;
-    for (std::size_t k = 0; k < matched.size(); ++k) {
-      const double rv = matched[k]->*resp.ref;
-      if (!std::isfinite(rv) || !std::isfinite(sim_all[rows[k]])) continue;
-      a.push_back(rv);
-      b.push_back(sim_all[rows[k]]);
-    }
-    if (a.size() < 2) continue;
-    double mae = 0, bias = 0, sab = 0, saa = 0, sbb = 0;
-    const double ma = mean(a), mb = mean(b);
-    for (std::size_t k = 0; k < a.size(); ++k) {
-      mae += std::abs(b[k] - a[k]);
-      bias += b[k] - a[k];
-      sab += (a[k] - ma) * (b[k] - mb);
-      saa += (a[k] - ma) * (a[k] - ma);
-      sbb += (b[k] - mb) * (b[k] - mb);
-    }
-    mae /= static_cast<double>(a.size());
-    bias /= static_cast<double>(a.size());
-    const double corr = saa > 0 && sbb > 0 ? sab / std::sqrt(saa * sbb) : NAN;
-    txt += fmt::format("\n{}: MAE {:.4g}, bias {:+.4g}, correlation {:.3f} (n = {})\n", resp.name, mae, bias, corr, a.size());
-    Json jr{{"mae", mae}, {"bias", bias}, {"correlation", corr}, {"n", a.size()}};
-    // main effects: mean at the factor's high level minus mean at its low level
-    for (const auto& f : factors) {
-      double lo = std::numeric_limits<double>::infinity(), hi = -lo;
-      for (const auto* r : matched) {
-        lo = std::min(lo, r->*f.value);
-        hi = std::max(hi, r->*f.value);
-      }
-      std::vector<double> ref_lo, ref_hi, sim_lo, sim_hi;
-      for (std::size_t k = 0; k < matched.size(); ++k) {
-        const double x = matched[k]->*f.value, rv = matched[k]->*resp.ref, sv = sim_all[rows[k]];
-        if (!std::isfinite(rv)) continue;
-        if (x == lo) { ref_lo.push_back(rv); sim_lo.push_back(sv); }
-        if (x == hi) { ref_hi.push_back(rv); sim_hi.push_back(sv); }
-      }
-      if (ref_lo.empty() || ref_hi.empty() || lo == hi) continue;
-      const double er = mean(ref_hi) - mean(ref_lo), es = mean(sim_hi) - mean(sim_lo);
-      const bool agree = (er > 0) == (es > 0);
-      txt += fmt::format("  main effect of {:<10} (high - low): reference {:+.4g}, simulated {:+.4g}: sign {}\n", f.name, er,
-                         es, agree ? "agrees" : "DIFFERS");
-      jr["main_effects"][f.name] = {{"reference", er}, {"simulated", es}, {"sign_agrees", agree}};
-    }
-    j["responses"][resp.name] = jr;
-  }
-  txt += fmt::format("\n{:>4} {:>6} {:>5} {:>6}", "test", "v", "SSC", "CI");
-  for (const auto& resp : responses) {
-    if (res.has_column(resp.name)) txt += fmt::format(" | {:>22}", std::string(resp.name) + " ref/sim");
-  }
-  txt += "\n";
-  for (std::size_t k = 0; k < matched.size(); ++k) {
-    const auto* r = matched[k];
-    txt += fmt::format("{:>4} {:>6.2f} {:>5.0f} {:>6.2f}", r->test, r->velocity_m_per_s, r->ssc_N_per_mm, r->cone_index_MPa);
-    Json row{{"test", r->test}};
-    for (const auto& resp : responses) {
-      if (!res.has_column(resp.name)) continue;
-      const double sv = res.numeric(resp.name)[rows[k]];
-      txt += fmt::format(" | {:>10.4g} {:>11.4g}", r->*resp.ref, sv);
-      row[std::string(resp.name) + "_ref"] = r->*resp.ref;
-      row[resp.name] = sv;
-    }
-    txt += "\n";
-    j["runs"].push_back(row);
-  }
+  for (auto& [k, v] : c.json.items()) j[k] = v;
   if (!o.out_dir.empty()) write_files_atomically(o.out_dir, {{"compare.txt", txt}, {"compare.json", j.dump(2) + "\n"}});
   return txt;
 }

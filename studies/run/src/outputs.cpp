@@ -134,6 +134,16 @@ Json metrics_json(const RunMetrics& m) {
   return j;
 }
 
+const std::vector<std::string>& metric_names() {
+  static const std::vector<std::string> names = [] {
+    std::vector<std::string> n;
+    const Json all = metrics_json(RunMetrics{});
+    for (const auto& [k, v] : all.items()) n.push_back(k);
+    return n;
+  }();
+  return names;
+}
+
 Json run_summary(const RunResult& r, const Json& inputs, std::uint64_t seed) {
   Json j;
   j["ntsu_version"] = ntsu_version();

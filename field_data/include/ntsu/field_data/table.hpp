@@ -72,6 +72,8 @@ class Table {
   /// Every cell of a column as a finite double (the whole cell must parse: "1.5e3", "-2", not
   /// "1.5 mm", "", "nan" or "inf"). Throws TableError naming source:line, column and cell.
   [[nodiscard]] std::vector<double> numeric(std::string_view column) const;
+  /// As numeric(), but an empty cell (a failed run's metric, a value not measured) is NaN.
+  [[nodiscard]] std::vector<double> numeric_or_empty(std::string_view column) const;
   /// Every cell of a column as written (quotes removed).
   [[nodiscard]] std::vector<std::string> text(std::string_view column) const;
 
@@ -80,6 +82,7 @@ class Table {
 
  private:
   [[nodiscard]] std::size_t index_of(std::string_view column) const;
+  [[nodiscard]] std::vector<double> numbers(std::string_view column, bool empty_is_nan) const;
 
   std::string source_;
   std::vector<std::string> columns_;

@@ -15,9 +15,13 @@
 #include <string>
 #include <vector>
 
+#include "ntsu/field_data/table.hpp"
 #include "ntsu/run/commands.hpp"
+#include "ntsu/run/outputs.hpp"
 
 namespace ntsu::studies {
+
+using field_data::Table;
 
 /// One run of a reference table (the study's Table 6 layout).
 struct ReferenceRun {
@@ -120,6 +124,63 @@ struct CompareOptions {
 };
 /// ntsu compare: per-run and per-response differences, MAE, bias, correlation, main-effect signs.
 [[nodiscard]] std::string run_compare(const CompareOptions& options);
+
+/// What the two sides of a comparison are called, and how many runs must match.
+struct ComparisonSides {
+  std::string reference = "reference";
+  std::string results = "simulated";
+  std::size_t min_matched = 2;
+};
+
+struct EffectSign {
+  std::string factor;       ///< velocity, ssc or cone_index
+  double reference = 0.0;   ///< mean at the factor's high level minus mean at its low level
+  double results = 0.0;
+  bool sign_agrees = false;
+};
+
+/// One response over the runs that both tables give a value for (joined by test).
+struct ResponseComparison {
+  std::string name;
+  std::size_t n = 0;
+  double mae = 0.0, bias = 0.0, max_abs_difference = 0.0;
+  double correlation = 0.0;  ///< NaN when either side is constant
+  std::vector<EffectSign> main_effects;  ///< the factors with two levels or more among the runs
+  std::vector<int> tests;
+  std::vector<double> reference, results;
+  std::vector<std::array<double, 3>> factor_values;  ///< velocity, SSC, cone index of each run
+};
+
+struct TableComparison {
+  std::vector<ResponseComparison> responses;  ///< every metric both tables have, metrics_json's order
+  std::string text;  ///< statistics, main effects and the per-run table of the study's responses
+  Json json;         ///< the same, every compared response per run
+};
+
+/// The one comparison of two tables of runs, joined by test: the reference's factor columns are
+/// working_velocity_m_per_s, spring_stiffness_N_per_mm and cone_index_MPa; a response is every
+/// metric column present in both (an empty cell, such as a failed run's, is left out). Throws
+/// InputError (TableError) for a missing column or a bad cell, naming the file, line and column,
+/// or when fewer than sides.min_matched tests match.
+[[nodiscard]] TableComparison compare_tables(const Table& reference, const Table& results,
+                                             const ComparisonSides& sides = {});
+
+struct DemValidationOptions {
+  /// The DEM mode's runs: a CSV with test, working_velocity_m_per_s, spring_stiffness_N_per_mm,
+  /// cone_index_MPa (the level the bed's soil set stands for) and metric columns (the names of
+  /// summary.json); optional status (rows not "ok" are left out), duration_s and settle_s (which
+  /// must equal the surrogate's).
+  std::filesystem::path results;
+  SimulateOptions base{};  ///< the surrogate side's cards and settings
+  std::filesystem::path out_dir = "ntsu-validate";
+  int jobs = 0;            ///< threads of the surrogate runs (0: all cores)
+};
+/// ntsu validate --against dem: runs the surrogate on the DEM table's runs (a sweep in DIR/surrogate),
+/// compares them metric by metric with compare_tables (the DEM as the reference), checks issue 11's
+/// goals, writes DIR/validation_dem.{txt,json,csv}, DIR/dem_runs.csv, DIR/design.csv and, when
+/// gnuplot is installed, the 1:1 and main-effect plots in DIR/plots. Bad input throws before
+/// anything is written.
+[[nodiscard]] std::string run_validate_against_dem(const DemValidationOptions& options);
 
 struct OptimizeOptions {
   double cone_index_MPa = 0.18;

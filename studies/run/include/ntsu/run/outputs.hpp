@@ -33,6 +33,9 @@ void check_output_directory(const std::filesystem::path& dir);
 /// The metrics as a flat JSON object with the names of MODEL.md section 6.
 [[nodiscard]] Json metrics_json(const RunMetrics& m);
 
+/// The metric names of metrics_json, in its order (the metric columns of every results table).
+[[nodiscard]] const std::vector<std::string>& metric_names();
+
 /// summary.json content: version, command, seed, inputs, metrics, solver statistics.
 [[nodiscard]] Json run_summary(const RunResult& r, const Json& inputs, std::uint64_t seed);
 
