@@ -13,6 +13,9 @@ packages=(
   libtbb-dev           # oneTBB: the one job pool (sweeps, fits, grids)
   libgtest-dev         # tests
   gnuplot-nox          # ntsu plot (PNG through cairo, SVG)
+  pybind11-dev python3-dev python3-numpy   # the Python module ntsu
+  python3-pytest       # its tests
+  python3-matplotlib   # examples/python_study.py
 )
 missing=()
 for p in "${packages[@]}"; do

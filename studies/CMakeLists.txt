@@ -63,3 +63,37 @@ add_executable(ntsu cli/main.cpp cli/exit_codes.cpp cli/options.cpp
 target_link_libraries(ntsu PRIVATE ntsu::studies CLI11::CLI11 GSL::gsl ntsu_warnings)
 target_compile_definitions(ntsu PRIVATE NTSU_VERSION="${PROJECT_VERSION}")
 set_target_properties(ntsu PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${CMAKE_CURRENT_BINARY_DIR})
+
+# The Python module `ntsu` (issue 14): pybind11 and numpy from Debian, for Debian's python3. The build
+# leaves the package importable with PYTHONPATH=build/python; `cmake --install` puts it into
+# site-packages.
+option(NTSU_BUILD_PYTHON "Build the Python module ntsu (pybind11, numpy)" ON)
+if(NTSU_BUILD_PYTHON)
+  if(NOT DEFINED Python3_EXECUTABLE AND EXISTS /usr/bin/python3)
+    set(Python3_EXECUTABLE /usr/bin/python3)  # Debian's, with the python3-* packages of install-deps.sh
+  endif()
+  find_package(Python3 3.11 COMPONENTS Interpreter Development.Module NumPy)
+  set(PYBIND11_FINDPYTHON ON)
+  find_package(pybind11 CONFIG)
+  if(Python3_FOUND AND Python3_NumPy_FOUND AND pybind11_FOUND)
+    set(NTSU_PYTHON_DIR ${PROJECT_BINARY_DIR}/python CACHE INTERNAL "where the built Python package lies")
+    set(NTSU_PYTHON_EXECUTABLE ${Python3_EXECUTABLE} CACHE INTERNAL "the interpreter the module is built for")
+    pybind11_add_module(ntsu_python MODULE NO_EXTRAS python/core.cpp)  # no LTO: a quick link
+    target_link_libraries(ntsu_python PRIVATE ntsu::studies fmt::fmt)
+    set_target_properties(ntsu_python PROPERTIES OUTPUT_NAME _core LIBRARY_OUTPUT_DIRECTORY ${NTSU_PYTHON_DIR}/ntsu)
+    set(ntsu_python_files ${CMAKE_CURRENT_SOURCE_DIR}/python/ntsu/__init__.py
+                          ${CMAKE_CURRENT_SOURCE_DIR}/python/ntsu/__init__.pyi
+                          ${CMAKE_CURRENT_SOURCE_DIR}/python/ntsu/py.typed)
+    add_custom_command(TARGET ntsu_python POST_BUILD
+                       COMMAND ${CMAKE_COMMAND} -E copy_if_different ${ntsu_python_files} ${NTSU_PYTHON_DIR}/ntsu/)
+    add_custom_target(ntsu_python_files ALL
+                      COMMAND ${CMAKE_COMMAND} -E make_directory ${NTSU_PYTHON_DIR}/ntsu
+                      COMMAND ${CMAKE_COMMAND} -E copy_if_different ${ntsu_python_files} ${NTSU_PYTHON_DIR}/ntsu/
+                      DEPENDS ${ntsu_python_files})
+    install(TARGETS ntsu_python LIBRARY DESTINATION ${Python3_SITEARCH}/ntsu)
+    install(FILES ${ntsu_python_files} DESTINATION ${Python3_SITEARCH}/ntsu)
+  else()
+    message(WARNING "ntsu: the Python module is not built (needs pybind11-dev, python3-dev, python3-numpy: "
+                    "scripts/install-deps.sh installs them)")
+  endif()
+endif()

@@ -34,3 +34,11 @@ gtest_discover_tests(test_rsm DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 300)
 
 # Command-line tests (bad input, outputs, help) run the built ntsu executable.
 include(cli/cli_tests.cmake)
+
+# The Python module (issue 14): pytest on the built package, against the built command line.
+if(TARGET ntsu_python)
+  add_test(NAME python.pytest
+           COMMAND ${NTSU_PYTHON_EXECUTABLE} -m pytest -q -p no:cacheprovider ${CMAKE_CURRENT_SOURCE_DIR}/python)
+  set_tests_properties(python.pytest PROPERTIES TIMEOUT 300 LABELS python
+                       ENVIRONMENT "PYTHONPATH=${NTSU_PYTHON_DIR};NTSU_EXE=$<TARGET_FILE:ntsu>;OMP_WAIT_POLICY=PASSIVE")
+endif()

@@ -52,6 +52,9 @@ RunBase resolve_run_base(const SimulateOptions& o) {
   }
   std::vector<std::string> problems;
   if (o.soil_card && o.cone_index_MPa) problems.emplace_back("soil: give either --soil FILE or --cone-index MPA, not both");
+  if (o.unit_card && o.unit_card_text) problems.emplace_back("unit: give either a unit card file or its text, not both");
+  if ((o.soil_card || o.cone_index_MPa) && o.soil_card_text)
+    problems.emplace_back("soil: give either a soil card (file or text) or a cone index, not both");
   if (o.cone_index_MPa) {
     if (auto p = cone_index_problem(*o.cone_index_MPa, "cone-index"); !p.empty()) problems.push_back(p);
   }
@@ -73,9 +76,12 @@ RunBase resolve_run_base(const SimulateOptions& o) {
   };
   fail_if_any();  // before the cards: a card's problems are reported with the card's name
 
-  b.unit = o.unit_card ? field_data::load_unit_card(*o.unit_card) : field_data::builtin_unit();
-  if (o.soil_card) {
-    b.soil_card = field_data::load_soil_card(*o.soil_card);
+  b.unit = o.unit_card        ? field_data::load_unit_card(*o.unit_card)
+           : o.unit_card_text ? field_data::parse_unit_card(o.unit_card_text->text, o.unit_card_text->source)
+                              : field_data::builtin_unit();
+  if (o.soil_card || o.soil_card_text) {
+    b.soil_card = o.soil_card ? field_data::load_soil_card(*o.soil_card)
+                              : field_data::parse_soil_card(o.soil_card_text->text, o.soil_card_text->source);
     b.soil = *b.soil_card;
   } else {
     b.soil = field_data::builtin_soil_for_cone_index(o.cone_index_MPa.value_or(0.18));
@@ -86,9 +92,13 @@ RunBase resolve_run_base(const SimulateOptions& o) {
   fail_if_any();
 
   Json j;
-  j["unit_card"] = o.unit_card ? o.unit_card->string() : "built-in field_data/units/reference_unit.toml";
+  j["unit_card"] = o.unit_card        ? o.unit_card->string()
+                   : o.unit_card_text ? o.unit_card_text->source
+                                      : "built-in field_data/units/reference_unit.toml";
   j["unit_name"] = b.unit.name;
-  j["soil_card"] = o.soil_card ? o.soil_card->string() : "built-in " + b.soil.name;
+  j["soil_card"] = o.soil_card        ? o.soil_card->string()
+                   : o.soil_card_text ? o.soil_card_text->source
+                                      : "built-in " + b.soil.name;
   j["soil_name"] = b.soil.name;
   j["soil_status"] = b.soil.status;
   j["cone_index_MPa"] = b.soil.cone_index.mean_0_100mm() / 1e6;

@@ -24,6 +24,13 @@ struct SimulateOptions {
   std::optional<std::filesystem::path> unit_card;  ///< default: the built-in reference unit
   std::optional<std::filesystem::path> soil_card;  ///< exclusive with cone_index_MPa
   std::optional<double> cone_index_MPa;            ///< built-in card of the nearest level, scaled
+  /// A card given as TOML text rather than a file (the Python module's dicts): the source name
+  /// its messages use, and the text. Exclusive with unit_card / soil_card (and cone_index_MPa).
+  struct CardText {
+    std::string source;
+    std::string text;
+  };
+  std::optional<CardText> unit_card_text, soil_card_text;
   std::optional<double> velocity_kmh;              ///< overrides settings.velocity_m_per_s
   RunSettings settings{};
   std::filesystem::path out_dir = "ntsu-out";
