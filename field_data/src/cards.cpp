@@ -251,7 +251,10 @@ std::string_view builtin_paper_design_csv() { return embedded::reference_doe_des
 std::string_view builtin_doe_levels_csv() { return embedded::reference_doe_levels_csv; }
 
 model::UnitParams builtin_unit() {
-  return parse_unit_card(builtin_unit_card_text(), "field_data/units/reference_unit.toml (built in)");
+  // parsed once (thread-safe), copied per call: runs and sweeps ask for it many times
+  static const model::UnitParams unit =
+      parse_unit_card(builtin_unit_card_text(), "field_data/units/reference_unit.toml (built in)");
+  return unit;
 }
 
 const std::vector<BuiltinSoil>& builtin_soils() {
@@ -264,11 +267,18 @@ const std::vector<BuiltinSoil>& builtin_soils() {
 }
 
 soil_surrogate::SoilCard builtin_soil_for_cone_index(double ci_MPa) {
-  const BuiltinSoil* best = nullptr;
-  for (const auto& s : builtin_soils()) {
-    if (!best || std::abs(s.cone_index_MPa - ci_MPa) < std::abs(best->cone_index_MPa - ci_MPa)) best = &s;
+  // each built-in card parsed once (thread-safe), in builtin_soils() order
+  static const std::vector<soil_surrogate::SoilCard> parsed = [] {
+    std::vector<soil_surrogate::SoilCard> cards;
+    for (const auto& s : builtin_soils()) cards.push_back(parse_soil_card(s.text, std::string(s.file) + " (built in)"));
+    return cards;
+  }();
+  std::size_t best = 0;
+  const auto& soils = builtin_soils();
+  for (std::size_t i = 1; i < soils.size(); ++i) {
+    if (std::abs(soils[i].cone_index_MPa - ci_MPa) < std::abs(soils[best].cone_index_MPa - ci_MPa)) best = i;
   }
-  return scaled_to_cone_index(parse_soil_card(best->text, std::string(best->file) + " (built in)"), ci_MPa);
+  return scaled_to_cone_index(parsed[best], ci_MPa);
 }
 
 soil_surrogate::SoilCard scaled_to_cone_index(soil_surrogate::SoilCard card, double ci_MPa) {

@@ -7,6 +7,7 @@
 #include <pybind11/stl.h>
 #include <pybind11/stl/filesystem.h>
 
+#include <chrono>
 #include <stdexcept>
 #include <string>
 #include <vector>
@@ -98,19 +99,22 @@ py::dict simulate(const py::kwargs& kw) {
   const bool want_series = kw.contains("timeseries") ? kw["timeseries"].cast<bool>() : true;
   const studies::SimulateOptions o = run_args(kw).options();
   studies::RunBase base;
-  studies::SimulateReport rep;
+  studies::RunResult r;
+  double wall_s = 0.0;
   {
     py::gil_scoped_release free;  // other Python threads run while this one computes
+    // run_simulate's surrogate path without its files: the one resolver, then the one pipeline
     base = studies::resolve_run_base(o);
-    rep = studies::run_simulate(o);
+    const auto t0 = std::chrono::steady_clock::now();
+    r = studies::simulate(base.unit, base.soil, base.settings);
+    wall_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
   }
-  const studies::RunResult& r = rep.result;
   py::dict out;
   out["metrics"] = to_python(studies::metrics_json(r.metrics));
   out["inputs"] = to_python(base.json);
   out["seed"] = base.settings.seed;
   out["ntsu_version"] = studies::ntsu_version();
-  out["wall_time_s"] = rep.wall_time_s;
+  out["wall_time_s"] = wall_s;
   py::list events;
   for (const studies::EventRecord& e : r.events) {
     py::dict d;
