@@ -9,6 +9,7 @@
 #   dem     (cone, calibrate, bed)                   <- run, support
 #   field   (accelerometer records, validate)        <- run
 #   plot    (gnuplot)                                <- run, rsm
+#   sensitivity (Sobol indices, ntsu sensitivity)    <- run, doe
 #   bench   (kernel and study benchmarks)            <- run, doe, dem
 #   cli     (the ntsu executable, one file per command)
 find_package(Threads REQUIRED)
@@ -47,19 +48,22 @@ target_link_libraries(ntsu_field PUBLIC ntsu::run PRIVATE tomlplusplus::tomlplus
 ntsu_studies_library(plot plot/src/plot.cpp)
 target_link_libraries(ntsu_plot PUBLIC ntsu::run ntsu::rsm)
 
+ntsu_studies_library(sensitivity sensitivity/src/sobol.cpp sensitivity/src/study.cpp)
+target_link_libraries(ntsu_sensitivity PUBLIC ntsu::run ntsu::doe PRIVATE GSL::gsl)
+
 ntsu_studies_library(bench bench/src/bench.cpp)
 target_link_libraries(ntsu_bench PUBLIC ntsu::run ntsu::doe)
 
 # Everything above, for the tests and the executable.
 add_library(ntsu_studies INTERFACE)
 add_library(ntsu::studies ALIAS ntsu_studies)
-target_link_libraries(ntsu_studies INTERFACE ntsu::support ntsu::run ntsu::rsm ntsu::doe ntsu::fit ntsu::dem
+target_link_libraries(ntsu_studies INTERFACE ntsu::support ntsu::run ntsu::rsm ntsu::doe ntsu::fit ntsu::dem ntsu::sensitivity
                                              ntsu::field ntsu::plot ntsu::bench)
 
 # The thin command-line front end; kept at build/studies/ntsu.
 add_executable(ntsu cli/main.cpp cli/exit_codes.cpp cli/options.cpp
   cli/simulate.cpp cli/bench.cpp cli/doe.cpp cli/rsm.cpp cli/fit.cpp cli/compare.cpp cli/optimize.cpp
-  cli/field.cpp cli/validate.cpp cli/plot.cpp cli/cone.cpp cli/bed.cpp cli/calibrate.cpp)
+  cli/field.cpp cli/validate.cpp cli/plot.cpp cli/cone.cpp cli/bed.cpp cli/calibrate.cpp cli/sensitivity.cpp)
 target_link_libraries(ntsu PRIVATE ntsu::studies CLI11::CLI11 GSL::gsl ntsu_warnings)
 target_compile_definitions(ntsu PRIVATE NTSU_VERSION="${PROJECT_VERSION}")
 set_target_properties(ntsu PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${CMAKE_CURRENT_BINARY_DIR})

@@ -34,6 +34,7 @@ Command add_field(CLI::App& app);
 Command add_validate(CLI::App& app);
 Command add_plot(CLI::App& app);
 Command add_rsm(CLI::App& app);
+Command add_sensitivity(CLI::App& app);
 
 // ---- shared options (options.cpp) ----
 /// The run options of simulate, bench, doe, fit and optimize.

@@ -18,7 +18,7 @@ int main(int argc, char** argv) {
                "events, reduced soil law). Units are in the option help."};
   app.set_version_flag("--version", "ntsu " + studies::ntsu_version());
   app.require_subcommand(1);
-  const std::vector<cli::Command> commands{cli::add_simulate(app), cli::add_bench(app), cli::add_cone(app), cli::add_bed(app), cli::add_calibrate(app), cli::add_fit(app), cli::add_compare(app), cli::add_optimize(app), cli::add_doe(app), cli::add_field(app), cli::add_validate(app), cli::add_plot(app), cli::add_rsm(app)};
+  const std::vector<cli::Command> commands{cli::add_simulate(app), cli::add_bench(app), cli::add_cone(app), cli::add_bed(app), cli::add_calibrate(app), cli::add_fit(app), cli::add_compare(app), cli::add_optimize(app), cli::add_doe(app), cli::add_field(app), cli::add_validate(app), cli::add_plot(app), cli::add_rsm(app), cli::add_sensitivity(app)};
 
   try {
     app.parse(argc, argv);

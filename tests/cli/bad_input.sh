@@ -324,6 +324,23 @@ case "$CASE" in
     check() { err_has "--results" "required"; }
     expect_refused_out check validate --against dem
     ;;
+  # 17c. sensitivity: N not a power of 2, one factor, a factor with equal bounds, a negative bootstrap
+  sensitivity_samples)
+    check() { err_has "samples" "power of 2" "1000"; }
+    expect_refused_out check sensitivity --samples 1000
+    ;;
+  sensitivity_factors)
+    printf '[[factor]]\nkey = "velocity_m_per_s"\nlow = 1.39\nhigh = 2.5\n' >"$W/one.toml"
+    check() { err_has "at least 2"; }
+    expect_refused_out check sensitivity --factors "$W/one.toml" --samples 16
+    printf '[[factor]]\nkey = "velocity_m_per_s"\nlevels = [1.94, 1.94]\n[[factor]]\nkey = "ssc_N_per_mm"\nlow = 2\nhigh = 10\n' >"$W/eq.toml"
+    check() { err_has "velocity_m_per_s" "low < high"; }
+    expect_refused_out check sensitivity --factors "$W/eq.toml" --samples 16
+    ;;
+  sensitivity_bootstrap)
+    check() { err_has "bootstrap" ">= 0"; }
+    expect_refused_out check sensitivity --samples 16 --bootstrap -1
+    ;;
   plot_reference_missing)
     run doe doe --duration 1.2 --settle 0.4 --no-rsm --out "$W/doe"
     expect_rc 0

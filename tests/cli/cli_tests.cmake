@@ -54,6 +54,9 @@ set(NTSU_CLI_BAD_INPUT_CASES
     validate_dem_bad_cell
     validate_dem_duration
     validate_dem_options
+    sensitivity_samples
+    sensitivity_factors
+    sensitivity_bootstrap
     plot_reference_missing
     plot_reference_bad_cell
     plot_reference_missing_run_dir
@@ -105,6 +108,7 @@ set(NTSU_CLI_STUDY_CASES
     fit_missing_column
     compare_self
     validate_dem_fixture
+    sensitivity_small
     optimize_inverted_bounds
     optimize_small
     doe_paper

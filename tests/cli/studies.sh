@@ -72,6 +72,28 @@ PY
       [ -s "$W/val/plots/main_effects_seeding_intensity_mm.svg" ] || fail "no main-effect plot"
     fi
     ;;
+  sensitivity_small)
+    # Sobol indices of every metric over the study's three factors; the same files on 1 and 2 threads
+    run sen1 sensitivity --samples 32 --bootstrap 20 --duration 1.2 --settle 0.4 --jobs 1 --out "$W/s1"
+    expect_rc 0
+    run sen2 sensitivity --samples 32 --bootstrap 20 --duration 1.2 --settle 0.4 --jobs 2 --out "$W/s2"
+    expect_rc 0
+    for f in sensitivity.csv sensitivity.json sensitivity.txt; do [ -s "$W/s1/$f" ] || fail "$f not written"; done
+    cmp -s "$W/s1/sensitivity.csv" "$W/s2/sensitivity.csv" || fail "sensitivity.csv differs between 1 and 2 threads"
+    grep -q '^seeding_intensity_mm,ST,cone_index_MPa,' "$W/s1/sensitivity.csv" || fail "no total index row"
+    grep -q '^vertical_force_N,S2,working_velocity_m_per_s\*spring_stiffness_N_per_mm,' "$W/s1/sensitivity.csv" ||
+      fail "no second-order row"
+    python3 - "$W/s1/sensitivity.json" <<'PY' || fail "sensitivity.json"
+import json, sys
+j = json.load(open(sys.argv[1]))
+assert j["evaluations"] == 32 * 8 and j["samples"] == 32 and "ntsu_version" in j and "inputs" in j
+r = {x["response"]: x for x in j["responses"]}
+s = r["seeding_intensity_mm"]
+# the cone index drives the seeding depth: its total index is the largest of the three
+assert max(s["total"], key=lambda f: s["total"][f]["value"]) == "cone_index_MPa", s["total"]
+assert [c["samples"] for c in s["convergence"]] == [16, 32]
+PY
+    ;;
   optimize_inverted_bounds)
     run opt optimize --cone-index 0.18 --velocity-bounds 2.5,1.39 --out "$W/opt"
     expect_rc 2; err_is_error; err_has "velocity low 2.5 must be below high 1.39"

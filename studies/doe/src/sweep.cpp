@@ -23,6 +23,35 @@
 namespace ntsu::studies {
 namespace fs = std::filesystem;
 
+RunInputs apply_factors(const RunBase& b, const RunSettings& settings, const std::vector<Factor>& factors,
+                        const std::vector<Level>& values) {
+  RunInputs in{b.unit, b.soil, settings};
+  std::optional<double> ci;
+  auto number = [&](std::size_t j) { return std::get<double>(values[j]); };
+  for (std::size_t j = 0; j < factors.size(); ++j) {
+    const Factor& f = factors[j];
+    switch (f.target) {
+      case FactorTarget::velocity: in.settings.velocity_m_per_s = number(j); break;
+      case FactorTarget::ssc: in.settings.ssc_N_per_mm = number(j); break;
+      case FactorTarget::cone_index: ci = number(j); break;
+      case FactorTarget::seed: in.settings.seed = static_cast<std::uint64_t>(number(j)); break;
+      case FactorTarget::roughness_class: in.settings.roughness = std::get<std::string>(values[j]); break;
+      case FactorTarget::contact_law: in.settings.contact_law = std::get<std::string>(values[j]); break;
+      case FactorTarget::unit_parameter: field_data::set_unit_parameter(in.unit, f.parameter_key, number(j)); break;
+      case FactorTarget::soil_parameter: break;  // after the soil is chosen
+    }
+  }
+  if (ci) {
+    check_cone_index(*ci, "cone_index_MPa");
+    in.soil = b.soil_for(*ci);
+  }
+  for (std::size_t j = 0; j < factors.size(); ++j) {
+    const Factor& f = factors[j];
+    if (f.target == FactorTarget::soil_parameter) field_data::set_soil_parameter(in.soil, f.parameter_key, number(j));
+  }
+  return in;
+}
+
 namespace {
 
 using Clock = std::chrono::steady_clock;
@@ -35,12 +64,6 @@ struct Base : RunBase {
   std::function<bool()> stop_requested;  ///< the sweep's stop, for a DEM run in progress
 };
 
-/// One run's inputs, with its factor values applied.
-struct RunInputs {
-  model::UnitParams unit;
-  soil_surrogate::SoilCard soil;
-  RunSettings settings;
-};
 
 Json unit_json(const model::UnitParams& u) {
   Json j;
@@ -93,32 +116,9 @@ Json row_factors_json(const Design& d, const std::vector<Level>& values) {
 }
 
 RunInputs resolve_run(const Base& b, const Design& d, const DesignRow& row) {
-  RunInputs in{b.unit, b.soil, b.settings};
-  if (b.seed_per_run) in.settings.seed = b.settings.seed + static_cast<std::uint64_t>(row.test - 1);
-  std::optional<double> ci;
-  auto number = [&](std::size_t j) { return std::get<double>(row.values[j]); };
-  for (std::size_t j = 0; j < d.factors.size(); ++j) {
-    const Factor& f = d.factors[j];
-    switch (f.target) {
-      case FactorTarget::velocity: in.settings.velocity_m_per_s = number(j); break;
-      case FactorTarget::ssc: in.settings.ssc_N_per_mm = number(j); break;
-      case FactorTarget::cone_index: ci = number(j); break;
-      case FactorTarget::seed: in.settings.seed = static_cast<std::uint64_t>(number(j)); break;
-      case FactorTarget::roughness_class: in.settings.roughness = std::get<std::string>(row.values[j]); break;
-      case FactorTarget::contact_law: in.settings.contact_law = std::get<std::string>(row.values[j]); break;
-      case FactorTarget::unit_parameter: field_data::set_unit_parameter(in.unit, f.parameter_key, number(j)); break;
-      case FactorTarget::soil_parameter: break;  // after the soil is chosen
-    }
-  }
-  if (ci) {
-    check_cone_index(*ci, "cone_index_MPa");
-    in.soil = b.soil_for(*ci);
-  }
-  for (std::size_t j = 0; j < d.factors.size(); ++j) {
-    const Factor& f = d.factors[j];
-    if (f.target == FactorTarget::soil_parameter) field_data::set_soil_parameter(in.soil, f.parameter_key, number(j));
-  }
-  return in;
+  RunSettings settings = b.settings;
+  if (b.seed_per_run) settings.seed = b.settings.seed + static_cast<std::uint64_t>(row.test - 1);
+  return apply_factors(b, settings, d.factors, row.values);
 }
 
 /// The complete inputs of a run: what decides its result (compared when resuming).

@@ -90,6 +90,19 @@ struct DoeReport {
 /// written), OutputError when DIR is not writable.
 [[nodiscard]] DoeReport run_doe(const DoeOptions& options);
 
+/// One run's inputs, with its factor values applied.
+struct RunInputs {
+  model::UnitParams unit;
+  soil_surrogate::SoilCard soil;
+  RunSettings settings;
+};
+
+/// The base's cards and `settings` with the factors' values applied (one value per factor, in
+/// order): the one way a design point becomes a run (sweeps, sensitivity studies). Throws
+/// InputError for a cone index out of range.
+[[nodiscard]] RunInputs apply_factors(const RunBase& base, const RunSettings& settings,
+                                      const std::vector<Factor>& factors, const std::vector<Level>& values);
+
 /// The results.csv header for a design (test, factors, metrics, seed, status, error, source).
 [[nodiscard]] std::vector<std::string> results_columns(const Design& design);
 
