@@ -93,6 +93,11 @@ s = r["seeding_intensity_mm"]
 assert max(s["total"], key=lambda f: s["total"][f]["value"]) == "cone_index_MPa", s["total"]
 assert [c["samples"] for c in s["convergence"]] == [16, 32]
 PY
+    if command -v gnuplot >/dev/null; then
+      run senplot plot "$W/s1"
+      expect_rc 0
+      [ -s "$W/s1/plots/sensitivity_seeding_intensity_mm.png" ] || fail "no Sobol bar plot"
+    fi
     ;;
   optimize_inverted_bounds)
     run opt optimize --cone-index 0.18 --velocity-bounds 2.5,1.39 --out "$W/opt"

@@ -887,6 +887,59 @@ Plan plan_validation(const fs::path& dir) {
   return plan;
 }
 
+// ---------------------------------------------------------------------------------------------
+// a sensitivity study (ntsu sensitivity)
+
+Plan plan_sensitivity(const fs::path& dir) {
+  Plan plan;
+  const fs::path file = dir / "sensitivity.json";
+  const Json v = read_json(file);
+  if (!v.contains("factors") || !v["factors"].is_array() || !v.contains("responses") || !v["responses"].is_array())
+    throw InputError(file.string() + ": no factors or responses");
+  std::vector<std::string> factors;
+  for (const Json& f : v["factors"]) factors.push_back(f.at("name").get<std::string>());
+  auto value = [](const Json& x) { return x.is_number() ? x.get<double>() : NAN; };
+  std::size_t drawn = 0;
+  for (const Json& r : v["responses"]) {
+    if (!r.contains("first") || !r.contains("total")) continue;  // too few usable runs
+    const std::string resp = r.at("response").get<std::string>();
+    if (!(r.contains("variance") && r["variance"].is_number() && r["variance"].get<double>() > 0.0)) {
+      plan.notes.push_back(resp + ": constant over the sample, no indices to draw");
+      continue;
+    }
+    // one row per factor: position, S1, its interval, ST, its interval
+    std::vector<std::vector<double>> rows;
+    for (std::size_t i = 0; i < factors.size(); ++i) {
+      const Json& a = r["first"].at(factors[i]);
+      const Json& b = r["total"].at(factors[i]);
+      rows.push_back({static_cast<double>(i), value(a.at("value")), value(a.at("ci95")[0]), value(a.at("ci95")[1]),
+                      value(b.at("value")), value(b.at("ci95")[0]), value(b.at("ci95")[1])});
+    }
+    std::string xtics;
+    for (std::size_t i = 0; i < factors.size(); ++i)
+      xtics += fmt::format("{}{} {}", i ? ", " : "", gq(factors[i]), i);
+    PlotJob j;
+    j.name = "sensitivity_" + resp;
+    j.width = 200 * static_cast<int>(factors.size()) + 300;
+    j.data = block("s", rows);
+    j.commands = std::string(kCommon) +
+                 fmt::format("set title {}\nset ylabel 'Sobol index'\nset xtics ({}) rotate by -20\n"
+                             "set xrange [-0.6:{}]\nset yrange [*:*]\nset key top right\nset boxwidth 0.35\n"
+                             "set style fill solid 0.8\nset grid ytics\n"
+                             "plot $s using ($1-0.18):2 with boxes lc rgb '#1f4e9c' title 'first order S1', "
+                             "$s using ($1-0.18):2:3:4 with yerrorbars lc rgb 'black' pt 0 notitle, "
+                             "$s using ($1+0.18):5 with boxes lc rgb '#c0392b' title 'total ST', "
+                             "$s using ($1+0.18):5:6:7 with yerrorbars lc rgb 'black' pt 0 title '95% bootstrap interval'\n",
+                             gq(fmt::format("Sobol indices of {} (N = {})", quantity(resp), v.value("samples", 0))),
+                             xtics, num(static_cast<double>(factors.size()) - 0.4));
+    plan.jobs.push_back(std::move(j));
+    ++drawn;
+  }
+  if (drawn == 0) throw InputError(file.string() + ": no response with indices");
+  plan.notes.push_back(fmt::format("{} responses, {} factors", drawn, factors.size()));
+  return plan;
+}
+
 }  // namespace
 
 // -----------------------------------------------------------------------------------------------
@@ -897,6 +950,7 @@ std::string detect_plot_kind(const fs::path& dir) {
   if (fs::exists(dir / "cone_index.csv")) return "cone";
   if (fs::exists(dir / "displacement.csv") || fs::exists(dir / "spectrum.csv")) return "field";
   if (fs::exists(dir / "validation.json")) return "validation";
+  if (fs::exists(dir / "sensitivity.json")) return "sensitivity";
   return {};
 }
 
@@ -939,7 +993,8 @@ PlotReport run_plot(const PlotOptions& options) {
     throw InputError(
         "ntsu plot: nothing to plot in " + dir.string() +
         " (expected results.csv of ntsu doe, timeseries.csv + summary.json of ntsu simulate, cone_index.csv of a "
-        "cone test, displacement.csv / spectrum.csv of ntsu field, or validation.json of ntsu validate)");
+        "cone test, displacement.csv / spectrum.csv of ntsu field, validation.json of ntsu validate, or "
+        "sensitivity.json of ntsu sensitivity)");
   }
 
   // Read everything before anything is written; what DIR holds is input (InputError).
@@ -949,6 +1004,7 @@ PlotReport run_plot(const PlotOptions& options) {
     else if (report.kind == "sweep") plan = plan_sweep(dir, options.reference);
     else if (report.kind == "cone") plan = plan_cone(dir);
     else if (report.kind == "validation") plan = plan_validation(dir);
+    else if (report.kind == "sensitivity") plan = plan_sensitivity(dir);
     else plan = plan_field(dir);
   } catch (const Json::exception& e) {
     throw InputError("ntsu plot: " + dir.string() + ": a JSON file holds an unexpected value (" + e.what() + ")");

@@ -7,6 +7,8 @@
 ///   run     DIR/timeseries.csv + DIR/summary.json (ntsu simulate; DIR/events.csv optional)
 ///   cone    DIR/cone_index.csv (depth_mm, ci_MPa, optional ci_smoothed_MPa and soil columns)
 ///   field   DIR/displacement.csv and/or DIR/spectrum.csv (ntsu field; DIR/field.json optional)
+///   validation DIR/validation.json (ntsu validate)
+///   sensitivity DIR/sensitivity.json (ntsu sensitivity)
 ///
 /// Plots, DIR/plots/<name>.png and .svg (or out_dir/<name>.*):
 ///   run    frame_displacement   frame y [mm] over time, stable window [settle, duration) shaded
@@ -23,6 +25,8 @@
 ///   cone   cone_index           cone index [MPa] against depth [mm], raw and smoothed, the
 ///                               summary's ci_<d>mm_MPa readings and the study's reference levels
 ///                               0.12 / 0.18 / 0.25 MPa
+///   sensitivity sensitivity_<Y>  per response Y: first-order and total Sobol indices per factor,
+///                               as bars with their bootstrap intervals
 ///   field  field_displacement   displacement [mm] per channel over time, window shaded
 ///          field_spectrum       amplitude spectrum [mm] per channel, main peaks labelled
 ///
