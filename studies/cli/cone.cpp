@@ -1,4 +1,5 @@
 // ntsu cone: its options and what it runs.
+#include <cmath>
 #include <iostream>
 
 #include "commands.hpp"
@@ -22,9 +23,17 @@ Command add_cone(CLI::App& app) {
       ->capture_default_str();
   cone_cmd->add_option("--out", cone.out_dir, "Output directory")->type_name("DIR")->capture_default_str();
   cone_cmd->add_flag("--resume", cone.resume, "Continue the checkpoint saved in DIR");
+  cone_cmd->add_option("--checkpoint-every", cone.checkpoint_every_s, "Save a checkpoint every S seconds of wall time")
+      ->type_name("S")
+      ->capture_default_str();
+  static bool no_progress = false;
+  cone_cmd->add_flag("--no-progress", no_progress, "No progress bar");
   cone_cmd->add_option("--stop-after-steps", cone.stop_after_steps, "Stop (as Ctrl-C would) after N steps")
       ->group("");  // for tests
   return {cone_cmd, [=]() -> int {
+    if (!(std::isfinite(cone.checkpoint_every_s) && cone.checkpoint_every_s > 0.0))
+      throw InputError("--checkpoint-every: must be > 0 s (got " + std::to_string(cone.checkpoint_every_s) + ")");
+    cone.progress = !no_progress;
     const studies::ConeReport rep = studies::run_cone(cone);
     std::cout << rep.summary_text;
     if (rep.interrupted) return static_cast<int>(ExitCode::interrupted);
