@@ -14,6 +14,9 @@
 
 #include "ntsu/dem_studies/cone.hpp"
 #include "ntsu/doe/sweep.hpp"
+#include "ntsu/field/field.hpp"
+#include "ntsu/fit/fit.hpp"
+#include "ntsu/sensitivity/study.hpp"
 #include "ntsu/errors.hpp"
 #include "ntsu/field_data/cards.hpp"
 #include "ntsu/field_data/table.hpp"
@@ -244,6 +247,86 @@ py::dict cone(const std::string& set, const std::optional<std::string>& params_f
   return out;
 }
 
+/// An accelerometer record processed as ntsu field does (no files): metrics, displacement, spectrum.
+py::dict field(const std::string& path, std::optional<double> rate, const std::vector<std::string>& columns,
+               const std::string& unit, double lowpass, double highpass,
+               std::optional<std::pair<double, double>> window, std::optional<double> velocity) {
+  studies::FieldOptions o;
+  o.input = path;
+  o.rate_Hz = rate;
+  o.columns = columns;
+  o.unit = unit;
+  o.lowpass_Hz = lowpass;
+  o.highpass_Hz = highpass;
+  o.window_s = window;
+  o.velocity_m_per_s = velocity;
+  studies::FieldResult r;
+  {
+    py::gil_scoped_release free;
+    r = studies::process_field(o);
+  }
+  const auto array = [](const std::vector<double>& v, double scale) {
+    py::array_t<double> a(static_cast<py::ssize_t>(v.size()));
+    double* p = a.mutable_data();
+    for (std::size_t i = 0; i < v.size(); ++i) p[i] = scale * v[i];
+    return a;
+  };
+  py::dict out;
+  out["summary"] = to_python(studies::field_json(r));
+  out["time_s"] = array(r.time_s, 1.0);
+  py::dict disp, spec;
+  for (std::size_t c = 0; c < r.metrics.size() && c < r.displacement_m.size(); ++c) {
+    disp[r.metrics[c].name.c_str()] = array(r.displacement_m[c], 1e3);
+    if (c < r.spectrum_mm.size()) spec[r.metrics[c].name.c_str()] = array(r.spectrum_mm[c], 1.0);
+  }
+  out["displacement_mm"] = disp;
+  out["spectrum_frequency_Hz"] = array(r.spectrum_frequency_Hz, 1.0);
+  out["spectrum_mm"] = spec;
+  return out;
+}
+
+std::string sensitivity(const std::optional<std::string>& factors_file, std::size_t samples, int bootstrap,
+                        std::uint64_t sobol_seed, int jobs, bool second_order, const std::string& out_dir,
+                        const py::kwargs& kw) {
+  studies::SensitivityOptions o;
+  if (factors_file) o.factors_file = *factors_file;
+  o.sobol.samples = samples;
+  o.sobol.bootstrap = bootstrap;
+  o.sobol.seed = sobol_seed;
+  o.sobol.jobs = jobs;
+  o.sobol.second_order = second_order;
+  o.base = run_args(kw).options();
+  o.out_dir = out_dir;
+  py::gil_scoped_release free;
+  return studies::run_sensitivity(o);
+}
+
+std::string validate(const std::string& against, const std::optional<std::string>& results,
+                     const std::vector<std::string>& field_files, const std::vector<std::string>& sim_dirs, int jobs,
+                     const std::string& out_dir, const py::kwargs& kw) {
+  if (against == "dem") {
+    if (!results) throw InputError("results: validate(against='dem') needs a table of DEM-mode runs");
+    if (!field_files.empty() || !sim_dirs.empty())
+      throw InputError("field, sim: are for against='field'; against='dem' reads the DEM runs from results");
+    studies::DemValidationOptions o;
+    o.results = *results;
+    o.base = run_args(kw).options();
+    o.jobs = jobs;
+    o.out_dir = out_dir;
+    py::gil_scoped_release free;
+    return studies::run_validate_against_dem(o);
+  }
+  if (against != "field") throw InputError("against: '" + against + "'; allowed: field, dem");
+  if (results) throw InputError("results: is for against='dem'");
+  if (sim_dirs.empty()) throw InputError("sim: validate(against='field') needs ntsu simulate output directories");
+  studies::ValidateOptions o;
+  for (const auto& f : field_files) o.field.emplace_back(f);
+  for (const auto& d : sim_dirs) o.sim_dirs.emplace_back(d);
+  o.out_dir = out_dir;
+  py::gil_scoped_release free;
+  return studies::run_validate(o);
+}
+
 }  // namespace
 
 PYBIND11_MODULE(_core, m) {
@@ -269,6 +352,12 @@ PYBIND11_MODULE(_core, m) {
   m.def("cone", &cone, py::arg("set"), py::arg("params_file"), py::arg("bond_scale"), py::arg("particles"),
         py::arg("bed_height_mm"), py::arg("bin_mm"), py::arg("max_depth_mm"), py::arg("threads"), py::arg("seed"),
         py::arg("out_dir"));
+  m.def("field", &field, py::arg("path"), py::arg("rate"), py::arg("columns"), py::arg("unit"), py::arg("lowpass"),
+        py::arg("highpass"), py::arg("window"), py::arg("velocity"));
+  m.def("sensitivity", &sensitivity, py::arg("factors_file"), py::arg("samples"), py::arg("bootstrap"),
+        py::arg("sobol_seed"), py::arg("jobs"), py::arg("second_order"), py::arg("out_dir"));
+  m.def("validate", &validate, py::arg("against"), py::arg("results"), py::arg("field_files"), py::arg("sim_dirs"),
+        py::arg("jobs"), py::arg("out_dir"));
   m.def("rsm", &rsm, py::arg("csv_text"), py::arg("factors"), py::arg("responses"));
   m.def("default_unit_toml", [] { return std::string(field_data::builtin_unit_card_text()); });
   m.def("default_soil_toml", [](double ci) {

@@ -157,3 +157,38 @@ def test_cone_equals_the_cli(tmp_path):
     assert np.allclose(curve["ci_MPa"], [float(r["ci_MPa"]) for r in rows], rtol=1e-5, atol=1e-6)
     with pytest.raises(ValueError, match="set"):
         ntsu.cone(set="granite", **small)
+
+
+def test_field_recovers_a_known_sine_and_equals_the_cli(tmp_path):
+    rate, f, amp_mm = 500.0, 5.0, 2.0
+    t = np.arange(0, 10.0, 1.0 / rate)
+    a = -(2 * np.pi * f) ** 2 * amp_mm * 1e-3 * np.sin(2 * np.pi * f * t)  # m/s2 of a 2 mm, 5 Hz motion
+    r = ntsu.field({"z": a}, rate=rate, window=(2.0, 8.0))
+    assert abs(r["summary"]["max_amplitude_mm"] - amp_mm) < 0.02 * amp_mm
+    assert abs(r["summary"]["main_frequency_Hz"] - f) < 0.2
+    assert r["time_s"].shape == t.shape and r["displacement_mm"]["mean"].shape == t.shape
+    record = tmp_path / "record.csv"
+    with open(record, "w") as fh:
+        fh.write("time_s,z\n")
+        for ti, ai in zip(t, a):
+            fh.write(f"{ti!r},{ai!r}\n")
+    out = cli(tmp_path, "field", "--input", str(record), "--window", "2:8")
+    cli_summary = json.load(open(out / "field.json"))
+    from_file = ntsu.field(record, window=(2.0, 8.0))["summary"]
+    for k in ("max_amplitude_mm", "main_frequency_Hz", "frame_acceleration_rms_m_per_s2"):
+        assert from_file[k] == cli_summary[k], k
+    with pytest.raises(ValueError, match="rate"):
+        ntsu.field(a)
+
+
+def test_sensitivity_and_validate_against_dem():
+    s = ntsu.sensitivity(samples=16, bootstrap=5, jobs=2, **SHORT)
+    assert s["evaluations"] == 16 * 8 and [f["name"] for f in s["factors"]][0] == "working_velocity_m_per_s"
+    with pytest.raises(ValueError, match="power of 2"):
+        ntsu.sensitivity(samples=100)
+    fixture = os.path.join(os.path.dirname(__file__), "..", "cli", "dem_results_fixture.csv")
+    v = ntsu.validate(against="dem", results=fixture, jobs=2)
+    assert v["against"] == "dem" and v["matched_runs"] == 3
+    assert set(v["goals"]) == {"seeding_intensity_mm", "vertical_force_N", "max_amplitude_mm"}
+    with pytest.raises(ValueError, match="results"):
+        ntsu.validate(against="dem")

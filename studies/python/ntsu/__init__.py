@@ -19,6 +19,7 @@ run several at once.
 from __future__ import annotations
 
 import contextlib
+import json
 import os
 import shutil
 import tempfile
@@ -30,7 +31,7 @@ import numpy as np
 from . import _core
 
 __version__ = _core.version()
-__all__ = ["Run", "Table", "simulate", "doe", "rsm", "cone", "default_unit", "default_soil", "load_unit_card",
+__all__ = ["Run", "Table", "simulate", "doe", "rsm", "cone", "field", "sensitivity", "validate", "default_unit", "default_soil", "load_unit_card",
            "load_soil_card", "metric_names", "__version__"]
 
 # Run settings beyond the named arguments (the CLI's option, without the dashes).
@@ -333,3 +334,99 @@ def cone(set: str = "calibrated", params: str | os.PathLike | None = None, bond_
         return _core.cone(set, None if params is None else os.fspath(params), bond_scale, particles, bed_height_mm,
                           None if bin_mm is None else [float(x) for x in bin_mm], max_depth_mm, threads, seed,
                           out_dir)
+
+
+def field(record, rate: float | None = None, columns: Iterable[str] | None = None, unit: str = "m/s2",
+          lowpass: float = 50.0, highpass: float = 1.0, window: tuple[float, float] | None = None,
+          velocity: float | None = None) -> dict[str, Any]:
+    """A field accelerometer record processed as `ntsu field` does: detrended, band-passed and
+    integrated twice in the frequency domain, its stable phase detected (or `window`), and the
+    metrics of `ntsu simulate` over it.
+
+    Args:
+        record:   a CSV file (a time_s column and channel columns, as ntsu field reads), or the
+                  accelerations themselves: a 1-D array (one channel), a 2-D array [samples, channels]
+                  or a dict name -> 1-D array; arrays need `rate`.
+        rate:     sample rate (Hz); required for arrays and files without a time column.
+        columns:  the channels to use (default every column but the time).
+        unit:     'm/s2' or 'g'.
+        lowpass, highpass: the zero-phase filters' cutoffs (Hz).
+        window:   the stable phase (start, end) in s; None: detected.
+        velocity: the record's working velocity (m/s), recorded for validation.
+
+    Returns:
+        dict: summary (field.json's content: max_amplitude_mm, main_frequency_Hz, ..., channels),
+        time_s, displacement_mm (per channel and 'mean'), spectrum_frequency_Hz, spectrum_mm.
+    """
+    with _output_dir(None, "field") as tmp:
+        if isinstance(record, (str, os.PathLike)):
+            path = os.fspath(record)
+        else:
+            if rate is None:
+                raise ValueError("rate: required when the record is an array (Hz)")
+            if isinstance(record, Mapping):
+                names, data = list(record), [np.asarray(record[k], dtype=float) for k in record]
+            else:
+                a = np.asarray(record, dtype=float)
+                if a.ndim == 1:
+                    a = a[:, None]
+                if a.ndim != 2:
+                    raise ValueError(f"record: an array of accelerations must be 1-D or [samples, channels] (got {a.ndim}-D)")
+                names, data = [f"a{i + 1}" for i in range(a.shape[1])], [a[:, i] for i in range(a.shape[1])]
+            if len({len(d) for d in data}) != 1:
+                raise ValueError("record: every channel needs the same number of samples")
+            os.makedirs(tmp, exist_ok=True)
+            path = os.path.join(tmp, "record.csv")
+            with open(path, "w") as f:
+                f.write(",".join(names) + "\n")
+                for row in zip(*data):
+                    f.write(",".join(repr(float(x)) for x in row) + "\n")
+        return _core.field(path, rate, list(columns or []), unit, float(lowpass), float(highpass),
+                           None if window is None else (float(window[0]), float(window[1])), velocity)
+
+
+def sensitivity(factors: str | os.PathLike | None = None, samples: int = 1024, bootstrap: int = 100,
+                sobol_seed: int = 1, jobs: int = 0, second_order: bool = True, out: str | os.PathLike | None = None,
+                ssc: float | None = None, cone_index: float | None = None, duration: float = 2.5, seed: int = 1,
+                unit=None, soil=None, **settings) -> dict[str, Any]:
+    """Sobol indices of every metric over the factors' ranges, as `ntsu sensitivity` (sensitivity.json's
+    content): first-order, total and second-order indices with bootstrap intervals, a convergence
+    table, the inputs and seeds. N = `samples` (a power of 2) gives N (2k + 2) runs, N (k + 2) without
+    second order. `factors`: a factors file (TOML); None: the study's three over Table 5's ranges."""
+    kw = dict(ssc=ssc, cone_index=cone_index, duration=duration, seed=seed)
+    kw.update(_card_args(unit, soil))
+    kw.update(_settings(settings))
+    with _output_dir(out, "sensitivity") as out_dir:
+        _core.sensitivity(None if factors is None else os.fspath(factors), samples, bootstrap, sobol_seed, jobs,
+                          second_order, out_dir, **kw)
+        with open(os.path.join(out_dir, "sensitivity.json")) as f:
+            return json.load(f)
+
+
+def validate(against: str = "field", results: str | os.PathLike | None = None,
+             field: Iterable[str | os.PathLike] = (), sim: Iterable[str | os.PathLike] = (), jobs: int = 0,
+             out: str | os.PathLike | None = None, **run_options) -> dict[str, Any]:
+    """Validation, as `ntsu validate` (its JSON's content).
+
+    against='dem': the surrogate on the runs of a DEM-mode table (`results`, e.g.
+    field_data/reference/dem_mode_results.csv), compared run for run and metric by metric, with
+    issue 11's goals; run_options (duration, seed, unit, soil, settle, ...) set the surrogate's runs.
+    against='field': `sim` (ntsu simulate output directories) against `field` (field.json files or
+    record CSVs), or the study's own figures without `field`.
+    """
+    kw: dict[str, Any] = {}
+    if run_options:
+        unit, soil = run_options.pop("unit", None), run_options.pop("soil", None)
+        for k in ("ssc", "cone_index", "duration", "seed"):
+            if k in run_options:
+                kw[k] = run_options.pop(k)
+        kw.update(_card_args(unit, soil))
+        kw.update(_settings(run_options))
+    if against == "field" and kw:
+        raise ValueError(f"{', '.join(kw)}: run options are for against='dem'")
+    with _output_dir(out, "validate") as out_dir:
+        _core.validate(against, None if results is None else os.fspath(results), [os.fspath(f) for f in field],
+                       [os.fspath(d) for d in sim], jobs, out_dir, **kw)
+        name = "validation_dem.json" if against == "dem" else "validation.json"
+        with open(os.path.join(out_dir, name)) as f:
+            return json.load(f)

@@ -57,3 +57,16 @@ def cone(set: str = "calibrated", params: str | os.PathLike[str] | None = None, 
          particles: int | None = None, bed_height_mm: float | None = None,
          bin_mm: tuple[float, float, float] | None = None, max_depth_mm: float | None = None, threads: int = 0,
          seed: int = 1, out: str | os.PathLike[str] | None = None) -> dict[str, Any]: ...
+
+def field(record: str | os.PathLike[str] | np.ndarray | Mapping[str, np.ndarray], rate: float | None = None,
+          columns: Iterable[str] | None = None, unit: str = "m/s2", lowpass: float = 50.0, highpass: float = 1.0,
+          window: tuple[float, float] | None = None, velocity: float | None = None) -> dict[str, Any]: ...
+
+def sensitivity(factors: str | os.PathLike[str] | None = None, samples: int = 1024, bootstrap: int = 100,
+                sobol_seed: int = 1, jobs: int = 0, second_order: bool = True, out: str | os.PathLike[str] | None = None,
+                ssc: float | None = None, cone_index: float | None = None, duration: float = 2.5, seed: int = 1,
+                unit: CardArg = None, soil: CardArg = None, **settings: Any) -> dict[str, Any]: ...
+
+def validate(against: str = "field", results: str | os.PathLike[str] | None = None,
+             field: Iterable[str | os.PathLike[str]] = (), sim: Iterable[str | os.PathLike[str]] = (), jobs: int = 0,
+             out: str | os.PathLike[str] | None = None, **run_options: Any) -> dict[str, Any]: ...
