@@ -28,7 +28,7 @@ target_link_libraries(ntsu_support PUBLIC Threads::Threads nlohmann_json::nlohma
 ntsu_studies_library(run run/src/metrics.cpp run/src/channels.cpp run/src/resolve.cpp run/src/run.cpp run/src/outputs.cpp run/src/commands.cpp
                      run/src/dem_run.cpp)
 target_link_libraries(ntsu_run PUBLIC ntsu::model ntsu::solvers ntsu::soil_surrogate ntsu::field_data
-                                      ntsu::support nlohmann_json::nlohmann_json)
+                                      ntsu::support nlohmann_json::nlohmann_json PRIVATE GSL::gsl)
 
 ntsu_studies_library(rsm rsm/src/rsm.cpp)
 target_link_libraries(ntsu_rsm PUBLIC ntsu::table nlohmann_json::nlohmann_json PRIVATE GSL::gsl)

@@ -17,6 +17,11 @@ Command add_simulate(CLI::App& app) {
   add_run_options(*simulate, sim);
   add_dem_mode_options(*simulate, sim.dem, true);
   sim.dem_mode_allowed = true;
+  simulate->add_option("--replicates", sim.replicates,
+                       "Also run the settings on the next R - 1 seeds: summary.json's \"replicates\" gives each "
+                       "metric's mean, sd and 95% interval (the files are the first seed's run)")
+      ->type_name("R")
+      ->capture_default_str();
   simulate->add_option("--out", sim.out_dir, "Output directory (created if needed)")
       ->type_name("DIR")
       ->capture_default_str();

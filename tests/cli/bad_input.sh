@@ -341,6 +341,10 @@ case "$CASE" in
     check() { err_has "bootstrap" ">= 0"; }
     expect_refused_out check sensitivity --samples 16 --bootstrap -1
     ;;
+  replicates_zero)
+    check() { err_has "--replicates" "[1, 100000]" "0"; }
+    expect_refused_out check simulate --replicates 0
+    ;;
   plot_reference_missing)
     run doe doe --duration 1.2 --settle 0.4 --no-rsm --out "$W/doe"
     expect_rc 0

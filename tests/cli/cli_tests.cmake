@@ -57,6 +57,7 @@ set(NTSU_CLI_BAD_INPUT_CASES
     sensitivity_samples
     sensitivity_factors
     sensitivity_bootstrap
+    replicates_zero
     plot_reference_missing
     plot_reference_bad_cell
     plot_reference_missing_run_dir
@@ -85,6 +86,7 @@ set(NTSU_CLI_OUTPUT_CASES
     velocity_kmh
     determinism
     solver_failure
+    replicates
     user_files_survive)
 
 foreach(case IN LISTS NTSU_CLI_BAD_INPUT_CASES)

@@ -185,6 +185,34 @@ sys.exit(0 if any(a[k] != b[k] for k in keys) else 1)
 EOF
     ;;
 
+  replicates)
+    # --replicates 4: the files are seed 1's run; summary.json's statistics are those of the runs
+    # on seeds 1-4 made one by one
+    args=(--duration 1.5 --settle 0.5)
+    run rep simulate --out "$W/rep" "${args[@]}" --replicates 4
+    expect_rc 0
+    for s in 1 2 3 4; do
+      run "seed$s" simulate --out "$W/seed$s" "${args[@]}" --seed "$s"
+      expect_rc 0
+    done
+    cmp -s "$W/rep/timeseries.csv" "$W/seed1/timeseries.csv" || fail "the replicated run's time series is not seed 1's"
+    python3 - "$W" <<'EOF' || fail "replicate statistics differ from the four runs"
+import json, math, statistics, sys
+w = sys.argv[1]
+r = json.load(open(f"{w}/rep/summary.json"))["replicates"]
+runs = [json.load(open(f"{w}/seed{s}/summary.json")) for s in (1, 2, 3, 4)]
+assert r["count"] == 4 and r["seeds"] == [1, 4]
+for k in ("seeding_intensity_mm", "vertical_force_N", "max_amplitude_mm"):
+    v = [x[k] for x in runs]
+    m = r["metrics"][k]
+    assert abs(m["mean"] - sum(v) / 4) <= 1e-12 * abs(m["mean"]), k
+    assert abs(m["std"] - statistics.stdev(v)) <= 1e-9 * max(1e-300, m["std"]), k
+    half = 3.182446305284263 * statistics.stdev(v) / 2  # t(0.975, 3) sd / sqrt(4)
+    assert abs(m["ci95"][1] - m["mean"] - half) <= 1e-9 * max(1.0, half), k
+    assert m["min"] == min(v) and m["max"] == max(v), k
+EOF
+    ;;
+
   solver_failure)
     # Valid by the validator (pivot damping only needs to be finite and >= 0), but so stiff that
     # CVODE's corrector cannot converge: the run must report the failure, not crash or hang.

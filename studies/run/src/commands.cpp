@@ -12,6 +12,7 @@
 #include "ntsu/soil_surrogate/surrogate_soil.hpp"
 #include "ntsu/run/dem_run.hpp"
 #include "ntsu/run/outputs.hpp"
+#include "ntsu/support/jobs.hpp"
 
 namespace ntsu::studies {
 namespace {
@@ -53,6 +54,11 @@ SimulateReport run_simulate(const SimulateOptions& o) {
   const RunBase in = resolve_run_base(o);
   const RunSettings& settings = in.settings;
   SimulateReport rep;
+  if (o.replicates < 1 || o.replicates > 100000)
+    throw InputError(fmt::format("--replicates: must be in [1, 100000] (got {})", o.replicates));
+  if (settings.soil_model == "dem" && o.replicates > 1)
+    throw InputError("--replicates: the DEM mode's soil is its bed, one realization; replicates are the surrogate's "
+                     "random fields on other seeds");
   if (settings.soil_model == "dem") {
     DemRunReport d = run_dem(in, o.dem, o.out_dir, o.write_files);
     rep.result = std::move(d.result);
@@ -70,9 +76,30 @@ SimulateReport run_simulate(const SimulateOptions& o) {
 
   const auto t0 = Clock::now();
   rep.result = simulate(in.unit, in.soil, settings);
+  Json extra = Json::object();
+  std::string replicate_text;
+  if (o.replicates > 1) {
+    // the same settings on the next seeds (the job pool; each result by its index)
+    std::vector<RunMetrics> all(static_cast<std::size_t>(o.replicates));
+    all[0] = rep.result.metrics;
+    parallel_for(all.size() - 1, 0, [&](std::size_t i) {
+      RunSettings s = settings;
+      s.seed = settings.seed + i + 1;
+      all[i + 1] = simulate(in.unit, in.soil, s).metrics;
+    });
+    extra["replicates"] = replicate_statistics(all);
+    extra["replicates"]["seeds"] = {settings.seed, settings.seed + all.size() - 1};
+    const Json& m = extra["replicates"]["metrics"];
+    replicate_text = fmt::format("  {} replicates (seeds {}-{}): mean, sd and 95% interval of the mean\n", all.size(),
+                                 settings.seed, settings.seed + all.size() - 1);
+    for (const char* k : {"seeding_intensity_mm", "vertical_force_N", "max_amplitude_mm", "main_frequency_Hz"}) {
+      replicate_text += fmt::format("    {:<22} {:10.4g} sd {:8.3g}  [{:.4g}, {:.4g}]\n", k, m[k]["mean"].get<double>(),
+                                    m[k]["std"].get<double>(), m[k]["ci95"][0].get<double>(), m[k]["ci95"][1].get<double>());
+    }
+  }
   rep.wall_time_s = std::chrono::duration<double>(Clock::now() - t0).count();
-  if (o.write_files) write_run_outputs(o.out_dir, rep.result, in.json, settings.seed);
-  rep.summary_text = human_summary(rep.result, in.json, rep.wall_time_s);
+  if (o.write_files) write_run_outputs(o.out_dir, rep.result, in.json, settings.seed, extra);
+  rep.summary_text = human_summary(rep.result, in.json, rep.wall_time_s) + replicate_text;
   if (o.write_files) rep.summary_text += "  wrote " + o.out_dir.string() + "/{timeseries.csv,events.csv,summary.json}\n";
   return rep;
 }

@@ -2,6 +2,7 @@
 #include "ntsu/run/channels.hpp"
 
 #include <fmt/format.h>
+#include <gsl/gsl_cdf.h>
 #include <unistd.h>
 
 #include <cstdio>
@@ -131,6 +132,31 @@ Json metrics_json(const RunMetrics& m) {
   j["time_on_stop_fraction"] = m.time_on_stop_fraction;
   j["gauge_wheel_contact_fraction"] = m.gauge_wheel_contact_fraction;
   j["frame_acceleration_rms_m_per_s2"] = m.frame_acceleration_rms_m_per_s2;
+  return j;
+}
+
+Json replicate_statistics(const std::vector<RunMetrics>& runs) {
+  Json j;
+  j["count"] = runs.size();
+  std::vector<Json> each;
+  for (const RunMetrics& m : runs) each.push_back(metrics_json(m));
+  const double n = static_cast<double>(runs.size());
+  const double t = runs.size() > 1 ? gsl_cdf_tdist_Pinv(0.975, n - 1.0) : NAN;
+  for (const std::string& name : metric_names()) {
+    double sum = 0.0, lo = INFINITY, hi = -INFINITY;
+    for (const Json& e : each) {
+      const double v = e[name].get<double>();
+      sum += v;
+      lo = std::min(lo, v);
+      hi = std::max(hi, v);
+    }
+    const double mean = sum / n;
+    double ss = 0.0;
+    for (const Json& e : each) ss += (e[name].get<double>() - mean) * (e[name].get<double>() - mean);
+    const double sd = runs.size() > 1 ? std::sqrt(ss / (n - 1.0)) : 0.0;
+    const double half = runs.size() > 1 ? t * sd / std::sqrt(n) : 0.0;
+    j["metrics"][name] = {{"mean", mean}, {"std", sd}, {"ci95", {mean - half, mean + half}}, {"min", lo}, {"max", hi}};
+  }
   return j;
 }
 

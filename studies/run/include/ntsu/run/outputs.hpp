@@ -36,6 +36,10 @@ void check_output_directory(const std::filesystem::path& dir);
 /// The metric names of metrics_json, in its order (the metric columns of every results table).
 [[nodiscard]] const std::vector<std::string>& metric_names();
 
+/// Per metric over replicated runs (the same settings on other seeds): mean, sample sd, the 95%
+/// interval of the mean (Student t, R - 1 degrees of freedom), min and max; and "count".
+[[nodiscard]] Json replicate_statistics(const std::vector<RunMetrics>& runs);
+
 /// summary.json content: version, command, seed, inputs, metrics, solver statistics.
 [[nodiscard]] Json run_summary(const RunResult& r, const Json& inputs, std::uint64_t seed);
 

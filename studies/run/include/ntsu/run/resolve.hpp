@@ -31,6 +31,9 @@ struct SimulateOptions {
     std::string text;
   };
   std::optional<CardText> unit_card_text, soil_card_text;
+  /// Runs of the same settings on seeds seed, seed + 1, ..., seed + R - 1 (the random fields'
+  /// realizations): their mean, sd and 95% interval per metric. 1: one run.
+  int replicates = 1;
   std::optional<double> velocity_kmh;              ///< overrides settings.velocity_m_per_s
   RunSettings settings{};
   std::filesystem::path out_dir = "ntsu-out";
