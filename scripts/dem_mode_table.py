@@ -52,7 +52,7 @@ def main():
         if s.get("soil_model") != "dem":
             sys.exit(f"dem_mode_table.py: {f}: soil_model is {s.get('soil_model')!r}, not 'dem'")
         inp, dem = s["inputs"], s["dem"]
-        st = inp["settings"]
+        st = inp  # the settings are flat in inputs
         bed_set = inp["bed_set"]
         if bed_set not in SET_LEVEL_MPa:
             sys.exit(f"dem_mode_table.py: {f}: bed set {bed_set!r} stands for no cone-index level "
