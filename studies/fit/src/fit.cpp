@@ -624,14 +624,19 @@ TableComparison compare_tables(const Table& reference, const Table& results, con
   }
   out.text += "\n";
   j["runs"] = Json::array();
+  // every compared column parsed once (not once per run)
+  std::vector<std::pair<std::string, std::pair<std::vector<double>, std::vector<double>>>> columns;
+  for (const std::string& m : metric_names()) {
+    if (reference.has_column(m) && results.has_column(m))
+      columns.push_back({m, {reference.numeric_or_empty(m), results.numeric_or_empty(m)}});
+  }
   for (std::size_t k = 0; k < ref_rows.size(); ++k) {
     const std::size_t i = ref_rows[k];
     out.text += fmt::format("{:>4} {:>6.2f} {:>5.0f} {:>6.2f}", std::lround(ref_test[i]), factors[0].values[i],
                             factors[1].values[i], factors[2].values[i]);
     Json row{{"test", std::lround(ref_test[i])}};
-    for (const std::string& m : metric_names()) {
-      if (!reference.has_column(m) || !results.has_column(m)) continue;
-      const double a = reference.numeric_or_empty(m)[i], b = results.numeric_or_empty(m)[res_rows[k]];
+    for (const auto& [m, values] : columns) {
+      const double a = values.first[i], b = values.second[res_rows[k]];
       const auto cell = [](double x) { return std::isfinite(x) ? Json(x) : Json(nullptr); };
       row[m + "_" + rl] = cell(a);
       row[m] = cell(b);

@@ -70,6 +70,9 @@ std::string run_validate_against_dem(const DemValidationOptions& o) {
   // the surrogate's settings must be the DEM runs' own where the table records them
   const std::pair<const char*, double> recorded[] = {{"duration_s", base.settings.duration_s},
                                                      {"settle_s", base.settings.settle_s}};
+  std::vector<std::vector<double>> recorded_values;  // parsed once; empty when the table lacks it
+  for (const auto& [column, value] : recorded)
+    recorded_values.push_back(dem.has_column(column) ? dem.numeric(column) : std::vector<double>{});
   std::vector<std::string> problems;
   const std::vector<Factor> factors = default_factors();
   std::map<long, std::size_t> seen;
@@ -90,9 +93,10 @@ std::string run_validate_against_dem(const DemValidationOptions& o) {
     }
     if (const std::string m = cone_index_problem(factor[2][i], "cone_index_MPa"); !m.empty())
       problems.push_back(fmt::format("{}: {}", at, m));
-    for (const auto& [column, value] : recorded) {
-      if (!dem.has_column(column)) continue;
-      const double v = dem.numeric(column)[i];
+    for (std::size_t c = 0; c < std::size(recorded); ++c) {
+      const auto& [column, value] = recorded[c];
+      if (recorded_values[c].empty()) continue;
+      const double v = recorded_values[c][i];
       if (std::abs(v - value) > 1e-9 * std::max(1.0, std::abs(value)))
         problems.push_back(fmt::format("{}: column '{}': the DEM run's {} s is not the surrogate's {} s (give --{} {})",
                                        at, column, v, value, column == std::string("duration_s") ? "duration" : "settle", v));
