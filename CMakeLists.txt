@@ -11,6 +11,26 @@ if(NOT CMAKE_BUILD_TYPE AND NOT CMAKE_CONFIGURATION_TYPES)
 endif()
 
 option(NTSU_BUILD_TESTS "Build the test suite" ON)
+# Issue 15. NTSU_SANITIZE: a comma list for -fsanitize= (e.g. "address,undefined") applied to the
+# whole project and suite; build it in its own folder (.ci/run uses build-sanitize/).
+# NTSU_FUZZ: libFuzzer targets (tests/fuzz/), clang only; every library is then built with
+# fuzzer coverage (scripts/fuzz.sh configures build-fuzz/ this way).
+set(NTSU_SANITIZE "" CACHE STRING "Sanitizers for -fsanitize= (empty: none), e.g. address,undefined")
+option(NTSU_FUZZ "Build the libFuzzer targets (clang)" OFF)
+if(NTSU_FUZZ)
+  if(NOT CMAKE_CXX_COMPILER_ID STREQUAL "Clang")
+    message(FATAL_ERROR "NTSU_FUZZ needs clang (CXX=clang++-14); this is ${CMAKE_CXX_COMPILER_ID}")
+  endif()
+  if(NTSU_SANITIZE STREQUAL "")
+    set(NTSU_SANITIZE "address,undefined")
+  endif()
+  add_compile_options(-fsanitize=fuzzer-no-link)
+endif()
+if(NOT NTSU_SANITIZE STREQUAL "")
+  # Every report fails: UBSan does not recover, so a test that triggers one exits non-zero.
+  add_compile_options(-fsanitize=${NTSU_SANITIZE} -fno-sanitize-recover=all -fno-omit-frame-pointer -g)
+  add_link_options(-fsanitize=${NTSU_SANITIZE})
+endif()
 
 # ---- dependencies: all from Debian packages ------------------------------------------------
 find_package(SUNDIALS 6 REQUIRED COMPONENTS cvode nvecserial sunmatrixdense sunlinsoldense)
@@ -47,4 +67,6 @@ add_subdirectory(studies)
 if(NTSU_BUILD_TESTS)
   enable_testing()
   add_subdirectory(tests)
+  # Fuzz targets: replayed over their corpora and regressions in every build, fuzzed with NTSU_FUZZ
+  add_subdirectory(tests/fuzz)
 endif()

@@ -1,0 +1,1 @@
+# tests/fuzz: filled by the fuzzing work (issue 15)
