@@ -4,6 +4,7 @@
 
 #include <gtest/gtest.h>
 #include <sys/resource.h>
+#include <sys/wait.h>
 #include <unistd.h>
 
 #include <chrono>
@@ -140,6 +141,26 @@ TEST(AtomicWriter, AFullDiskLeavesNoPartialFile) {
   EXPECT_NE(m.find("too large"), std::string::npos) << m;  // strerror(EFBIG): "File too large"
   EXPECT_EQ(slurp(d / "big.csv"), "old content\n");
   EXPECT_EQ(names_in(d), (std::set<std::string>{"big.csv"}));
+}
+
+TEST(AtomicWriter, ClearsTheTemporariesOfAKilledWriterButNotOfALiveOne) {
+  // A writer killed between open() and rename() (SIGKILL, a power cut) leaves ".NAME.tmp-PID-N";
+  // the next write of NAME removes it when PID no longer runs. The pid of a reaped child is dead.
+  const pid_t child = ::fork();
+  ASSERT_GE(child, 0);
+  if (child == 0) ::_exit(0);
+  int status = 0;
+  ASSERT_EQ(::waitpid(child, &status, 0), child);
+  const fs::path d = fresh_dir("stale");
+  const std::string dead = ".a.csv.tmp-" + std::to_string(child) + "-3";
+  const std::string live = ".a.csv.tmp-" + std::to_string(::getppid()) + "-0";  // the parent runs
+  const std::string other = ".b.csv.tmp-" + std::to_string(child) + "-0";       // another file's
+  put(d / dead, "torn");
+  put(d / live, "being written");
+  put(d / other, "torn b");
+  write_file_atomically(d / "a.csv", "new\n");
+  EXPECT_EQ(slurp(d / "a.csv"), "new\n");
+  EXPECT_EQ(names_in(d), (std::set<std::string>{"a.csv", live, other}));
 }
 
 // ---- the reader -----------------------------------------------------------------------------

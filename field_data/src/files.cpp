@@ -1,6 +1,7 @@
 #include "ntsu/field_data/files.hpp"
 
 #include <fcntl.h>
+#include <signal.h>
 #include <sys/stat.h>
 #include <unistd.h>
 
@@ -62,6 +63,29 @@ fs::path temp_name(const fs::path& final_name) {
   return final_name.parent_path() / ("." + final_name.filename().string() + ".tmp-" +
                                      std::to_string(static_cast<long>(::getpid())) + "-" +
                                      std::to_string(counter.fetch_add(1)));
+}
+
+/// Removes the temporaries of `final_name` that a killed writer left behind (".<name>.tmp-<pid>-<n>"
+/// whose process no longer runs): a SIGKILL or a power cut between open() and rename() leaves one, and
+/// the next write of the same file clears it. A live writer's (its pid exists) is left alone.
+void remove_stale_temporaries(const fs::path& final_name) {
+  const std::string prefix = "." + final_name.filename().string() + ".tmp-";
+  std::error_code ec;
+  for (fs::directory_iterator it(final_name.parent_path(), ec), end; !ec && it != end; it.increment(ec)) {
+    const std::string name = it->path().filename().string();
+    if (name.rfind(prefix, 0) != 0) continue;
+    const std::string rest = name.substr(prefix.size());
+    const std::size_t dash = rest.find('-');
+    if (dash == 0 || dash == std::string::npos) continue;
+    long pid = 0;
+    try {
+      pid = std::stol(rest.substr(0, dash));
+    } catch (const std::exception&) {
+      continue;
+    }
+    if (pid <= 0 || pid == static_cast<long>(::getpid())) continue;
+    if (::kill(static_cast<pid_t>(pid), 0) != 0 && errno == ESRCH) ::unlink(it->path().c_str());
+  }
 }
 
 /// fsync of a directory, so that the renames in it survive a crash. File systems that cannot sync
@@ -130,6 +154,7 @@ void write_files_atomically(const fs::path& dir,
   for (const auto& [name, text] : files) {
     const fs::path final_name = dir / name;
     if (name.empty() || final_name.filename().empty()) fail("cannot write '" + final_name.string() + "': not a file name");
+    remove_stale_temporaries(final_name);
     const fs::path tmp = temp_name(final_name);
     const int fd = ::open(tmp.c_str(), O_WRONLY | O_CREAT | O_TRUNC | O_NOFOLLOW | O_CLOEXEC, 0644);
     if (fd < 0) fail("cannot write " + final_name.string() + ": " + error_text(errno));

@@ -200,8 +200,8 @@ foreach(case IN LISTS NTSU_CLI_DEM_MODE_CASES)
 endforeach()
 
 # SIGKILL at seeded random moments, then resume (issue 15): the short version of
-# scripts/sigkill-resume.sh (3 kills each of a 200-run LHS and a small cone test; the script's
-# default is 20).
+# scripts/sigkill-resume.sh (3 kills each of a 200-run LHS, a small cone test, a coarse bed and a
+# DEM-mode run on it; the script's default is 20).
 add_test(NAME cli.resume.sigkill COMMAND ${NTSU_BASH} ${PROJECT_SOURCE_DIR}/scripts/sigkill-resume.sh 3 1)
 set_tests_properties(cli.resume.sigkill PROPERTIES TIMEOUT 240 LABELS "cli;cli_resume"
                      ENVIRONMENT "NTSU=$<TARGET_FILE:ntsu>;OMP_WAIT_POLICY=PASSIVE")
