@@ -136,13 +136,14 @@ Json run_inputs_json(const Design& d, const DesignRow& row, const RunInputs* in)
   return j;
 }
 
-std::optional<Json> read_record(const fs::path& file) {
+/// The text of a run record; nullopt when there is none or it cannot be read (it is rerun).
+std::optional<std::string> read_record(const fs::path& file) {
   std::error_code ec;
   if (!fs::is_regular_file(file, ec)) return std::nullopt;
   try {
-    return Json::parse(field_data::read_text_file(file, "run record"));
+    return field_data::read_text_file(file, "run record");
   } catch (const std::exception&) {
-    return std::nullopt;  // an unreadable or damaged file is rerun and replaced
+    return std::nullopt;  // an unreadable file is rerun and replaced
   }
 }
 
@@ -338,11 +339,10 @@ Outcome run_row(const Base& b, const Design& d, const DesignRow& row, const fs::
     inputs = run_inputs_json(d, row, nullptr);
   }
   if (in) {
-    if (auto rec = read_record(record_file)) {
-      if (rec->value("status", std::string()) == "ok" && rec->contains("inputs") && complete_metrics(*rec) &&
-          (*rec)["inputs"].dump() == inputs.dump()) {
+    if (const auto text = read_record(record_file)) {
+      if (auto metrics = reusable_run_metrics(*text, inputs)) {
         out.status = "ok";
-        out.metrics = (*rec)["metrics"];
+        out.metrics = std::move(*metrics);
         out.reused = true;
         return out;
       }
@@ -389,6 +389,8 @@ Outcome run_row(const Base& b, const Design& d, const DesignRow& row, const fs::
                 {"rhs_evaluations", r.solver.rhs_evaluations},
                 {"root_evaluations", r.solver.root_evaluations},
                 {"events", r.events.size()}};
+    } catch (const OutputError&) {
+      throw;  // the run's own files (DEM mode) cannot be written: the sweep cannot record results
     } catch (const std::exception& e) {
       out.status = "failed";
       out.error = e.what();
@@ -412,6 +414,20 @@ Outcome run_row(const Base& b, const Design& d, const DesignRow& row, const fs::
 }
 
 }  // namespace
+
+std::optional<Json> reusable_run_metrics(std::string_view record_text, const Json& inputs) {
+  Json rec;
+  try {
+    rec = Json::parse(record_text);
+  } catch (const std::exception&) {
+    return std::nullopt;  // a damaged file is rerun and replaced
+  }
+  if (rec.value("status", std::string()) == "ok" && rec.contains("inputs") && complete_metrics(rec) &&
+      rec["inputs"].dump() == inputs.dump()) {
+    return rec["metrics"];
+  }
+  return std::nullopt;
+}
 
 std::vector<std::string> results_columns(const Design& d) {
   std::vector<std::string> c{"test"};
