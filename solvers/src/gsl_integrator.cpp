@@ -74,7 +74,9 @@ class GslIntegrator final : public Integrator {
     const int status = gsl_odeiv2_evolve_apply(evolve_, control_, stepper_, &sys_, &t, t_end, &h,
                                                y_.data());
     if (status != GSL_SUCCESS || !all_finite(y_)) {
-      throw SolverError("gsl", std::string("gsl_odeiv2_evolve_apply: ") + gsl_strerror(status),
+      throw SolverError("gsl",
+                        std::string("gsl_odeiv2_evolve_apply: ") + gsl_strerror(status) +
+                            (status == GSL_ERANGE ? " (the right-hand side is not finite at any step size)" : ""),
                         t_prev_, y0_);
     }
     ++steps_;  // the run's step budget is enforced by the driver
@@ -150,8 +152,11 @@ class GslIntegrator final : public Integrator {
     auto* self = static_cast<GslIntegrator*>(params);
     ++self->rhs_evals_;
     self->system_.rhs(t, {y, self->n_}, {dydt, self->n_});
+    // Not finite: recoverable, as for CVODE (rhs() there returns 1). Any status but GSL_EBADFUNC
+    // makes gsl_odeiv2_evolve_apply retry the step with half the step size (an explicit method's
+    // trial step beyond its stability limit overflows); below machine precision it gives up.
     for (std::size_t i = 0; i < self->n_; ++i) {
-      if (!std::isfinite(dydt[i])) return GSL_EBADFUNC;
+      if (!std::isfinite(dydt[i])) return GSL_ERANGE;
     }
     return GSL_SUCCESS;
   }
