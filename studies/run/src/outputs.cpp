@@ -3,10 +3,12 @@
 
 #include <fmt/format.h>
 #include <gsl/gsl_cdf.h>
+#include <fcntl.h>
 #include <unistd.h>
 
+#include <cerrno>
 #include <cstdio>
-#include <fstream>
+#include <cstring>
 #include <numbers>
 #include <vector>
 
@@ -80,13 +82,13 @@ void check_output_directory(const fs::path& dir) {
   }
   // Probe: create and remove a file where the first new component (or the files) will go.
   const fs::path probe = base / fmt::format(".ntsu-probe-{}", static_cast<long>(::getpid()));
-  {
-    std::ofstream f(probe);
-    if (!f) {
-      throw OutputError("output directory " + dir.string() + ": not writable (" + base.string() +
-                        " does not accept new files)");
-    }
+  const int fd = ::open(probe.c_str(), O_WRONLY | O_CREAT | O_TRUNC | O_NOFOLLOW | O_CLOEXEC, 0644);
+  if (fd < 0) {
+    const int err = errno;
+    throw OutputError("output directory " + dir.string() + ": not writable (" + base.string() +
+                      " does not accept new files: " + std::strerror(err) + ")");
   }
+  ::close(fd);
   fs::remove(probe, ec);
 }
 
