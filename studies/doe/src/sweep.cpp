@@ -536,8 +536,9 @@ DoeReport run_doe(const DoeOptions& o) {
   summary["complete"] = rep.not_run == 0;
   rep.results_csv = o.out_dir / "results.csv";
   rep.results_json = o.out_dir / "results.json";
-  write_file_atomically(rep.results_csv, results_csv_text(d, base, rep.rows, summary));
-  write_file_atomically(rep.results_json, results_json_text(d, base, rep.rows, summary));
+  // both or neither: a failed write leaves the earlier pair (or none), never a new csv beside an old json
+  write_files_atomically(o.out_dir, {{rep.results_csv.filename().string(), results_csv_text(d, base, rep.rows, summary)},
+                                     {rep.results_json.filename().string(), results_json_text(d, base, rep.rows, summary)}});
   rep.wall_time_s = std::chrono::duration<double>(Clock::now() - t0).count();
 
   std::string text = fmt::format(
