@@ -12,11 +12,8 @@ namespace ntsu::field_data {
 namespace {
 constexpr double kRateTolerance = 0.01;     ///< a given rate against the time column
 constexpr double kUniformTolerance = 0.10;  ///< each time step against the mean step
-}  // namespace
 
-AccelerometerRecord load_accelerometer_record(const std::filesystem::path& file,
-                                              const AccelerometerRecordSpec& spec) {
-  const Table t = Table::read_csv(file);
+AccelerometerRecord record_from(const Table& t, const AccelerometerRecordSpec& spec) {
   const std::string& src = t.source();
   const bool has_time = t.has_column(spec.time_column);
   AccelerometerRecord r;
@@ -84,6 +81,18 @@ AccelerometerRecord load_accelerometer_record(const std::filesystem::path& file,
     r.rate_source = "time column (agrees with the rate given)";
   }
   return r;
+}
+
+}  // namespace
+
+AccelerometerRecord load_accelerometer_record(const std::filesystem::path& file,
+                                              const AccelerometerRecordSpec& spec) {
+  return record_from(Table::read_csv(file), spec);
+}
+
+AccelerometerRecord parse_accelerometer_record(std::string_view text, const std::string& source,
+                                               const AccelerometerRecordSpec& spec) {
+  return record_from(Table::parse_csv(text, source), spec);
 }
 
 }  // namespace ntsu::field_data

@@ -10,6 +10,7 @@
 #include <filesystem>
 #include <optional>
 #include <string>
+#include <string_view>
 #include <vector>
 
 namespace ntsu::field_data {
@@ -34,5 +35,8 @@ struct AccelerometerRecord {
 
 [[nodiscard]] AccelerometerRecord load_accelerometer_record(const std::filesystem::path& file,
                                                             const AccelerometerRecordSpec& spec);
+/// The same from the file's text; `source` names it in messages.
+[[nodiscard]] AccelerometerRecord parse_accelerometer_record(std::string_view text, const std::string& source,
+                                                             const AccelerometerRecordSpec& spec);
 
 }  // namespace ntsu::field_data
