@@ -26,6 +26,7 @@
 #include <filesystem>
 #include <optional>
 #include <string>
+#include <string_view>
 #include <vector>
 
 #include "ntsu/run/commands.hpp"
@@ -102,6 +103,11 @@ struct RunInputs {
 /// InputError for a cone index out of range.
 [[nodiscard]] RunInputs apply_factors(const RunBase& base, const RunSettings& settings,
                                       const std::vector<Factor>& factors, const std::vector<Level>& values);
+
+/// The resume check of a sweep: the metrics of a run record (the text of DIR/runs/run_<test>.json)
+/// when a run of these inputs may reuse it (status ok, identical inputs, every metric a number);
+/// nullopt otherwise: an unreadable, torn or edited record is rerun and replaced.
+[[nodiscard]] std::optional<Json> reusable_run_metrics(std::string_view record_text, const Json& inputs);
 
 /// The results.csv header for a design (test, factors, metrics, seed, status, error, source).
 [[nodiscard]] std::vector<std::string> results_columns(const Design& design);
