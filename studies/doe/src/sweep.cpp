@@ -422,8 +422,9 @@ std::optional<Json> reusable_run_metrics(std::string_view record_text, const Jso
   } catch (const std::exception&) {
     return std::nullopt;  // a damaged file is rerun and replaced
   }
-  if (rec.value("status", std::string()) == "ok" && rec.contains("inputs") && complete_metrics(rec) &&
-      rec["inputs"].dump() == inputs.dump()) {
+  // value("status", ...) would throw for a record that is not an object or whose status is not text
+  if (rec.is_object() && rec.contains("status") && rec["status"] == "ok" && rec.contains("inputs") &&
+      complete_metrics(rec) && rec["inputs"].dump() == inputs.dump()) {
     return rec["metrics"];
   }
   return std::nullopt;
