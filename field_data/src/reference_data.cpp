@@ -191,9 +191,19 @@ FieldTest load_field_test(const ReferenceManifest& m) {
   f.band_low_Hz = t["record"]["frequency_band_Hz"][0].value_or(0.0);
   f.band_high_Hz = t["record"]["frequency_band_Hz"][1].value_or(0.0);
   if (const toml::array* speeds = t["speed"].as_array()) {
+    std::size_t i = 0;
     for (const auto& s : *speeds) {
-      f.speeds.push_back({s.as_table()->get("velocity_kmh")->value_or(0.0), s.as_table()->get("velocity_m_per_s")->value_or(0.0),
-                          s.as_table()->get("amplitude_error_mm")->value_or(0.0)});
+      ++i;
+      // an entry that is not a table, or lacks a key, is refused (it was dereferenced as null)
+      const auto number = [&](const char* key) {
+        const toml::node* n = s.is_table() ? s.as_table()->get(key) : nullptr;
+        if (!n || !n->value<double>()) {
+          throw ReferenceDataError(e.name + ": [[speed]] " + std::to_string(i) + ": " + key +
+                                   ": missing or not a number");
+        }
+        return *n->value<double>();
+      };
+      f.speeds.push_back({number("velocity_kmh"), number("velocity_m_per_s"), number("amplitude_error_mm")});
     }
   }
   if (!(f.sample_rate_Hz > 0.0) || f.speeds.empty()) {
