@@ -205,3 +205,28 @@ endforeach()
 add_test(NAME cli.resume.sigkill COMMAND ${NTSU_BASH} ${PROJECT_SOURCE_DIR}/scripts/sigkill-resume.sh 3 1)
 set_tests_properties(cli.resume.sigkill PROPERTIES TIMEOUT 240 LABELS "cli;cli_resume"
                      ENVIRONMENT "NTSU=$<TARGET_FILE:ntsu>;OMP_WAIT_POLICY=PASSIVE")
+
+# Faults (issue 15): full disks and read-only output directories (tmpfs mounts: root; skipped,
+# exit 77, where they cannot be mounted) end with exit 4 and nothing half-written; numeric faults
+# end with exit 0, 2 or 3 (time and state), never a hang, within the run's step budget.
+#   ctest -L cli_faults
+set(NTSU_CLI_FAULT_CASES
+    numeric_stiffness_refused
+    numeric_stiffness_max
+    numeric_damping_budget
+    numeric_zero_mass
+    numeric_tiny_mass
+    numeric_cone_index_jump
+    numeric_doe_failed_runs
+    disk_full_simulate
+    disk_full_doe
+    disk_full_doe_dem
+    disk_full_cone
+    read_only_simulate
+    read_only_doe
+    read_only_cone)
+foreach(case IN LISTS NTSU_CLI_FAULT_CASES)
+  add_test(NAME cli.faults.${case}
+           COMMAND ${NTSU_BASH} ${CMAKE_CURRENT_LIST_DIR}/faults.sh $<TARGET_FILE:ntsu> ${case})
+  set_tests_properties(cli.faults.${case} PROPERTIES TIMEOUT 240 SKIP_RETURN_CODE 77 LABELS "cli;cli_faults")
+endforeach()
