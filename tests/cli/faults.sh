@@ -438,7 +438,7 @@ case "$CASE" in
       SECONDS=0
       run ro "${CONE_SMALL[@]}" --out "$out"
       expect_output_failure "output directory $out: not writable"; err_has "Read-only file system"
-      [ "$SECONDS" -lt 3 ] || fail "the refusal took $SECONDS s: the output directory is not checked before the test"
+      [ "$SECONDS" -lt $(( 3 * ${NTSU_TIMEOUT_SCALE:-1} )) ] || fail "the refusal took $SECONDS s: the output directory is not checked before the test"
     done
     [ "$before" = "$(hashes "$D")" ] || fail "the read-only mount changed"
     ;;
