@@ -184,6 +184,10 @@ Engine::Engine(const DemParams& params, const Box& box, int threads) : params_(p
   }
   if (!(box.x_max_m > box.x_min_m && box.y_max_m > box.y_min_m && box.z_max_m > box.z_min_m))
     throw InputError("DEM box: every max must exceed its min");
+  // (a box read from a damaged checkpoint: its cell counts below must fit an int)
+  for (const double length : {box.x_max_m - box.x_min_m, box.y_max_m - box.y_min_m, box.z_max_m - box.z_min_m}) {
+    if (!(length <= 1e4)) throw InputError("DEM box: every side must be finite and at most 10 km");
+  }
   set_threads(threads);
   e_ss_ = effective_modulus(params.soil, params.soil);
   g_ss_ = effective_shear_modulus(params.soil, params.soil);
@@ -1304,8 +1308,21 @@ Engine Engine::load(std::istream& in, int threads) {
   if (e.x_.size() != n || e.v_.size() != n || e.wall_slip_.size() != kWalls * n || e.cone_slip_.size() != n ||
       e.body_pose_.size() != nb || e.body_motion_.size() != nb || e.body_state_set_.size() != nb ||
       e.body_force_.size() != nb || e.body_slip_.size() != n * np || e.body_roll_.size() != n * np ||
-      e.body_touch_.size() != n * np || e.body_near_.size() != n || e.body_out_.size() != n * nb)
+      e.body_touch_.size() != n * np || e.body_near_.size() != n || e.body_out_.size() != n * nb ||
+      e.w_.size() != n || e.f_.size() != n || e.t_.size() != n || e.kinematic_.size() != n || e.inv_mass_.size() != n ||
+      e.inv_inertia_.size() != n || e.wall_roll_.size() != kWalls * n || e.cone_roll_.size() != n)
     throw std::runtime_error("checkpoint: inconsistent engine state");
+  // the indices into the particles, before they index anything: the neighbour lists (empty, or a CSR of
+  // n + 1 offsets over pair_j_) and the bonds (i < j < n)
+  const auto& pb = e.pair_begin_;
+  bool lists_ok = pb.empty() ? e.pair_j_.empty() && valid == 0 : pb.size() == n + 1 && pb.front() == 0 && pb.back() == e.pair_j_.size();
+  for (std::size_t i = 0; lists_ok && i < n && !pb.empty(); ++i) lists_ok = pb[i] <= pb[i + 1];
+  for (std::size_t k = 0; lists_ok && k < e.pair_j_.size(); ++k) lists_ok = e.pair_j_[k] < n;
+  if (!lists_ok || e.pair_slip_.size() != e.pair_j_.size() || e.pair_roll_.size() != e.pair_j_.size())
+    throw std::runtime_error("checkpoint: inconsistent engine state (neighbour lists)");
+  for (const Bond& b : bonds) {
+    if (!(b.i < b.j && b.j < n)) throw std::runtime_error("checkpoint: inconsistent engine state (bonds)");
+  }
   e.forces_ready_ = ready != 0;
   e.max_radius_m_ = e.radius_.empty() ? 0.0 : *std::max_element(e.radius_.begin(), e.radius_.end());
   e.mass_.resize(n);
