@@ -308,6 +308,15 @@ std::vector<Factor> default_factors() {
   return out;
 }
 
+namespace {
+
+/// What to add to "must be a number" for an integer that has no exact double.
+std::string beyond_2_53(const toml::node& n) {
+  return n.is_integer() ? fmt::format(" (got {}: an integer must be within +-2^53)", *n.value_exact<std::int64_t>()) : "";
+}
+
+}  // namespace
+
 std::vector<Factor> parse_factors(std::string_view text, const std::string& source) {
   toml::table root;
   try {
@@ -359,10 +368,11 @@ std::vector<Factor> parse_factors(std::string_view text, const std::string& sour
             readable = false;
           }
         } else if (field == "low" || field == "high") {
-          if (node.is_number()) {
-            (field == "low" ? f.low : f.high) = *node.value<double>();
+          // toml++ gives no double for an integer beyond 2^53 (it would not be exact)
+          if (const auto v = node.is_number() ? node.value<double>() : std::nullopt) {
+            (field == "low" ? f.low : f.high) = *v;
           } else {
-            p.push_back(at(&node) + ": " + id + "." + field + ": must be a number");
+            p.push_back(at(&node) + ": " + id + "." + field + ": must be a number" + beyond_2_53(node));
             readable = false;
           }
         } else if (field == "levels") {
@@ -375,12 +385,12 @@ std::vector<Factor> parse_factors(std::string_view text, const std::string& sour
             readable = false;
           } else {
             for (const toml::node& e : *a) {
-              if (e.is_number()) {
-                f.levels.emplace_back(*e.value<double>());
+              if (const auto v = e.is_number() ? e.value<double>() : std::nullopt) {
+                f.levels.emplace_back(*v);
               } else if (auto s = e.value<std::string>()) {
                 f.levels.emplace_back(*s);
               } else {
-                p.push_back(at(&e) + ": " + id + ".levels: every level must be a number or a string");
+                p.push_back(at(&e) + ": " + id + ".levels: every level must be a number or a string" + beyond_2_53(e));
                 readable = false;
               }
             }
