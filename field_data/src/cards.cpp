@@ -181,7 +181,7 @@ std::string format_soil_card(const soil_surrogate::SoilCard& c, const std::strin
     for (std::size_t i = 0; i < v.size(); ++i) t += (i ? ", " : "") + num(v[i] * scale);
     return t + "]";
   };
-  auto quoted = [](const std::string& v) { return toml::value<std::string>(v); };
+  const auto quoted = detail::toml_string;
   std::ostringstream o;
   std::istringstream lines(header);
   for (std::string line; std::getline(lines, line);) o << "# " << line << "\n";

@@ -43,6 +43,34 @@ std::string toml_float(double v) {
   return t;
 }
 
+std::string toml_string(const std::string& v) {
+  std::ostringstream s;
+  s << toml::value<std::string>(v);
+  if (s.str().rfind("'''", 0) != 0) return s.str();
+  static const char* hex = "0123456789ABCDEF";
+  std::string out = "\"";
+  for (const char ch : v) {
+    const auto c = static_cast<unsigned char>(ch);
+    if (c == '"' || c == '\\') {
+      out += '\\';
+      out += ch;
+    } else if (c == '\n') {
+      out += "\\n";
+    } else if (c == '\r') {
+      out += "\\r";
+    } else if (c == '\t') {
+      out += "\\t";
+    } else if (c < 0x20 || c == 0x7f) {
+      out += "\\u00";
+      out += hex[c >> 4];
+      out += hex[c & 15];
+    } else {
+      out += ch;
+    }
+  }
+  return out + '"';
+}
+
 TableReader::TableReader(const toml::table& root, std::string source,
                          std::vector<std::string>& problems)
     : root_(root), source_(std::move(source)), problems_(problems) {}

@@ -19,6 +19,10 @@ namespace ntsu::field_data::detail {
 [[nodiscard]] toml::table parse_toml_text(std::string_view text, const std::string& source);
 /// A double as a TOML float: the shortest of 15-17 significant digits that reads back exactly.
 [[nodiscard]] std::string toml_float(double v);
+/// A text as a TOML string, as toml++ writes it; but a text with a line break as an escaped basic
+/// string "...\n...": toml++ 3.3 writes it as a multi-line literal '''...''', which cannot hold '''
+/// (nor keep a leading line break), so that the card would not read back.
+[[nodiscard]] std::string toml_string(const std::string& v);
 
 class TableReader {
  public:
