@@ -1,8 +1,10 @@
 #include "ntsu/field_data/reference_data.hpp"
 
+#include <fmt/format.h>
 #include <openssl/evp.h>
 #include <toml++/toml.h>
 
+#include <cmath>
 #include <optional>
 #include <utility>
 
@@ -59,6 +61,21 @@ std::vector<double> numbers(const Table& t, std::string_view column) {
   } catch (const TableError& e) {
     throw ReferenceDataError(e.what());
   }
+}
+
+/// A column of whole numbers (levels, test numbers) as ints; a cell that is not a whole number in
+/// [-1e9, 1e9] is a ReferenceDataError naming file, line and column (cast, it overflowed the int).
+std::vector<int> whole_numbers(const Table& t, std::string_view column) {
+  const std::vector<double> v = numbers(t, column);
+  std::vector<int> out;
+  for (std::size_t i = 0; i < v.size(); ++i) {
+    if (!(std::floor(v[i]) == v[i] && std::abs(v[i]) <= 1e9)) {
+      throw ReferenceDataError(fmt::format("{}:{}: column '{}': must be a whole number (got {})", t.source(),
+                                           t.line_of(i), column, v[i]));
+    }
+    out.push_back(static_cast<int>(v[i]));
+  }
+  return out;
 }
 
 }  // namespace
@@ -154,22 +171,24 @@ std::vector<std::string> verify_all(const ReferenceManifest& m) {
 
 std::vector<DoeLevel> load_doe_levels(const ReferenceManifest& m) {
   const Table t = read_verified_table(m, "doe_levels.csv");
-  const auto level = numbers(t, "level"), v = numbers(t, "working_velocity_m_per_s");
+  const auto level = whole_numbers(t, "level");
+  const auto v = numbers(t, "working_velocity_m_per_s");
   const auto ssc = numbers(t, "spring_stiffness_N_per_mm"), ci = numbers(t, "cone_index_MPa");
   std::vector<DoeLevel> out;
-  for (std::size_t i = 0; i < t.rows(); ++i) out.push_back({static_cast<int>(level[i]), v[i], ssc[i], ci[i]});
+  for (std::size_t i = 0; i < t.rows(); ++i) out.push_back({level[i], v[i], ssc[i], ci[i]});
   return out;
 }
 
 std::vector<PublishedRun> load_published_runs(const ReferenceManifest& m) {
   const Table t = read_verified_table(m, "doe_results_calibration.csv");
-  const auto test = numbers(t, "test"), v = numbers(t, "working_velocity_m_per_s");
+  const auto test = whole_numbers(t, "test");
+  const auto v = numbers(t, "working_velocity_m_per_s");
   const auto ssc = numbers(t, "spring_stiffness_N_per_mm"), ci = numbers(t, "cone_index_MPa");
   const auto si = numbers(t, "seeding_intensity_mm"), f = numbers(t, "vertical_force_N");
   const auto a = numbers(t, "max_amplitude_mm");
   std::vector<PublishedRun> out;
   for (std::size_t i = 0; i < t.rows(); ++i) {
-    out.push_back({static_cast<int>(test[i]), v[i], ssc[i], ci[i], si[i], f[i], a[i]});
+    out.push_back({test[i], v[i], ssc[i], ci[i], si[i], f[i], a[i]});
   }
   return out;
 }
