@@ -1,0 +1,117 @@
+#!/usr/bin/env bash
+# ---------------------------------------------------------------------------
+# fuzz.sh: runs every libFuzzer target of tests/fuzz/ (one per loader) for a bounded time and prints
+# one table: target, seconds, executions, exec/s, corpus size, findings. Exits non-zero on any
+# finding (a crash, a sanitizer report, a hang, an out-of-memory), whose input is kept in
+# build-fuzz/findings/<target>/; copy it into tests/fuzz/regressions/<target>/ with a name saying
+# what it is once it is fixed (tests/fuzz/README.md).
+#
+#   scripts/fuzz.sh [SECONDS]        SECONDS per target (default 60)
+#
+# Environment (defaults in brackets):
+#   FUZZ_TARGETS     the targets to run, e.g. "unit_card bed_file"   [every tests/fuzz/fuzz_*.cpp]
+#   FUZZ_BUILD_JOBS  parallel compile jobs                          [nproc]
+#   FUZZ_TIMEOUT     seconds one input may take before it is a hang [10]
+#   FUZZ_RSS_MB      memory limit of a target, MB                   [2048]
+#   FUZZ_ARGS        more libFuzzer options for every target        []
+#
+# Builds build-fuzz/ (clang 14, -DNTSU_FUZZ=ON: AddressSanitizer and UndefinedBehaviorSanitizer, every
+# library with fuzzer coverage, and libstdc++'s assertions); installs clang-14, libfuzzer-14-dev and libomp-14-dev with apt-get
+# when they are missing (Debian 12, as root). The working corpus of a target is
+# build-fuzz/corpus/<target>, seeded from tests/fuzz/corpus/<target>; the regressions are read too.
+# ---------------------------------------------------------------------------
+set -euo pipefail
+
+SECONDS_PER_TARGET=${1:-60}
+if ! [[ $SECONDS_PER_TARGET =~ ^[1-9][0-9]*$ ]]; then
+  echo "usage: $0 [SECONDS]   (a whole number of seconds per target, default 60)" >&2
+  exit 2
+fi
+ROOT=$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)
+cd "$ROOT"
+BUILD=build-fuzz
+JOBS=${FUZZ_BUILD_JOBS:-$(nproc)}
+TIMEOUT=${FUZZ_TIMEOUT:-10}
+RSS_MB=${FUZZ_RSS_MB:-2048}
+
+# ---- the compiler and libFuzzer ------------------------------------------------------------
+missing=()
+command -v clang++-14 >/dev/null 2>&1 || missing+=(clang-14)
+compgen -G "/usr/lib/llvm-14/lib/clang/*/lib/linux/libclang_rt.fuzzer-x86_64.a" >/dev/null ||
+  [ -n "$(find /usr/lib/llvm-14 -name 'libclang_rt.fuzzer*.a' -print -quit 2>/dev/null)" ] || missing+=(libfuzzer-14-dev)
+[ -e /usr/lib/llvm-14/lib/libomp.so ] || missing+=(libomp-14-dev)  # OpenMP of clang (the DEM engine)
+if [ ${#missing[@]} -gt 0 ]; then
+  echo "fuzz.sh: installing ${missing[*]}" >&2
+  SUDO=
+  [ "$(id -u)" -eq 0 ] || SUDO=sudo
+  $SUDO apt-get update -q
+  DEBIAN_FRONTEND=noninteractive $SUDO apt-get install -y -q --no-install-recommends "${missing[@]}"
+fi
+
+# ---- the targets ---------------------------------------------------------------------------
+if [ -n "${FUZZ_TARGETS:-}" ]; then
+  read -r -a targets <<<"$FUZZ_TARGETS"
+else
+  targets=()
+  for f in tests/fuzz/fuzz_*.cpp; do
+    t=$(basename "$f" .cpp)
+    targets+=("${t#fuzz_}")
+  done
+fi
+for t in "${targets[@]}"; do
+  [ -f "tests/fuzz/fuzz_$t.cpp" ] || { echo "fuzz.sh: no target '$t' (tests/fuzz/fuzz_$t.cpp)" >&2; exit 2; }
+done
+
+# ---- build ---------------------------------------------------------------------------------
+# _GLIBCXX_ASSERTIONS: libstdc++ checks what the sanitizers do not see (an empty optional
+# dereferenced, an index past a vector's size inside its capacity)
+CC=clang-14 CXX=clang++-14 cmake -S . -B "$BUILD" -DCMAKE_BUILD_TYPE=RelWithDebInfo -DNTSU_FUZZ=ON \
+  -DNTSU_BUILD_PYTHON=OFF -DCMAKE_CXX_FLAGS=-D_GLIBCXX_ASSERTIONS >"$BUILD.configure.log" 2>&1 ||
+  { cat "$BUILD.configure.log" >&2; echo "fuzz.sh: configuring $BUILD failed" >&2; exit 1; }
+build_targets=()
+for t in "${targets[@]}"; do build_targets+=("fuzz_$t"); done
+cmake --build "$BUILD" -j "$JOBS" --target "${build_targets[@]}"
+
+# ---- fuzz ----------------------------------------------------------------------------------
+export OMP_WAIT_POLICY=PASSIVE
+export UBSAN_OPTIONS=${UBSAN_OPTIONS:-print_stacktrace=1}
+rows=()
+total_findings=0
+for t in "${targets[@]}"; do
+  corpus=$BUILD/corpus/$t
+  findings=$BUILD/findings/$t
+  log=$BUILD/fuzz-$t.log
+  mkdir -p "$corpus"
+  rm -rf "$findings"
+  mkdir -p "$findings"
+  cp -n tests/fuzz/corpus/"$t"/* "$corpus"/ 2>/dev/null || true
+  opts=()
+  [ -f "tests/fuzz/$t.dict" ] && opts+=("-dict=tests/fuzz/$t.dict")
+  more=()  # corpus directories after the first are read, never written
+  [ -d "tests/fuzz/regressions/$t" ] && more+=("tests/fuzz/regressions/$t")
+  echo "fuzz.sh: fuzz_$t for $SECONDS_PER_TARGET s (log $log)" >&2
+  rc=0
+  # shellcheck disable=SC2086  # FUZZ_ARGS is a list of options
+  "$BUILD/tests/fuzz/fuzz_$t" -max_total_time="$SECONDS_PER_TARGET" -print_final_stats=1 \
+    -timeout="$TIMEOUT" -rss_limit_mb="$RSS_MB" -artifact_prefix="$findings/" ${FUZZ_ARGS:-} \
+    "${opts[@]}" "$corpus" "${more[@]}" >"$log" 2>&1 || rc=$?
+  execs=$(sed -n 's/^stat::number_of_executed_units: *//p' "$log" | tail -n 1)
+  rate=$(sed -n 's/^stat::average_exec_per_sec: *//p' "$log" | tail -n 1)
+  size=$(find "$corpus" -type f | wc -l)
+  found=$(find "$findings" -type f | wc -l)
+  if [ "$rc" -ne 0 ] && [ "$found" -eq 0 ]; then found=1; fi  # e.g. a crash in start-up
+  total_findings=$((total_findings + found))
+  rows+=("$(printf '%-18s %8s %12s %9s %8s %9s' "$t" "$SECONDS_PER_TARGET" "${execs:-?}" "${rate:-?}" "$size" "$found")")
+  if [ "$found" -gt 0 ]; then
+    echo "fuzz.sh: fuzz_$t: $found finding(s) in $findings/ (rc $rc); the report:" >&2
+    grep -m 1 -A 12 -E '^==[0-9]+==ERROR|runtime error|ntsu fuzz finding|^ALARM|out-of-memory' "$log" >&2 || tail -n 20 "$log" >&2
+  fi
+done
+
+printf '\n%-18s %8s %12s %9s %8s %9s\n' target seconds executions exec/s corpus findings
+printf '%s\n' "${rows[@]}"
+if [ "$total_findings" -gt 0 ]; then
+  echo "fuzz.sh: $total_findings finding(s); inputs in $BUILD/findings/<target>/" >&2
+  exit 1
+fi
+echo "fuzz.sh: no findings"
