@@ -2,6 +2,8 @@
 /// One RAII owner of the SUNDIALS context, vectors, matrix, linear solver and CVODE memory;
 /// every return code goes through check().
 
+#include <cstdlib>
+#include <memory>
 #include <optional>
 #include <cvode/cvode.h>
 #include <nvector/nvector_serial.h>
@@ -110,7 +112,9 @@ class CvodeIntegrator final : public Integrator {
     } else {
       double tcur = t_;
       CVodeGetCurrentTime(mem_, &tcur);
-      throw SolverError("cvode", std::string(CVodeGetReturnFlagName(flag)) +
+      // CVodeGetReturnFlagName returns a malloc'd string that the caller frees
+      std::unique_ptr<char, decltype(&std::free)> flag_name(CVodeGetReturnFlagName(flag), &std::free);
+      throw SolverError("cvode", std::string(flag_name ? flag_name.get() : "unknown flag") +
                                      (last_error_.empty() ? "" : " (" + last_error_ + ")"),
                         tcur, current_state());
     }
