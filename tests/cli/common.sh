@@ -49,13 +49,14 @@ finish() {
 }
 
 # run NAME ARGS...: runs ntsu ARGS in $W; sets RC, OUT_FILE, ERR_FILE. Kills a run after
-# $RUN_TIMEOUT s (50 unless the script sets it).
+# $RUN_TIMEOUT s (50 unless the script sets it), times $NTSU_TIMEOUT_SCALE (1; the sanitized
+# suite of scripts/sanitize.sh sets 4).
 run() {
   local name=$1
   shift
   OUT_FILE=$L/$name.out
   ERR_FILE=$L/$name.err
-  timeout "${RUN_TIMEOUT:-50}" "$NTSU" "$@" >"$OUT_FILE" 2>"$ERR_FILE"
+  timeout "$(( ${RUN_TIMEOUT:-50} * ${NTSU_TIMEOUT_SCALE:-1} ))" "$NTSU" "$@" >"$OUT_FILE" 2>"$ERR_FILE"
   RC=$?
   echo "--- ntsu $* -> exit $RC" >&2
   sed 's/^/    stderr: /' "$ERR_FILE" | head -n 30 >&2
