@@ -321,8 +321,8 @@ ConeTest ConeTest::load(std::istream& in, int threads) {
   std::uint64_t ns = 0;
   read_pod(in, ns);
   if (ns > 100000000ULL) throw std::runtime_error("checkpoint: corrupt cone-test state");
-  std::vector<ConeSample> samples(ns);
-  for (auto& s : samples) read_pod(in, s);
+  std::vector<ConeSample> samples;
+  detail::read_n(in, samples, ns);  // not allocated before the bytes are there
   std::uint64_t acc_steps = 0;
   double acc_tip = 0.0, acc_shaft = 0.0, acc_depth = 0.0;
   read_pod(in, acc_steps);
