@@ -16,8 +16,9 @@
 #   FUZZ_ARGS        more libFuzzer options for every target        []
 #
 # Builds build-fuzz/ (clang 14, -DNTSU_FUZZ=ON: AddressSanitizer and UndefinedBehaviorSanitizer, every
-# library with fuzzer coverage, and libstdc++'s assertions); installs clang-14, libfuzzer-14-dev and libomp-14-dev with apt-get
-# when they are missing (Debian 12, as root). The working corpus of a target is
+# library with fuzzer coverage, and libstdc++'s assertions); installs clang-14, libfuzzer-14-dev,
+# libomp-14-dev and the project's dependencies (scripts/install-deps.sh) with apt-get when they are
+# missing (Debian 12, as root). The working corpus of a target is
 # build-fuzz/corpus/<target>, seeded from tests/fuzz/corpus/<target>; the regressions are read too.
 # ---------------------------------------------------------------------------
 set -euo pipefail
@@ -34,19 +35,20 @@ JOBS=${FUZZ_BUILD_JOBS:-$(nproc)}
 TIMEOUT=${FUZZ_TIMEOUT:-10}
 RSS_MB=${FUZZ_RSS_MB:-2048}
 
-# ---- the compiler and libFuzzer ------------------------------------------------------------
+# ---- the compiler, libFuzzer and the project's dependencies (Debian 12 packages) ------------
 missing=()
-command -v clang++-14 >/dev/null 2>&1 || missing+=(clang-14)
-compgen -G "/usr/lib/llvm-14/lib/clang/*/lib/linux/libclang_rt.fuzzer-x86_64.a" >/dev/null ||
-  [ -n "$(find /usr/lib/llvm-14 -name 'libclang_rt.fuzzer*.a' -print -quit 2>/dev/null)" ] || missing+=(libfuzzer-14-dev)
-[ -e /usr/lib/llvm-14/lib/libomp.so ] || missing+=(libomp-14-dev)  # OpenMP of clang (the DEM engine)
+for p in clang-14 libfuzzer-14-dev libomp-14-dev; do  # libomp: clang's OpenMP (the DEM engine)
+  dpkg-query -W -f='${Status}' "$p" 2>/dev/null | grep -q "install ok installed" || missing+=("$p")
+done
+SUDO=
+[ "$(id -u)" -eq 0 ] || SUDO=sudo
 if [ ${#missing[@]} -gt 0 ]; then
   echo "fuzz.sh: installing ${missing[*]}" >&2
-  SUDO=
-  [ "$(id -u)" -eq 0 ] || SUDO=sudo
   $SUDO apt-get update -q
   DEBIAN_FRONTEND=noninteractive $SUDO apt-get install -y -q --no-install-recommends "${missing[@]}"
 fi
+# the project's own (as root; it installs only what is missing)
+[ "$(id -u)" -ne 0 ] || bash scripts/install-deps.sh >/dev/null
 
 # ---- the targets ---------------------------------------------------------------------------
 if [ -n "${FUZZ_TARGETS:-}" ]; then
