@@ -33,7 +33,7 @@ export ASAN_OPTIONS="log_path=$reports/asan:detect_leaks=1:halt_on_error=1:abort
 export UBSAN_OPTIONS="log_path=$reports/ubsan:print_stacktrace=1:halt_on_error=1"
 export LSAN_OPTIONS="suppressions=$PWD/scripts/lsan.supp:print_suppressions=0"
 status=0
-ctest --test-dir "$BUILD" --output-on-failure "$@" || status=$?
+ctest --test-dir "$BUILD" --output-on-failure -j"$(nproc)" "$@" || status=$?
 
 found=$(find "$reports" -type f | sort)
 if [ -n "$found" ]; then

@@ -14,7 +14,8 @@
 #   dem:  a DEM-mode run (`simulate --soil-model dem`, 0.5 s on that bed, 2 threads), --checkpoint-every
 #         0.2 s: timeseries.csv, events.csv and summary.json (less its wall-clock keys) compared
 # A kill lands at a uniform random moment within the first half of the uninterrupted run's wall time
-# after each start (a resumed run is shorter, so later kills may find it finished: counted). Exit 1 on the
+# after each start. A resumed run is shorter, so a kill may find it finished: that is counted, and
+# the next start begins afresh and takes the next moment, until KILLS kills have landed in a run. Exit 1 on the
 # first difference (the kill moments are printed, so a failure can be replayed with the same seed).
 set -uo pipefail
 cd "$(dirname "$0")/.."
@@ -66,9 +67,10 @@ dem_data() {
 out_args() { if [ "$1" = bed ]; then echo "--out $2/bed.bed"; else echo "--out $2"; fi; }
 # checkpoint WHAT DIR: the checkpoint a killed run leaves
 checkpoint() { if [ "$1" = bed ]; then echo "$2/bed.bed.checkpoint.bin"; else echo "$2/checkpoint.bin"; fi; }
-# finished WHAT DIR: the run completed before its kill (its checkpoint is gone)
+# finished WHAT DIR: the run completed before its kill (its checkpoint is gone; a sweep wrote its tables)
 finished() {
   case $1 in
+    doe) [ -s "$2/results.csv" ] && [ -s "$2/results.json" ] ;;
     cone) [ -s "$2/cone_index.csv" ] ;;
     bed) [ -s "$2/bed.bed" ] ;;
     dem) [ -s "$2/summary.json" ] ;;
@@ -92,11 +94,15 @@ for what in $WHAT; do
   # shellcheck disable=SC2046
   "$NTSU" "${cmd[@]}" $(out_args "$what" "$W/$what-ref") >/dev/null 2>&1 || { echo "$what: the uninterrupted run failed" >&2; exit 1; }
   wall=$(python3 -c "print($(date +%s.%N) - $t0)")
-  ds=$(delays "$KILLS" "$wall")
-  echo "$what: uninterrupted run ${wall%.*}.$(cut -c1-2 <<<"${wall#*.}") s; $KILLS kills at (s): $ds"
+  # more moments than kills: a start that finishes before its kill takes the next moment
+  ds=$(delays $((4 * KILLS)) "$wall")
+  echo "$what: uninterrupted run ${wall%.*}.$(cut -c1-2 <<<"${wall#*.}") s; kill moments (s): $ds"
   out=$W/$what
   killed=0
+  starts=0
   for d in $ds; do
+    [ "$killed" -ge "$KILLS" ] && break
+    starts=$((starts + 1))
     extra=()
     [ -e "$(checkpoint "$what" "$out")" ] && extra=("${resume[@]}")
     # shellcheck disable=SC2046
@@ -117,7 +123,8 @@ for what in $WHAT; do
   fi
   left=$(find "$out" -name '.*.tmp-*' | wc -l)
   if cmp -s <($data "$W/$what-ref") <($data "$out"); then
-    echo "$what: $killed of $KILLS kills landed mid-run; resumed to identical output ($left temporary files of killed writers left behind)"
+    echo "$what: $killed kills landed mid-run ($((starts - killed)) of $starts starts finished before their kill); resumed to identical output ($left temporary files of killed writers left behind)"
+    [ "$killed" -ge "$KILLS" ] || { echo "$what: only $killed of $KILLS kills landed mid-run" >&2; failures=$((failures + 1)); }
   else
     echo "$what: DIFFERENT output after $killed kills:" >&2
     diff <($data "$W/$what-ref") <($data "$out") | head -20 >&2
