@@ -110,7 +110,7 @@ using detail::write_vec;
 double sphere_mass(double density, double r) { return density * 4.0 / 3.0 * std::numbers::pi * r * r * r; }
 
 constexpr std::uint64_t kStateMagic = 0x6e7473752d64656dULL;  // "ntsu-dem"
-constexpr std::uint32_t kStateVersion = 3;  // 2: rigid bodies, fixed particles; 3: wedge parts
+constexpr std::uint32_t kStateVersion = 4;  // 2: rigid bodies, fixed particles; 3: wedge parts; 4: per-particle skins
 constexpr int kWalls = 5;
 
 /// Effective radius of a sphere of radius r on a body feature: the flats (and a sharp rim, whose
@@ -486,7 +486,20 @@ void Engine::rebuild_neighbours() {
     for (std::size_t i = 0; i < n; ++i) cell_items_[fill[cell[i]]++] = static_cast<std::uint32_t>(i);
   }
 
-  // candidate partners j > i within r_i + r_j (or the contact radii, for bonding) + skin
+  // Each particle's half skin: the base skin / 2, widened for a fast particle to cover about
+  // kSkinSteps steps at its present speed, up to what the cells hold (r_i + r_j + h_i + h_j <= cell).
+  // A few fast particles (thrown by the opener) then no longer force a rebuild every step or two.
+  // Which pairs are listed beyond the touching ones, and when the lists are rebuilt, change no
+  // force: a listed pair that does not touch contributes nothing and has no history.
+  constexpr double kSkinSteps = 8.0;
+  const double h_base = 0.5 * skin_m_;
+  const double h_max = std::max(h_base, 0.5 * (cell_m_ - 2.0 * max_radius_m_));
+  const double step_reach = kSkinSteps * params_.time_step_s;
+  half_skin_.resize(n);
+#pragma omp parallel for num_threads(threads_) schedule(static)
+  for (std::size_t i = 0; i < n; ++i) half_skin_[i] = std::clamp(step_reach * norm(v_[i]), h_base, h_max);
+
+  // candidate partners j > i within r_i + r_j (or the contact radii, for bonding) + h_i + h_j
   const auto for_partners = [&](std::size_t i, auto&& visit) {
     const Vec3 p = x_[i];
     const int c = cell[i];
@@ -505,7 +518,7 @@ void Engine::rebuild_neighbours() {
             const std::uint32_t j = cell_items_[k];
             if (j <= i) continue;
             const Vec3 d = p - x_[j];
-            const double reach = radius_[i] + radius_[j] + skin_m_;
+            const double reach = radius_[i] + radius_[j] + half_skin_[i] + half_skin_[j];
             if (dot(d, d) < reach * reach) visit(j);
           }
         }
@@ -740,7 +753,10 @@ std::vector<std::uint32_t> Engine::remove_particles(const std::vector<std::uint8
   compact(inv_mass_, 1, map);
   compact(inv_inertia_, 1, map);
   compact(kinematic_, 1, map);
-  if (rebuilt_here) compact(x_at_rebuild_, 1, map);
+  if (rebuilt_here) {
+    compact(x_at_rebuild_, 1, map);
+    compact(half_skin_, 1, map);
+  }
   compact(wall_slip_, kWalls, map);
   compact(wall_roll_, kWalls, map);
   compact(cone_slip_, 1, map);
@@ -1081,17 +1097,19 @@ void Engine::particle_forces_and_kick() {
 
 void Engine::compute_forces() {
   const std::size_t n = radius_.size();
-  if (!lists_valid_ || x_at_rebuild_.size() != n) {
+  if (!lists_valid_ || x_at_rebuild_.size() != n || half_skin_.size() != n) {
     rebuild_neighbours();
   } else {
-    double max_d2 = 0.0;
+    // valid while every particle is within its own half skin of where the lists were made: a pair
+    // then came closer by at most h_i + h_j, the margin it was listed with
+    int moved_out = 0;
     const int nt = threads_;
-#pragma omp parallel for num_threads(nt) schedule(static) reduction(max : max_d2)
+#pragma omp parallel for num_threads(nt) schedule(static) reduction(max : moved_out)
     for (std::size_t i = 0; i < n; ++i) {
       const Vec3 d = x_[i] - x_at_rebuild_[i];
-      max_d2 = std::max(max_d2, dot(d, d));
+      if (dot(d, d) > half_skin_[i] * half_skin_[i]) moved_out = 1;
     }
-    if (4.0 * max_d2 > skin_m_ * skin_m_) rebuild_neighbours();
+    if (moved_out) rebuild_neighbours();
   }
   pair_forces();
   bond_forces();
@@ -1204,6 +1222,7 @@ void Engine::save(std::ostream& out) const {
   write_vec(out, inv_mass_);
   write_vec(out, inv_inertia_);
   write_vec(out, x_at_rebuild_);
+  write_vec(out, half_skin_);
   write_vec(out, pair_begin_);
   write_vec(out, pair_j_);
   write_vec(out, pair_slip_);
@@ -1243,7 +1262,9 @@ Engine Engine::load(std::istream& in, int threads) {
   std::uint32_t version = 0;
   read_pod(in, magic);
   read_pod(in, version);
-  if (magic != kStateMagic || version != kStateVersion)
+  // version 3 (before the per-particle skins) is read too: its lists were made with every half skin
+  // at the base value, which is what it then gets
+  if (magic != kStateMagic || (version != kStateVersion && version != 3))
     throw std::runtime_error("checkpoint: not an ntsu DEM state (or another version)");
   DemParams params;
   Box box;
@@ -1269,6 +1290,11 @@ Engine Engine::load(std::istream& in, int threads) {
   read_vec(in, e.inv_mass_);
   read_vec(in, e.inv_inertia_);
   read_vec(in, e.x_at_rebuild_);
+  if (version >= 4) {
+    read_vec(in, e.half_skin_);
+  } else {
+    e.half_skin_.assign(e.x_at_rebuild_.size(), 0.5 * e.skin_m_);
+  }
   read_vec(in, e.pair_begin_);
   read_vec(in, e.pair_j_);
   read_vec(in, e.pair_slip_);
@@ -1318,7 +1344,8 @@ Engine Engine::load(std::istream& in, int threads) {
   bool lists_ok = pb.empty() ? e.pair_j_.empty() && valid == 0 : pb.size() == n + 1 && pb.front() == 0 && pb.back() == e.pair_j_.size();
   for (std::size_t i = 0; lists_ok && i < n && !pb.empty(); ++i) lists_ok = pb[i] <= pb[i + 1];
   for (std::size_t k = 0; lists_ok && k < e.pair_j_.size(); ++k) lists_ok = e.pair_j_[k] < n;
-  if (!lists_ok || e.pair_slip_.size() != e.pair_j_.size() || e.pair_roll_.size() != e.pair_j_.size())
+  if (!lists_ok || e.pair_slip_.size() != e.pair_j_.size() || e.pair_roll_.size() != e.pair_j_.size() ||
+      e.half_skin_.size() != e.x_at_rebuild_.size())
     throw std::runtime_error("checkpoint: inconsistent engine state (neighbour lists)");
   for (const Bond& b : bonds) {
     if (!(b.i < b.j && b.j < n)) throw std::runtime_error("checkpoint: inconsistent engine state (bonds)");

@@ -278,6 +278,10 @@ class Engine {
   std::vector<std::uint8_t> kinematic_;
   double max_radius_m_ = 0.0;  ///< largest particle radius (culling of the body contacts)
   std::vector<Vec3> x_at_rebuild_;
+  /// Per-particle half skin of the pair list (m), set at each rebuild from the particle's speed: a
+  /// pair is listed within r_i + r_j + h_i + h_j, and the lists stay valid while every particle has
+  /// moved less than its own h_i since (see rebuild_neighbours).
+  std::vector<double> half_skin_;
   bool lists_valid_ = false;
   bool forces_ready_ = false;  ///< f_, t_ hold the forces of the current state (the first half kick needs them)
 
