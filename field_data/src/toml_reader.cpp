@@ -83,8 +83,12 @@ void TableReader::add(const toml::node* at, const std::string& message) {
 
 const toml::node* TableReader::find(std::string_view section, std::string_view key,
                                     const char* type) {
-  const std::string full = std::string(section) + "." + std::string(key);
-  used_[std::string(section)].emplace_back(key);
+  auto used = used_.find(section);  // no string is built for a section already asked for
+  if (used == used_.end()) used = used_.emplace(std::string(section), std::vector<std::string>{}).first;
+  used->second.emplace_back(key);
+  std::string full;
+  full.reserve(section.size() + 1 + key.size());
+  full.append(section).append(1, '.').append(key);
   const toml::table* table = root_[section].as_table();
   if (!table) {
     add(nullptr, full + ": missing key (section [" + std::string(section) + "] not found); expected " + type);
@@ -95,7 +99,7 @@ const toml::node* TableReader::find(std::string_view section, std::string_view k
     add(table, full + ": missing key; expected " + type);
     return nullptr;
   }
-  lines_[full] = static_cast<long>(node->source().begin.line);
+  lines_.insert_or_assign(std::move(full), static_cast<long>(node->source().begin.line));
   return node;
 }
 

@@ -166,8 +166,8 @@ std::string level_text(const Level& level) {
   return fmt::format("{}", std::get<double>(level));
 }
 
-DesignError::DesignError(const std::vector<std::string>& problems)
-    : InputError(join_lines(problems)), problems_(problems) {}
+DesignError::DesignError(std::vector<std::string> problems)
+    : InputError(join_lines(problems)), problems_(std::move(problems)) {}
 
 std::optional<std::pair<FactorTarget, std::string>> resolve_factor_key(std::string_view key) {
   for (const RunKey& r : kRunKeys) {
@@ -192,23 +192,27 @@ std::optional<std::pair<FactorTarget, std::string>> resolve_factor_key(std::stri
   return std::nullopt;
 }
 
-std::string allowed_factor_keys() {
-  std::string s = "run settings: ";
-  for (std::size_t i = 0; i < kRunKeys.size(); ++i) s += (i ? ", " : "") + std::string(kRunKeys[i].key);
-  s += "; unit card (as unit.<key> or <key>): ";
-  bool first = true;
-  for (const auto& k : field_data::unit_parameter_keys()) {
-    s += (first ? "" : ", ") + k;
-    first = false;
-  }
-  s += "; soil card (as soil.<key> or <key>): ";
-  first = true;
-  for (const auto& k : field_data::soil_parameter_keys()) {
-    if (k == kNominalConeIndexKey) continue;
-    s += (first ? "" : ", ") + k;
-    first = false;
-  }
-  return s;
+const std::string& allowed_factor_keys() {
+  // The key lists are fixed at build time: built once, for every message that names them.
+  static const std::string keys = [] {
+    std::string s = "run settings: ";
+    for (std::size_t i = 0; i < kRunKeys.size(); ++i) s += (i ? ", " : "") + std::string(kRunKeys[i].key);
+    s += "; unit card (as unit.<key> or <key>): ";
+    bool first = true;
+    for (const auto& k : field_data::unit_parameter_keys()) {
+      s += (first ? "" : ", ") + k;
+      first = false;
+    }
+    s += "; soil card (as soil.<key> or <key>): ";
+    first = true;
+    for (const auto& k : field_data::soil_parameter_keys()) {
+      if (k == kNominalConeIndexKey) continue;
+      s += (first ? "" : ", ") + k;
+      first = false;
+    }
+    return s;
+  }();
+  return keys;
 }
 
 std::string check_level(const Factor& f, const Level& level) {
@@ -721,6 +725,7 @@ Design design_from_table(const Table& t, const std::vector<Factor>& factors, boo
   std::optional<std::string> test_col;
   std::vector<Factor> used;
   std::vector<std::string> columns;  // the column of each used factor
+  bool unknown_column = false;       // the allowed keys are listed once, after the columns
   for (const std::string& h : header) {
     if (h == "test") {
       test_col = h;
@@ -736,11 +741,13 @@ Design design_from_table(const Table& t, const std::vector<Factor>& factors, boo
       std::string names;
       for (const Factor& f : factors) names += (names.empty() ? "" : ", ") + f.name;
       p.emplace_back(header_line, at_header + ": column '" + h + "': neither a factor name (" + names +
-                                      ") nor a factor key; allowed keys: " + allowed_factor_keys());
+                                      ") nor a factor key");
+      unknown_column = true;
       continue;
     }
     columns.push_back(h);
   }
+  if (unknown_column) p.emplace_back(header_line, at_header + ": allowed factor keys: " + allowed_factor_keys());
   if (factors_given) {
     for (const Factor& f : factors) {
       if (!t.has_column(f.name)) p.emplace_back(header_line, at_header + ": factor '" + f.name + "' has no column");

@@ -85,13 +85,13 @@ struct Factor {
 [[nodiscard]] std::optional<std::pair<FactorTarget, std::string>> resolve_factor_key(
     std::string_view key);
 /// The allowed keys, for messages.
-[[nodiscard]] std::string allowed_factor_keys();
+[[nodiscard]] const std::string& allowed_factor_keys();
 
 /// Bad factors or design; what() lists every problem, one per line, each naming the file, line
 /// and key (or the option). An InputError (exit code 2).
 class DesignError : public InputError {
  public:
-  explicit DesignError(const std::vector<std::string>& problems);
+  explicit DesignError(std::vector<std::string> problems);
   [[nodiscard]] const std::vector<std::string>& problems() const { return problems_; }
 
  private:
