@@ -10,6 +10,8 @@
 #
 # Environment (defaults in brackets):
 #   FUZZ_TARGETS     the targets to run, e.g. "unit_card bed_file"   [every tests/fuzz/fuzz_*.cpp]
+#   FUZZ_WORKERS     fuzzing processes per target (libFuzzer's -fork=N, which shares one corpus
+#                    and counts every worker's executions; 1: a single process)   [nproc]
 #   FUZZ_BUILD_JOBS  parallel compile jobs                          [nproc]
 #   FUZZ_TIMEOUT     seconds one input may take before it is a hang [10]
 #   FUZZ_RSS_MB      memory limit of a target, MB                   [2048]
@@ -32,6 +34,11 @@ ROOT=$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)
 cd "$ROOT"
 BUILD=build-fuzz
 JOBS=${FUZZ_BUILD_JOBS:-$(nproc)}
+WORKERS=${FUZZ_WORKERS:-$(nproc)}
+if ! [[ $WORKERS =~ ^[1-9][0-9]*$ ]]; then
+  echo "fuzz.sh: FUZZ_WORKERS must be a whole number >= 1 (got '$WORKERS')" >&2
+  exit 2
+fi
 TIMEOUT=${FUZZ_TIMEOUT:-10}
 RSS_MB=${FUZZ_RSS_MB:-2048}
 
@@ -91,14 +98,25 @@ for t in "${targets[@]}"; do
   [ -f "tests/fuzz/$t.dict" ] && opts+=("-dict=tests/fuzz/$t.dict")
   more=()  # corpus directories after the first are read, never written
   [ -d "tests/fuzz/regressions/$t" ] && more+=("tests/fuzz/regressions/$t")
-  echo "fuzz.sh: fuzz_$t for $SECONDS_PER_TARGET s (log $log)" >&2
+  # with several workers, libFuzzer's fork mode: the parent hands corpus subsets to WORKERS child
+  # fuzzers in turn, merges what they find into the corpus and prints the running total of every
+  # child's executions ("#N: cov: ..."); it stops at the first crash, timeout or out-of-memory and
+  # keeps its input under -artifact_prefix, as a single process does
+  [ "$WORKERS" -gt 1 ] && opts+=("-fork=$WORKERS")
+  echo "fuzz.sh: fuzz_$t for $SECONDS_PER_TARGET s on $WORKERS worker(s) (log $log)" >&2
   rc=0
+  start=$(date +%s.%N)
   # shellcheck disable=SC2086  # FUZZ_ARGS is a list of options
   "$BUILD/tests/fuzz/fuzz_$t" -max_total_time="$SECONDS_PER_TARGET" -print_final_stats=1 \
     -timeout="$TIMEOUT" -rss_limit_mb="$RSS_MB" -artifact_prefix="$findings/" ${FUZZ_ARGS:-} \
     "${opts[@]}" "$corpus" "${more[@]}" >"$log" 2>&1 || rc=$?
-  execs=$(sed -n 's/^stat::number_of_executed_units: *//p' "$log" | tail -n 1)
-  rate=$(sed -n 's/^stat::average_exec_per_sec: *//p' "$log" | tail -n 1)
+  if [ "$WORKERS" -gt 1 ]; then
+    execs=$(sed -n 's/^#\([0-9][0-9]*\): cov:.*/\1/p' "$log" | tail -n 1)
+    rate=$(awk -v n="${execs:-0}" -v s="$start" -v e="$(date +%s.%N)" 'BEGIN { printf "%d", n / (e - s) }')
+  else
+    execs=$(sed -n 's/^stat::number_of_executed_units: *//p' "$log" | tail -n 1)
+    rate=$(sed -n 's/^stat::average_exec_per_sec: *//p' "$log" | tail -n 1)
+  fi
   size=$(find "$corpus" -type f | wc -l)
   found=$(find "$findings" -type f | wc -l)
   if [ "$rc" -ne 0 ] && [ "$found" -eq 0 ]; then found=1; fi  # e.g. a crash in start-up
@@ -110,7 +128,7 @@ for t in "${targets[@]}"; do
   fi
 done
 
-printf '\n%-18s %8s %12s %9s %8s %9s\n' target seconds executions exec/s corpus findings
+printf '\n%-18s %8s %12s %9s %8s %9s   (%s worker(s) each)\n' target seconds executions exec/s corpus findings "$WORKERS"
 printf '%s\n' "${rows[@]}"
 if [ "$total_findings" -gt 0 ]; then
   echo "fuzz.sh: $total_findings finding(s); inputs in $BUILD/findings/<target>/" >&2
