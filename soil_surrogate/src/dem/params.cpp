@@ -5,6 +5,8 @@
 
 #include <cmath>
 #include <limits>
+#include <map>
+#include <mutex>
 #include <numbers>
 #include <sstream>
 #include <stdexcept>
@@ -134,10 +136,9 @@ double hertz_restitution(double damping_ratio) {
   return 0.0;
 }
 
-double hertz_damping_ratio(double restitution) {
-  if (!(restitution > 0.0 && restitution <= 1.0))
-    throw InputError("restitution must lie in (0, 1]");
-  if (restitution >= 1.0) return 0.0;
+namespace {
+
+double solve_hertz_damping_ratio(double restitution) {
   double lo = 0.0, hi = 1.0;
   while (hertz_restitution(hi) > restitution) hi *= 2.0;
   for (int it = 0; it < 60 && hi - lo > 1e-12 * hi; ++it) {
@@ -145,6 +146,27 @@ double hertz_damping_ratio(double restitution) {
     (hertz_restitution(mid) > restitution ? lo : hi) = mid;
   }
   return 0.5 * (lo + hi);
+}
+
+}  // namespace
+
+double hertz_damping_ratio(double restitution) {
+  if (!(restitution > 0.0 && restitution <= 1.0))
+    throw InputError("restitution must lie in (0, 1]");
+  if (restitution >= 1.0) return 0.0;
+  // A pure function that costs about 40 ms (60 bisections over an RK4 collision), asked for by
+  // every Engine and body: each restitution is solved once per process.
+  static std::mutex mutex;
+  static std::map<double, double> solved;
+  {
+    const std::lock_guard<std::mutex> lock(mutex);
+    if (const auto it = solved.find(restitution); it != solved.end()) return it->second;
+  }
+  const double ratio = solve_hertz_damping_ratio(restitution);
+  const std::lock_guard<std::mutex> lock(mutex);
+  if (solved.size() >= 256) solved.clear();  // a process uses a few; a fuzzer would grow it without end
+  solved.emplace(restitution, ratio);
+  return ratio;
 }
 
 }  // namespace ntsu::soil_surrogate::dem
