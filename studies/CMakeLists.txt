@@ -9,7 +9,7 @@
 #   dem     (cone, calibrate, bed)                   <- run, support
 #   field   (accelerometer records, validate)        <- run
 #   plot    (gnuplot)                                <- run, rsm
-#   sensitivity (Sobol indices, ntsu sensitivity)    <- run, doe
+#   sensitivity (Sobol indices, Morris screening)    <- run, doe
 #   bench   (kernel and study benchmarks)            <- run, doe, dem
 #   cli     (the ntsu executable, one file per command)
 find_package(Threads REQUIRED)
@@ -48,7 +48,7 @@ target_link_libraries(ntsu_field PUBLIC ntsu::run PRIVATE tomlplusplus::tomlplus
 ntsu_studies_library(plot plot/src/plot.cpp)
 target_link_libraries(ntsu_plot PUBLIC ntsu::run ntsu::rsm)
 
-ntsu_studies_library(sensitivity sensitivity/src/sobol.cpp sensitivity/src/study.cpp)
+ntsu_studies_library(sensitivity sensitivity/src/sobol.cpp sensitivity/src/morris.cpp sensitivity/src/study.cpp)
 target_link_libraries(ntsu_sensitivity PUBLIC ntsu::run ntsu::doe PRIVATE GSL::gsl)
 
 ntsu_studies_library(bench bench/src/bench.cpp)

@@ -19,6 +19,7 @@
 #include "ntsu/model/contact_law.hpp"
 #include "ntsu/soil_surrogate/terrain.hpp"
 #include "ntsu/run/outputs.hpp"
+#include "ntsu/support/random.hpp"
 
 namespace ntsu::studies {
 namespace {
@@ -664,15 +665,6 @@ Design latin_hypercube_design(const std::vector<Factor>& factors, int samples, s
 
   const auto n = static_cast<std::size_t>(samples);
   std::mt19937_64 rng(seed);  // its output sequence is fixed by the standard
-  auto uniform01 = [&] { return static_cast<double>(rng() >> 11) * 0x1.0p-53; };
-  auto below = [&](std::uint64_t m) {  // unbiased integer in [0, m)
-    const std::uint64_t max = std::numeric_limits<std::uint64_t>::max();
-    const std::uint64_t limit = max - max % m;
-    std::uint64_t x = 0;
-    do x = rng();
-    while (x >= limit);
-    return x % m;
-  };
   Design d;
   d.name = "lhs";
   d.factors = factors;
@@ -686,13 +678,13 @@ Design latin_hypercube_design(const std::vector<Factor>& factors, int samples, s
   for (std::size_t j = 0; j < factors.size(); ++j) {
     std::vector<std::size_t> stratum(n);
     for (std::size_t i = 0; i < n; ++i) stratum[i] = i;
-    for (std::size_t i = n; i-- > 1;) std::swap(stratum[i], stratum[below(i + 1)]);  // Fisher-Yates
+    for (std::size_t i = n; i-- > 1;) std::swap(stratum[i], stratum[uniform_below(rng, i + 1)]);  // Fisher-Yates
     const auto [lo, hi] = ranges[j];
     const double width = (hi - lo) / static_cast<double>(n);
     for (std::size_t i = 0; i < n; ++i) {
       const double a = lo + static_cast<double>(stratum[i]) * width;
       const double b = stratum[i] + 1 == n ? hi : lo + static_cast<double>(stratum[i] + 1) * width;
-      double v = a + uniform01() * (b - a);
+      double v = a + uniform01(rng) * (b - a);
       if (v >= b) v = std::nextafter(b, a);  // keep it inside its stratum
       d.rows[i].values.emplace_back(v);
     }

@@ -890,6 +890,85 @@ Plan plan_validation(const fs::path& dir) {
 // ---------------------------------------------------------------------------------------------
 // a sensitivity study (ntsu sensitivity)
 
+/// Morris screening: per response, mu* bars (ranked, with their intervals) beside sigma, and the
+/// mu*-sigma plane with the lines sigma/mu* = 0.1, 0.5 and 1 (Garcia Sanchez et al. 2014: below 0.1
+/// nearly linear, above 1 strongly nonlinear or interacting).
+Plan plan_morris(const fs::path& file, const Json& v, const std::vector<std::string>& factors) {
+  Plan plan;
+  auto value = [](const Json& x) { return x.is_number() ? x.get<double>() : NAN; };
+  std::size_t drawn = 0;
+  for (const Json& r : v["responses"]) {
+    if (!r.contains("effects")) continue;
+    const std::string resp = r.at("response").get<std::string>();
+    struct Row {
+      std::string name;
+      double mu_star, lo, hi, sigma;
+    };
+    std::vector<Row> rows;
+    for (const std::string& f : factors) {
+      const Json& e = r["effects"].at(f);
+      rows.push_back({f, value(e.at("mu_star")), value(e.at("mu_star_ci95")[0]), value(e.at("mu_star_ci95")[1]),
+                      value(e.at("sigma"))});
+    }
+    if (std::none_of(rows.begin(), rows.end(), [](const Row& x) { return x.mu_star > 0.0; })) {
+      plan.notes.push_back(resp + ": no elementary effect away from 0, nothing to draw");
+      continue;
+    }
+    std::stable_sort(rows.begin(), rows.end(), [](const Row& a, const Row& b) {
+      return (std::isfinite(a.mu_star) ? a.mu_star : -1.0) > (std::isfinite(b.mu_star) ? b.mu_star : -1.0);
+    });
+    std::vector<std::vector<double>> bars;
+    std::string xtics, labels = "$l << EOD\n";
+    double top = 0.0;
+    for (std::size_t i = 0; i < rows.size(); ++i) {
+      const Row& x = rows[i];
+      bars.push_back({static_cast<double>(i), x.mu_star, x.lo, x.hi, x.sigma});
+      xtics += fmt::format("{}{} {}", i ? ", " : "", gq(x.name), i);
+      labels += fmt::format("{} {} {}\n", num(x.mu_star), num(x.sigma), x.name);  // names are [A-Za-z0-9_.-]
+      for (double y : {x.mu_star, x.hi, x.sigma})
+        if (std::isfinite(y)) top = std::max(top, y);
+    }
+    labels += "EOD\n";
+    const std::string ylabel = gq("elementary effect across the range, " + axis_label(resp));
+    PlotJob j;
+    j.name = "sensitivity_" + resp;
+    j.width = std::min(4000, std::max(900, 70 * static_cast<int>(rows.size()) + 300));
+    j.data = block("s", bars);
+    j.commands = std::string(kCommon) +
+                 fmt::format("set title {}\nset ylabel {}\nset xtics ({}) rotate by -35\n"
+                             "set xrange [-0.6:{}]\nset yrange [0:*]\nset key top right\nset boxwidth 0.35\n"
+                             "set style fill solid 0.8\nset grid ytics\n"
+                             "plot $s using ($1-0.18):2 with boxes lc rgb '#1f4e9c' title 'mu* (mean |EE|)', "
+                             "$s using ($1-0.18):2:3:4 with yerrorbars lc rgb 'black' pt 0 title '95% bootstrap interval', "
+                             "$s using ($1+0.18):5 with boxes lc rgb '#e08a1e' title 'sigma (std of EE)'\n",
+                             gq(fmt::format("Morris screening of {} (r = {}, p = {}), ranked by mu*", quantity(resp),
+                                            v.value("trajectories", 0), v.value("levels", 0))),
+                             ylabel, xtics, num(static_cast<double>(rows.size()) - 0.4));
+    plan.jobs.push_back(std::move(j));
+    PlotJob m;
+    m.name = "morris_" + resp;
+    m.width = 900;
+    m.height = 700;
+    m.data = labels;
+    const double t = top > 0.0 ? 1.08 * top : 1.0;
+    m.commands = std::string(kCommon) +
+                 fmt::format("set title {}\nset xlabel {}\nset ylabel {}\nset xrange [0:{}]\nset yrange [0:{}]\n"
+                             "set key top left\n"
+                             "plot x with lines dt 2 lc rgb '#c0392b' title 'sigma/mu* = 1', "
+                             "0.5*x with lines dt 3 lc rgb '#777777' title 'sigma/mu* = 0.5', "
+                             "0.1*x with lines dt 4 lc rgb '#aaaaaa' title 'sigma/mu* = 0.1', "
+                             "$l using 1:2 with points pt 7 ps 1.3 lc rgb '#1f4e9c' notitle, "
+                             "$l using 1:2:3 with labels offset char 0.8,0.6 left font ',9' notitle\n",
+                             gq("Morris mu*-sigma plane of " + quantity(resp)), gq("mu* " + axis_label(resp)),
+                             gq("sigma " + axis_label(resp)), num(t), num(t));
+    plan.jobs.push_back(std::move(m));
+    ++drawn;
+  }
+  if (drawn == 0) throw InputError(file.string() + ": no response with elementary effects");
+  plan.notes.push_back(fmt::format("Morris screening: {} responses, {} factors", drawn, factors.size()));
+  return plan;
+}
+
 Plan plan_sensitivity(const fs::path& dir) {
   Plan plan;
   const fs::path file = dir / "sensitivity.json";
@@ -898,6 +977,8 @@ Plan plan_sensitivity(const fs::path& dir) {
     throw InputError(file.string() + ": no factors or responses");
   std::vector<std::string> factors;
   for (const Json& f : v["factors"]) factors.push_back(f.at("name").get<std::string>());
+  if (v.contains("method") && v["method"].is_string() && v["method"].get<std::string>().rfind("morris", 0) == 0)
+    return plan_morris(file, v, factors);
   auto value = [](const Json& x) { return x.is_number() ? x.get<double>() : NAN; };
   std::size_t drawn = 0;
   for (const Json& r : v["responses"]) {

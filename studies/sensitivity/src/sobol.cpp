@@ -71,8 +71,9 @@ Estimate estimate(const Blocks& f, const std::vector<std::size_t>& rows, bool se
   return e;
 }
 
-/// The 2.5 and 97.5 percentiles (linear interpolation) of the finite values.
-std::pair<double, double> interval(std::vector<double> x) {
+}  // namespace
+
+std::pair<double, double> percentile_interval(std::vector<double> x) {
   std::erase_if(x, [](double v) { return !std::isfinite(v); });
   if (x.empty()) return {std::numeric_limits<double>::quiet_NaN(), std::numeric_limits<double>::quiet_NaN()};
   std::sort(x.begin(), x.end());
@@ -84,8 +85,6 @@ std::pair<double, double> interval(std::vector<double> x) {
   };
   return {q(0.025), q(0.975)};
 }
-
-}  // namespace
 
 std::vector<std::string> sobol_problems(const std::vector<SobolFactor>& factors, const SobolOptions& o) {
   std::vector<std::string> p;
@@ -217,7 +216,7 @@ SobolResult sobol_indices(const std::vector<SobolFactor>& factors, const std::ve
       if (boot.empty()) return s;
       std::vector<double> v;
       for (const Estimate& be : boot) v.push_back(of(be));
-      std::tie(s.ci_low, s.ci_high) = interval(std::move(v));
+      std::tie(s.ci_low, s.ci_high) = percentile_interval(std::move(v));
       return s;
     };
     for (std::size_t i = 0; i < k; ++i) {

@@ -5,6 +5,7 @@
 
 #include <chrono>
 #include <cmath>
+#include <numeric>
 
 #include "ntsu/doe/design.hpp"
 #include "ntsu/doe/sweep.hpp"
@@ -17,20 +18,12 @@ namespace {
 std::string num(double x) { return std::isfinite(x) ? fmt::format("{}", x) : std::string(); }
 Json jnum(double x) { return std::isfinite(x) ? Json(x) : Json(nullptr); }
 
-}  // namespace
-
-std::string run_sensitivity(const SensitivityOptions& o) {
-  if (o.method != "sobol")
-    throw InputError("--method: '" + o.method + "' is not available; allowed: sobol (Morris screening is not built yet)");
-  if (o.base.settings.soil_model != "surrogate")
-    throw InputError("--soil-model: a sensitivity study takes thousands of runs: surrogate only");
-  const RunBase base = resolve_run_base(o.base);
-  const std::vector<Factor> factors = o.factors_file ? load_factors(*o.factors_file) : default_factors();
+/// The factors' ranges (the outer levels, or low/high); a problem for each factor without one.
+std::vector<SobolFactor> numeric_ranges(const std::vector<Factor>& factors, std::vector<std::string>& problems) {
   std::vector<SobolFactor> ranges;
-  std::vector<std::string> problems;
   for (const Factor& f : factors) {
     if (f.text_levels() || f.target == FactorTarget::seed) {
-      problems.push_back("factor '" + f.name + "': has no numeric range (a Sobol study varies numbers; " +
+      problems.push_back("factor '" + f.name + "': has no numeric range (a sensitivity study varies numbers; " +
                          "roughness classes, contact laws and seeds are not)");
       continue;
     }
@@ -41,23 +34,47 @@ std::string run_sensitivity(const SensitivityOptions& o) {
     }
     ranges.push_back({f.name, lo, hi});
   }
-  for (auto& p : sobol_problems(ranges, o.sobol)) problems.push_back(std::move(p));
+  return ranges;
+}
+
+/// The model of both methods: the factors' values -> every metric (metric_names()) of one run.
+SobolModel metrics_model(const RunBase& base, const std::vector<Factor>& factors) {
+  return [&base, &factors](const std::vector<double>& x) {
+    std::vector<Level> values(x.begin(), x.end());
+    const RunInputs in = apply_factors(base, base.settings, factors, values);
+    const Json m = metrics_json(simulate(in.unit, in.soil, in.settings).metrics);
+    std::vector<double> y;
+    for (const std::string& r : metric_names()) y.push_back(m[r].get<double>());
+    return y;
+  };
+}
+
+std::string run_morris(const SensitivityOptions& o, const RunBase& base, const std::vector<Factor>& factors,
+                       const std::vector<SobolFactor>& ranges);
+
+}  // namespace
+
+std::string run_sensitivity(const SensitivityOptions& o) {
+  if (o.method != "sobol" && o.method != "morris")
+    throw InputError("--method: '" + o.method + "' is not available; allowed: sobol, morris");
+  if (o.base.settings.soil_model != "surrogate")
+    throw InputError("--soil-model: a sensitivity study takes thousands of runs: surrogate only");
+  const RunBase base = resolve_run_base(o.base);
+  const std::vector<Factor> factors = o.factors_file ? load_factors(*o.factors_file) : default_factors();
+  std::vector<std::string> problems;
+  const std::vector<SobolFactor> ranges = numeric_ranges(factors, problems);
+  for (auto& p : o.method == "morris" ? morris_problems(ranges, o.morris) : sobol_problems(ranges, o.sobol))
+    problems.push_back(std::move(p));
   if (!problems.empty()) {
     std::string m;
     for (const auto& p : problems) m += (m.empty() ? "" : "\n") + p;
     throw InputError(m);
   }
   check_output_directory(o.out_dir);
+  if (o.method == "morris") return run_morris(o, base, factors, ranges);
 
   const std::vector<std::string>& responses = metric_names();
-  const auto model = [&](const std::vector<double>& x) {
-    std::vector<Level> values(x.begin(), x.end());
-    const RunInputs in = apply_factors(base, base.settings, factors, values);
-    const Json m = metrics_json(simulate(in.unit, in.soil, in.settings).metrics);
-    std::vector<double> y;
-    for (const std::string& r : responses) y.push_back(m[r].get<double>());
-    return y;
-  };
+  const SobolModel model = metrics_model(base, factors);
   const auto t0 = std::chrono::steady_clock::now();
   const SobolResult r = sobol_indices(ranges, responses, model, o.sobol);
   const double wall = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
@@ -138,5 +155,92 @@ std::string run_sensitivity(const SensitivityOptions& o) {
   txt += "wrote " + (o.out_dir / "sensitivity.csv").string() + ", sensitivity.json, sensitivity.txt\n";
   return txt;
 }
+
+namespace {
+
+std::string run_morris(const SensitivityOptions& o, const RunBase& base, const std::vector<Factor>& factors,
+                       const std::vector<SobolFactor>& ranges) {
+  const MorrisOptions& mo = o.morris;
+  const std::vector<std::string>& responses = metric_names();
+  const auto t0 = std::chrono::steady_clock::now();
+  const MorrisResult r = morris_effects(ranges, responses, metrics_model(base, factors), mo);
+  const double wall = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+
+  const std::size_t k = ranges.size();
+  const std::string design =
+      mo.candidates > 0 ? fmt::format("{} of {} candidates (Campolongo's spread {:.4g})", mo.trajectories,
+                                      mo.candidates, r.design.spread)
+                        : fmt::format("{} random trajectories (spread {:.4g})", mo.trajectories, r.design.spread);
+  Json j;
+  j["ntsu_version"] = ntsu_version();
+  j["command"] = "sensitivity";
+  j["method"] = "morris: elementary effects on random one-at-a-time trajectories (Morris 1991), mu* and optimized "
+                "trajectories (Campolongo 2007); EE = change across the factor's whole range; bootstrap "
+                "percentile intervals of mu*";
+  j["inputs"] = base.json;
+  j["seed"] = mo.seed;
+  j["trajectories"] = mo.trajectories;
+  j["levels"] = mo.levels;
+  j["delta"] = r.design.delta;
+  j["candidates"] = mo.candidates;
+  j["chosen_candidates"] = r.design.chosen;
+  j["spread"] = jnum(r.design.spread);
+  j["bootstrap"] = mo.bootstrap;
+  j["evaluations"] = r.evaluations;
+  j["failed_evaluations"] = r.failed_evaluations;
+  j["wall_time_s"] = wall;
+  for (const SobolFactor& f : ranges) j["factors"].push_back({{"name", f.name}, {"low", f.low}, {"high", f.high}});
+  std::string csv =
+      fmt::format("# ntsu {} sensitivity; morris, r = {}, levels {}, candidates {}, bootstrap {}, seed {}; inputs {}\n",
+                  ntsu_version(), mo.trajectories, mo.levels, mo.candidates, mo.bootstrap, mo.seed, base.json.dump());
+  csv += "response,factor,mu,mu_star,sigma,mu_star_ci_low,mu_star_ci_high,effects,left_out\n";
+  std::string txt = fmt::format(
+      "ntsu {} sensitivity: Morris elementary effects over {} factors, {}, p = {} levels (Delta = {:.4g}); {} runs, "
+      "{} failed, {:.1f} s; {} bootstrap resamples, seed {}\n",
+      ntsu_version(), k, design, mo.levels, r.design.delta, r.evaluations, r.failed_evaluations, wall, mo.bootstrap,
+      mo.seed);
+  for (const SobolFactor& f : ranges) txt += fmt::format("  {}: [{:g}, {:g}]\n", f.name, f.low, f.high);
+  txt += "An elementary effect is the change of the response across the factor's whole range (one step, scaled); "
+         "mu* ranks the factors, sigma/mu* near or above 1 marks nonlinearity or interactions.\n";
+  for (const MorrisResponse& s : r.effects) {
+    std::vector<std::size_t> rank(k);
+    std::iota(rank.begin(), rank.end(), std::size_t{0});
+    const auto key = [&](std::size_t i) {
+      const double m = s.factors[i].mu_star;
+      return std::isfinite(m) ? m : -1.0;  // factors without effects last
+    };
+    std::stable_sort(rank.begin(), rank.end(), [&](std::size_t a, std::size_t b) { return key(a) > key(b); });
+    Json js{{"response", s.response}};
+    txt += fmt::format("\n{}, ranked by mu*\n  {:>4} {:<30} {:>11} {:>25} {:>11} {:>11} {:>9} {:>8}\n", s.response,
+                       "rank", "factor", "mu*", "[95% interval]", "mu", "sigma", "sigma/mu*", "effects");
+    for (std::size_t n = 0; n < k; ++n) {
+      const std::size_t i = rank[n];
+      const MorrisEffect& e = s.factors[i];
+      txt += fmt::format("  {:>4} {:<30} {:>11.4g} [{:>11.4g},{:>11.4g}] {:>11.4g} {:>11.4g} {:>9.3g} {:>5}/{}\n", n + 1,
+                         ranges[i].name, e.mu_star, e.mu_star_ci_low, e.mu_star_ci_high, e.mu, e.sigma,
+                         e.mu_star > 0 ? e.sigma / e.mu_star : NAN, e.effects, e.effects + e.left_out);
+      js["ranking"].push_back(ranges[i].name);
+    }
+    for (std::size_t i = 0; i < k; ++i) {
+      const MorrisEffect& e = s.factors[i];
+      csv += fmt::format("{},{},{},{},{},{},{},{},{}\n", s.response, ranges[i].name, num(e.mu), num(e.mu_star),
+                         num(e.sigma), num(e.mu_star_ci_low), num(e.mu_star_ci_high), e.effects, e.left_out);
+      js["effects"][ranges[i].name] = {{"mu", jnum(e.mu)},
+                                       {"mu_star", jnum(e.mu_star)},
+                                       {"sigma", jnum(e.sigma)},
+                                       {"mu_star_ci95", {jnum(e.mu_star_ci_low), jnum(e.mu_star_ci_high)}},
+                                       {"effects", e.effects},
+                                       {"left_out", e.left_out}};
+    }
+    j["responses"].push_back(js);
+  }
+  write_files_atomically(o.out_dir, {{"sensitivity.csv", csv},
+                                     {"sensitivity.json", j.dump(2) + "\n"},
+                                     {"sensitivity.txt", txt}});
+  txt += "wrote " + (o.out_dir / "sensitivity.csv").string() + ", sensitivity.json, sensitivity.txt\n";
+  return txt;
+}
+
+}  // namespace
 
 }  // namespace ntsu::studies

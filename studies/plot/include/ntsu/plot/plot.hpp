@@ -26,7 +26,10 @@
 ///                               summary's ci_<d>mm_MPa readings and the study's reference levels
 ///                               0.12 / 0.18 / 0.25 MPa
 ///   sensitivity sensitivity_<Y>  per response Y: first-order and total Sobol indices per factor,
-///                               as bars with their bootstrap intervals
+///                               as bars with their bootstrap intervals; a Morris screening:
+///                               mu* (ranked, with its interval) and sigma per factor as bars
+///          morris_<Y>           Morris: the mu*-sigma plane, factors labelled, sigma/mu* = 0.1,
+///                               0.5, 1 drawn
 ///   field  field_displacement   displacement [mm] per channel over time, window shaded
 ///          field_spectrum       amplitude spectrum [mm] per channel, main peaks labelled
 ///

@@ -18,6 +18,7 @@
 #include <cstdint>
 #include <functional>
 #include <string>
+#include <utility>
 #include <vector>
 
 namespace ntsu::studies {
@@ -64,6 +65,10 @@ struct SobolResult {
   std::size_t failed_evaluations = 0;  ///< points where the model threw
   std::vector<SobolResponse> indices;  ///< per response
 };
+
+/// The 2.5 and 97.5 percentiles (linear interpolation) of the finite values of x, the bootstrap
+/// interval of both methods; NaN, NaN when none is finite.
+[[nodiscard]] std::pair<double, double> percentile_interval(std::vector<double> x);
 
 /// Every problem with the inputs, each naming the option or factor and the allowed range
 /// (empty: fine): N not a power of 2 or below 16, fewer than 2 factors, bounds not low < high,
