@@ -28,7 +28,7 @@ ntsu_test(test_dem_shapes test_dem_shapes.cpp)
 ntsu_test(test_dem_bodies test_dem_bodies.cpp)
 ntsu_test(test_dem_bed test_dem_bed.cpp)
 ntsu_test(test_io test_io.cpp)
-ntsu_test(test_sensitivity test_sensitivity.cpp)
+ntsu_test(test_sensitivity test_sensitivity.cpp test_morris.cpp)
 
 # Tables, response surfaces and ANOVA (no simulation)
 add_executable(test_rsm test_table.cpp test_rsm.cpp)

@@ -341,6 +341,45 @@ case "$CASE" in
     check() { err_has "bootstrap" ">= 0"; }
     expect_refused_out check sensitivity --samples 16 --bootstrap -1
     ;;
+  sensitivity_morris_levels)
+    for p in 3 0 -2; do
+      check() { err_has "levels" "even" "[2, 1000]" "got $p"; }
+      expect_refused_out check sensitivity --method morris --levels "$p"
+    done
+    ;;
+  sensitivity_morris_trajectories)
+    check() { err_has "trajectories" "[2, 100000]" "got 1"; }
+    expect_refused_out check sensitivity --method morris --trajectories 1
+    check() { err_has "candidates" "more than the 20 trajectories"; }
+    expect_refused_out check sensitivity --method morris --candidates 20
+    ;;
+  sensitivity_morris_factors)
+    printf '[[factor]]\nkey = "frame.mass_kg"\nlow = 60\nhigh = 90\n' >"$W/one.toml"
+    check() { err_has "at least 2"; }
+    expect_refused_out check sensitivity --method morris --factors "$W/one.toml"
+    printf '[[factor]]\nkey = "velocity_m_per_s"\nlevels = [1.94, 1.94]\n[[factor]]\nkey = "ssc_N_per_mm"\nlow = 2\nhigh = 10\n' >"$W/eq.toml"
+    check() { err_has "velocity_m_per_s" "low < high"; }
+    expect_refused_out check sensitivity --method morris --factors "$W/eq.toml"
+    ;;
+  sensitivity_morris_bootstrap)
+    check() { err_has "bootstrap" ">= 0" "got -1"; }
+    expect_refused_out check sensitivity --method morris --bootstrap -1
+    ;;
+  sensitivity_method_options)
+    # an option of the other method is refused, never ignored
+    for o in "--samples 64" "--no-second-order" "--sobol-seed 3"; do
+      check() { err_has "${o%% *}: is for --method sobol"; }
+      # shellcheck disable=SC2086
+      expect_refused_out check sensitivity --method morris $o
+    done
+    for o in "--trajectories 5" "--levels 6" "--candidates 50" "--morris-seed 2"; do
+      check() { err_has "${o%% *}: is for --method morris"; }
+      # shellcheck disable=SC2086
+      expect_refused_out check sensitivity $o
+    done
+    check() { err_has "--method" "'lhs'" "allowed: sobol, morris"; }
+    expect_refused_out check sensitivity --method lhs
+    ;;
   replicates_zero)
     check() { err_has "--replicates" "[1, 100000]" "0"; }
     expect_refused_out check simulate --replicates 0

@@ -57,6 +57,11 @@ set(NTSU_CLI_BAD_INPUT_CASES
     sensitivity_samples
     sensitivity_factors
     sensitivity_bootstrap
+    sensitivity_morris_levels
+    sensitivity_morris_trajectories
+    sensitivity_morris_factors
+    sensitivity_morris_bootstrap
+    sensitivity_method_options
     replicates_zero
     plot_reference_missing
     plot_reference_bad_cell
@@ -111,6 +116,7 @@ set(NTSU_CLI_STUDY_CASES
     compare_self
     validate_dem_fixture
     sensitivity_small
+    sensitivity_morris_small
     optimize_inverted_bounds
     optimize_small
     doe_paper

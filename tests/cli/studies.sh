@@ -99,6 +99,46 @@ PY
       [ -s "$W/s1/plots/sensitivity_seeding_intensity_mm.png" ] || fail "no Sobol bar plot"
     fi
     ;;
+  sensitivity_morris_small)
+    # Morris screening of four factors, a unit-card key among them: r (k + 1) = 20 runs; the same
+    # files on 1 and 2 threads; optimized trajectories from 12 candidates
+    printf '[[factor]]\nkey = "velocity_m_per_s"\nlow = 1.39\nhigh = 2.5\n[[factor]]\nkey = "ssc_N_per_mm"\nlow = 2\nhigh = 10\n[[factor]]\nkey = "cone_index_MPa"\nlow = 0.12\nhigh = 0.25\n[[factor]]\nkey = "unit.frame.mass_kg"\nlow = 60\nhigh = 90\n' >"$W/f.toml"
+    common=(sensitivity --method morris --factors "$W/f.toml" --trajectories 4 --duration 1.2 --settle 0.4)
+    run mor1 "${common[@]}" --jobs 1 --out "$W/m1"
+    expect_rc 0
+    run mor2 "${common[@]}" --jobs 2 --out "$W/m2"
+    expect_rc 0
+    for f in sensitivity.csv sensitivity.json sensitivity.txt; do [ -s "$W/m1/$f" ] || fail "$f not written"; done
+    cmp -s "$W/m1/sensitivity.csv" "$W/m2/sensitivity.csv" || fail "sensitivity.csv differs between 1 and 2 threads"
+    grep -q '^response,factor,mu,mu_star,sigma,mu_star_ci_low,mu_star_ci_high,effects,left_out$' "$W/m1/sensitivity.csv" ||
+      fail "no Morris header in sensitivity.csv"
+    grep -q 'ranked by mu\*' "$W/m1/sensitivity.txt" || fail "sensitivity.txt does not rank by mu*"
+    run mor3 "${common[@]}" --candidates 12 --morris-seed 5 --bootstrap 0 --out "$W/m3"
+    expect_rc 0
+    python3 - "$W/m1/sensitivity.json" "$W/m3/sensitivity.json" "$W/m1/sensitivity.csv" <<'PY' || fail "sensitivity.json"
+import csv, json, sys
+j = json.load(open(sys.argv[1]))
+assert j["method"].startswith("morris") and j["evaluations"] == 4 * 5 and j["failed_evaluations"] == 0, j["evaluations"]
+assert j["trajectories"] == 4 and j["levels"] == 4 and abs(j["delta"] - 2 / 3) < 1e-12 and j["seed"] == 1
+assert "ntsu_version" in j and j["inputs"]["soil_model"] == "surrogate"
+r = {x["response"]: x for x in j["responses"]}
+# the cone index drives the seeding depth, the frame's mass the vertical force
+assert r["seeding_intensity_mm"]["ranking"][0] == "cone_index_MPa", r["seeding_intensity_mm"]["ranking"]
+assert r["vertical_force_N"]["ranking"][0] == "unit.frame.mass_kg", r["vertical_force_N"]["ranking"]
+e = r["vertical_force_N"]["effects"]["unit.frame.mass_kg"]
+assert e["effects"] == 4 and e["mu_star_ci95"][0] <= e["mu_star"] <= e["mu_star_ci95"][1]
+rows = [x for x in csv.reader(l for l in open(sys.argv[3]) if not l.startswith("#"))][1:]
+assert len(rows) == 4 * len(j["responses"]), len(rows)
+o = json.load(open(sys.argv[2]))
+assert o["candidates"] == 12 and len(o["chosen_candidates"]) == 4 and o["seed"] == 5 and o["bootstrap"] == 0
+PY
+    if command -v gnuplot >/dev/null; then
+      run morplot plot "$W/m1"
+      expect_rc 0
+      [ -s "$W/m1/plots/sensitivity_seeding_intensity_mm.png" ] || fail "no mu* bar plot"
+      [ -s "$W/m1/plots/morris_vertical_force_N.png" ] || fail "no mu*-sigma plot"
+    fi
+    ;;
   optimize_inverted_bounds)
     run opt optimize --cone-index 0.18 --velocity-bounds 2.5,1.39 --out "$W/opt"
     expect_rc 2; err_is_error; err_has "velocity low 2.5 must be below high 1.39"

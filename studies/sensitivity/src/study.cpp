@@ -216,9 +216,10 @@ std::string run_morris(const SensitivityOptions& o, const RunBase& base, const s
     for (std::size_t n = 0; n < k; ++n) {
       const std::size_t i = rank[n];
       const MorrisEffect& e = s.factors[i];
-      txt += fmt::format("  {:>4} {:<30} {:>11.4g} [{:>11.4g},{:>11.4g}] {:>11.4g} {:>11.4g} {:>9.3g} {:>5}/{}\n", n + 1,
-                         ranges[i].name, e.mu_star, e.mu_star_ci_low, e.mu_star_ci_high, e.mu, e.sigma,
-                         e.mu_star > 0 ? e.sigma / e.mu_star : NAN, e.effects, e.effects + e.left_out);
+      const std::string ratio = e.mu_star > 0 ? fmt::format("{:.3g}", e.sigma / e.mu_star) : "-";
+      txt += fmt::format("  {:>4} {:<30} {:>11.4g} [{:>11.4g},{:>11.4g}] {:>11.4g} {:>11.4g} {:>9} {:>5}/{}\n", n + 1,
+                         ranges[i].name, e.mu_star, e.mu_star_ci_low, e.mu_star_ci_high, e.mu, e.sigma, ratio,
+                         e.effects, e.effects + e.left_out);
       js["ranking"].push_back(ranges[i].name);
     }
     for (std::size_t i = 0; i < k; ++i) {
