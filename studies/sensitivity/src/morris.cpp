@@ -8,7 +8,6 @@
 #include <limits>
 #include <numeric>
 #include <random>
-#include <stdexcept>
 
 #include "ntsu/errors.hpp"
 #include "ntsu/soil_surrogate/terrain.hpp"
@@ -19,7 +18,7 @@ namespace ntsu::studies {
 namespace {
 
 constexpr double kNaN = std::numeric_limits<double>::quiet_NaN();
-constexpr double kMaxDistanceTerms = 2e10;  // point-pair coordinates of the distance matrix: ~10 s on 2 cores
+constexpr double kMaxDistanceTerms = 2e10;  // coordinate terms of the distance matrix: about 4 s on 2 cores
 
 /// The coordinate terms of the distances among n trajectories of k factors.
 double distance_terms(std::size_t n, std::size_t k) {
@@ -197,19 +196,10 @@ MorrisResult morris_effects(const std::vector<MorrisFactor>& factors, const std:
       x.push_back(std::move(v));
     }
   }
-  std::vector<std::vector<double>> y(x.size());
-  std::vector<char> failed(x.size(), 0);
-  parallel_for(x.size(), o.jobs, [&](std::size_t i) {
-    try {
-      y[i] = model(x[i]);
-    } catch (const std::exception&) {  // a point where the model fails: NaN there, the others go on
-      failed[i] = 1;
-      y[i].assign(nr, kNaN);
-    }
-    if (y[i].size() != nr) throw std::logic_error("morris_effects: the model gave the wrong number of responses");
-  });
+  const ModelValues values = evaluate_model(model, x, nr, o.jobs);
+  const std::vector<std::vector<double>>& y = values.y;
   res.evaluations = x.size();
-  res.failed_evaluations = static_cast<std::size_t>(std::count(failed.begin(), failed.end(), 1));
+  res.failed_evaluations = values.failed;
 
   // ee[q][j]: factor j's finite elementary effects on response q, in trajectory order
   std::vector<std::vector<std::vector<double>>> ee(nr, std::vector<std::vector<double>>(k));

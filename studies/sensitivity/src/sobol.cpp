@@ -86,6 +86,24 @@ std::pair<double, double> percentile_interval(std::vector<double> x) {
   return {q(0.025), q(0.975)};
 }
 
+ModelValues evaluate_model(const SobolModel& model, const std::vector<std::vector<double>>& points,
+                           std::size_t responses, int jobs) {
+  ModelValues v;
+  v.y.resize(points.size());
+  std::vector<char> failed(points.size(), 0);
+  parallel_for(points.size(), jobs, [&](std::size_t i) {
+    try {
+      v.y[i] = model(points[i]);
+    } catch (const std::exception&) {  // a point where the model fails: NaN there, the others go on
+      failed[i] = 1;
+      v.y[i].assign(responses, std::numeric_limits<double>::quiet_NaN());
+    }
+    if (v.y[i].size() != responses) throw std::logic_error("evaluate_model: the model gave the wrong number of responses");
+  });
+  v.failed = static_cast<std::size_t>(std::count(failed.begin(), failed.end(), 1));
+  return v;
+}
+
 std::vector<std::string> sobol_problems(const std::vector<SobolFactor>& factors, const SobolOptions& o) {
   std::vector<std::string> p;
   if (!power_of_two(o.samples) || o.samples < 16)
@@ -155,24 +173,15 @@ SobolResult sobol_indices(const std::vector<SobolFactor>& factors, const std::ve
   if (responses.empty()) throw InputError("responses: at least one is needed");
   const std::size_t k = factors.size(), n = o.samples, nr = responses.size();
   const std::vector<std::vector<double>> x = saltelli_sample(factors, o);
-  std::vector<std::vector<double>> y(x.size());
-  std::vector<char> failed(x.size(), 0);
-  parallel_for(x.size(), o.jobs, [&](std::size_t i) {
-    try {
-      y[i] = model(x[i]);
-    } catch (const std::exception&) {  // a point where the model fails: NaN there, the others go on
-      failed[i] = 1;
-      y[i].assign(nr, std::numeric_limits<double>::quiet_NaN());
-    }
-    if (y[i].size() != nr) throw std::logic_error("sobol_indices: the model gave the wrong number of responses");
-  });
+  const ModelValues values = evaluate_model(model, x, nr, o.jobs);
+  const std::vector<std::vector<double>>& y = values.y;
 
   SobolResult res;
   res.factors = factors;
   res.responses = responses;
   res.options = o;
   res.evaluations = x.size();
-  res.failed_evaluations = static_cast<std::size_t>(std::count(failed.begin(), failed.end(), 1));
+  res.failed_evaluations = values.failed;
   for (std::size_t q = 0; q < nr; ++q) {
     Blocks f;
     const auto block = [&](std::size_t first) {

@@ -49,6 +49,13 @@ SobolModel metrics_model(const RunBase& base, const std::vector<Factor>& factors
   };
 }
 
+/// Writes both methods' DIR/sensitivity.csv, .json and .txt at once; the text with where they went.
+std::string write_outputs(const std::filesystem::path& dir, const std::string& csv, const Json& j, std::string txt) {
+  write_files_atomically(dir, {{"sensitivity.csv", csv}, {"sensitivity.json", j.dump(2) + "\n"}, {"sensitivity.txt", txt}});
+  txt += "wrote " + (dir / "sensitivity.csv").string() + ", sensitivity.json, sensitivity.txt\n";
+  return txt;
+}
+
 std::string run_morris(const SensitivityOptions& o, const RunBase& base, const std::vector<Factor>& factors,
                        const std::vector<SobolFactor>& ranges);
 
@@ -149,11 +156,7 @@ std::string run_sensitivity(const SensitivityOptions& o) {
     }
     j["responses"].push_back(js);
   }
-  write_files_atomically(o.out_dir, {{"sensitivity.csv", csv},
-                                     {"sensitivity.json", j.dump(2) + "\n"},
-                                     {"sensitivity.txt", txt}});
-  txt += "wrote " + (o.out_dir / "sensitivity.csv").string() + ", sensitivity.json, sensitivity.txt\n";
-  return txt;
+  return write_outputs(o.out_dir, csv, j, txt);
 }
 
 namespace {
@@ -202,6 +205,8 @@ std::string run_morris(const SensitivityOptions& o, const RunBase& base, const s
   for (const SobolFactor& f : ranges) txt += fmt::format("  {}: [{:g}, {:g}]\n", f.name, f.low, f.high);
   txt += "An elementary effect is the change of the response across the factor's whole range (one step, scaled); "
          "mu* ranks the factors, sigma/mu* near or above 1 marks nonlinearity or interactions.\n";
+  std::size_t width = 30;
+  for (const SobolFactor& f : ranges) width = std::max(width, f.name.size());
   for (const MorrisResponse& s : r.effects) {
     std::vector<std::size_t> rank(k);
     std::iota(rank.begin(), rank.end(), std::size_t{0});
@@ -211,14 +216,14 @@ std::string run_morris(const SensitivityOptions& o, const RunBase& base, const s
     };
     std::stable_sort(rank.begin(), rank.end(), [&](std::size_t a, std::size_t b) { return key(a) > key(b); });
     Json js{{"response", s.response}};
-    txt += fmt::format("\n{}, ranked by mu*\n  {:>4} {:<30} {:>11} {:>25} {:>11} {:>11} {:>9} {:>8}\n", s.response,
-                       "rank", "factor", "mu*", "[95% interval]", "mu", "sigma", "sigma/mu*", "effects");
+    txt += fmt::format("\n{}, ranked by mu*\n  {:>4} {:<{}} {:>11} {:>25} {:>11} {:>11} {:>9} {:>8}\n", s.response,
+                       "rank", "factor", width, "mu*", "[95% interval]", "mu", "sigma", "sigma/mu*", "effects");
     for (std::size_t n = 0; n < k; ++n) {
       const std::size_t i = rank[n];
       const MorrisEffect& e = s.factors[i];
       const std::string ratio = e.mu_star > 0 ? fmt::format("{:.3g}", e.sigma / e.mu_star) : "-";
-      txt += fmt::format("  {:>4} {:<30} {:>11.4g} [{:>11.4g},{:>11.4g}] {:>11.4g} {:>11.4g} {:>9} {:>5}/{}\n", n + 1,
-                         ranges[i].name, e.mu_star, e.mu_star_ci_low, e.mu_star_ci_high, e.mu, e.sigma, ratio,
+      txt += fmt::format("  {:>4} {:<{}} {:>11.4g} [{:>11.4g},{:>11.4g}] {:>11.4g} {:>11.4g} {:>9} {:>5}/{}\n", n + 1,
+                         ranges[i].name, width, e.mu_star, e.mu_star_ci_low, e.mu_star_ci_high, e.mu, e.sigma, ratio,
                          e.effects, e.effects + e.left_out);
       js["ranking"].push_back(ranges[i].name);
     }
@@ -235,11 +240,7 @@ std::string run_morris(const SensitivityOptions& o, const RunBase& base, const s
     }
     j["responses"].push_back(js);
   }
-  write_files_atomically(o.out_dir, {{"sensitivity.csv", csv},
-                                     {"sensitivity.json", j.dump(2) + "\n"},
-                                     {"sensitivity.txt", txt}});
-  txt += "wrote " + (o.out_dir / "sensitivity.csv").string() + ", sensitivity.json, sensitivity.txt\n";
-  return txt;
+  return write_outputs(o.out_dir, csv, j, txt);
 }
 
 }  // namespace

@@ -66,6 +66,16 @@ struct SobolResult {
   std::vector<SobolResponse> indices;  ///< per response
 };
 
+/// The model's values at every point, evaluated on the one job pool (each point its own slot, so
+/// the values do not depend on the thread count); a point where the model throws gets NaN for
+/// every response and is counted. Both methods (Sobol, Morris) evaluate through it.
+struct ModelValues {
+  std::vector<std::vector<double>> y;  ///< per point, one value per response
+  std::size_t failed = 0;              ///< points where the model threw
+};
+[[nodiscard]] ModelValues evaluate_model(const SobolModel& model, const std::vector<std::vector<double>>& points,
+                                         std::size_t responses, int jobs);
+
 /// The 2.5 and 97.5 percentiles (linear interpolation) of the finite values of x, the bootstrap
 /// interval of both methods; NaN, NaN when none is finite.
 [[nodiscard]] std::pair<double, double> percentile_interval(std::vector<double> x);
