@@ -50,6 +50,10 @@ TEST(Morris, TrajectoriesStepOneFactorAtATimeByDeltaOnTheGrid) {
   // the seed fixes the design; another seed gives another
   const MorrisDesign again = morris_design(cube(5, 0, 1), o);
   EXPECT_EQ(again.trajectories[7].points, d.trajectories[7].points);
+  // std::mt19937_64's sequence is fixed by the standard and the draws are portable: the first
+  // trajectory of seed 1 is pinned (levels 0..5), the same with every compiler and library
+  EXPECT_EQ(d.trajectories[0].points[0], (std::vector<double>{1.0, 0.6, 0.0, 1.0, 0.4}));
+  EXPECT_EQ(d.trajectories[0].order, (std::vector<std::size_t>{0, 4, 2, 3, 1}));
   o.seed = 2;
   EXPECT_NE(morris_design(cube(5, 0, 1), o).trajectories[0].points, d.trajectories[0].points);
 }
