@@ -71,8 +71,9 @@ Estimate estimate(const Blocks& f, const std::vector<std::size_t>& rows, bool se
   return e;
 }
 
-/// The 2.5 and 97.5 percentiles (linear interpolation) of the finite values.
-std::pair<double, double> interval(std::vector<double> x) {
+}  // namespace
+
+std::pair<double, double> percentile_interval(std::vector<double> x) {
   std::erase_if(x, [](double v) { return !std::isfinite(v); });
   if (x.empty()) return {std::numeric_limits<double>::quiet_NaN(), std::numeric_limits<double>::quiet_NaN()};
   std::sort(x.begin(), x.end());
@@ -85,7 +86,23 @@ std::pair<double, double> interval(std::vector<double> x) {
   return {q(0.025), q(0.975)};
 }
 
-}  // namespace
+ModelValues evaluate_model(const SobolModel& model, const std::vector<std::vector<double>>& points,
+                           std::size_t responses, int jobs) {
+  ModelValues v;
+  v.y.resize(points.size());
+  std::vector<char> failed(points.size(), 0);
+  parallel_for(points.size(), jobs, [&](std::size_t i) {
+    try {
+      v.y[i] = model(points[i]);
+    } catch (const std::exception&) {  // a point where the model fails: NaN there, the others go on
+      failed[i] = 1;
+      v.y[i].assign(responses, std::numeric_limits<double>::quiet_NaN());
+    }
+    if (v.y[i].size() != responses) throw std::logic_error("evaluate_model: the model gave the wrong number of responses");
+  });
+  v.failed = static_cast<std::size_t>(std::count(failed.begin(), failed.end(), 1));
+  return v;
+}
 
 std::vector<std::string> sobol_problems(const std::vector<SobolFactor>& factors, const SobolOptions& o) {
   std::vector<std::string> p;
@@ -156,24 +173,15 @@ SobolResult sobol_indices(const std::vector<SobolFactor>& factors, const std::ve
   if (responses.empty()) throw InputError("responses: at least one is needed");
   const std::size_t k = factors.size(), n = o.samples, nr = responses.size();
   const std::vector<std::vector<double>> x = saltelli_sample(factors, o);
-  std::vector<std::vector<double>> y(x.size());
-  std::vector<char> failed(x.size(), 0);
-  parallel_for(x.size(), o.jobs, [&](std::size_t i) {
-    try {
-      y[i] = model(x[i]);
-    } catch (const std::exception&) {  // a point where the model fails: NaN there, the others go on
-      failed[i] = 1;
-      y[i].assign(nr, std::numeric_limits<double>::quiet_NaN());
-    }
-    if (y[i].size() != nr) throw std::logic_error("sobol_indices: the model gave the wrong number of responses");
-  });
+  const ModelValues values = evaluate_model(model, x, nr, o.jobs);
+  const std::vector<std::vector<double>>& y = values.y;
 
   SobolResult res;
   res.factors = factors;
   res.responses = responses;
   res.options = o;
   res.evaluations = x.size();
-  res.failed_evaluations = static_cast<std::size_t>(std::count(failed.begin(), failed.end(), 1));
+  res.failed_evaluations = values.failed;
   for (std::size_t q = 0; q < nr; ++q) {
     Blocks f;
     const auto block = [&](std::size_t first) {
@@ -217,7 +225,7 @@ SobolResult sobol_indices(const std::vector<SobolFactor>& factors, const std::ve
       if (boot.empty()) return s;
       std::vector<double> v;
       for (const Estimate& be : boot) v.push_back(of(be));
-      std::tie(s.ci_low, s.ci_high) = interval(std::move(v));
+      std::tie(s.ci_low, s.ci_high) = percentile_interval(std::move(v));
       return s;
     };
     for (std::size_t i = 0; i < k; ++i) {
