@@ -45,6 +45,14 @@ find_package(fmt REQUIRED)
 find_package(OpenSSL REQUIRED COMPONENTS Crypto)
 find_package(OpenMP REQUIRED COMPONENTS CXX)
 find_package(TBB REQUIRED)  # oneTBB: the one job pool
+# Issue 13: MPI-distributed sweeps (mpirun -n N ntsu doe|sensitivity), OpenMPI from Debian
+# (libopenmpi-dev). On when MPI is found; without it ntsu is one rank and never needs mpirun.
+find_package(MPI COMPONENTS C QUIET)
+option(NTSU_MPI "MPI-distributed sweeps (needs MPI, e.g. libopenmpi-dev)" ${MPI_C_FOUND})
+if(NTSU_MPI AND NOT MPI_C_FOUND)
+  message(FATAL_ERROR "NTSU_MPI is on but no MPI was found: install libopenmpi-dev (scripts/install-deps.sh) "
+                      "or configure with -DNTSU_MPI=OFF")
+endif()
 
 # ---- warnings as an INTERFACE target -------------------------------------------------------
 add_library(ntsu_warnings INTERFACE)

@@ -11,6 +11,7 @@ packages=(
   libcli11-dev libtomlplusplus-dev nlohmann-json3-dev libfmt-dev
   libssl-dev           # SHA-256 of the reference files (OpenSSL)
   libtbb-dev           # oneTBB: the one job pool (sweeps, fits, grids)
+  libopenmpi-dev openmpi-bin   # MPI-distributed sweeps (mpirun -n N ntsu doe); optional: NTSU_MPI
   libgtest-dev         # tests
   gnuplot-nox          # ntsu plot (PNG through cairo, SVG)
   pybind11-dev python3-dev python3-numpy   # the Python module ntsu

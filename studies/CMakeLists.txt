@@ -22,8 +22,13 @@ function(ntsu_studies_library name)
   target_compile_definitions(ntsu_${name} PRIVATE NTSU_VERSION="${PROJECT_VERSION}")
 endfunction()
 
-ntsu_studies_library(support support/src/interrupt.cpp support/src/progress.cpp support/src/jobs.cpp support/src/checkpoint.cpp)
+ntsu_studies_library(support support/src/interrupt.cpp support/src/progress.cpp support/src/jobs.cpp support/src/checkpoint.cpp
+                     support/src/mpi.cpp support/src/process.cpp)
 target_link_libraries(ntsu_support PUBLIC Threads::Threads nlohmann_json::nlohmann_json PRIVATE TBB::tbb ntsu::files ntsu::field_data)
+if(NTSU_MPI)  # the MPI layer (support/mpi.hpp); without it one rank
+  target_link_libraries(ntsu_support PRIVATE MPI::MPI_C)
+  target_compile_definitions(ntsu_support PRIVATE NTSU_HAVE_MPI=1)
+endif()
 
 ntsu_studies_library(run run/src/metrics.cpp run/src/channels.cpp run/src/resolve.cpp run/src/run.cpp run/src/outputs.cpp run/src/commands.cpp
                      run/src/dem_run.cpp)

@@ -19,6 +19,9 @@ Command add_bench(CLI::App& app) {
                       "Also time the paper design with 1 and 2 jobs and an LHS sweep (--lhs-samples)");
   bench_cmd->add_option("--lhs-samples", bench.lhs_samples, "Runs of the LHS sweep")->capture_default_str()
       ->check(CLI::Range(2, 100000));
+  bench_cmd->add_option("--mpi-samples", bench.mpi_samples,
+                        "Runs of the MPI sweep of --studies (mpirun -n 1 and -n 2 as child processes; MPI builds)")
+      ->capture_default_str()->check(CLI::Range(2, 1000000));
 
   static studies::DemBenchOptions dem_bench;
   static bool bench_dem = false;
@@ -62,6 +65,18 @@ Command add_bench(CLI::App& app) {
       if (bench_cmd->count(dem_opt) > 0)
         throw ntsu::InputError(std::string(dem_opt) + ": a DEM option; add --dem (ntsu bench --dem " + dem_opt + " ...)");
     bench.run.write_files = false;
+    if (bench.studies) {
+      // the MPI sweep launches this ntsu under mpirun with the run options given here
+      std::error_code ec;
+      bench.ntsu_executable = std::filesystem::read_symlink("/proc/self/exe", ec);
+      for (const std::string& name : bench.run.given) {
+        if (name == "--repeats" || name == "--studies" || name == "--lhs-samples" || name == "--mpi-samples") continue;
+        const CLI::Option* opt = bench_cmd->get_option(name);
+        bench.run_arguments.push_back(name);
+        if (opt->get_type_size() != 0)
+          for (const std::string& v : opt->results()) bench.run_arguments.push_back(v);
+      }
+    }
     std::cout << studies::run_bench(bench);
     return 0;
   }};

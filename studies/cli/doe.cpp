@@ -14,7 +14,8 @@ Command add_doe(CLI::App& app) {
   auto* doe_cmd = app.add_subcommand(
       "doe", "Runs a design of experiments in parallel (default: the study's 19-run test) and writes "
              "DIR/results.csv, DIR/results.json, DIR/runs/ (one file per run: a rerun resumes) and the "
-             "response surfaces DIR/rsm.txt, DIR/rsm.json");
+             "response surfaces DIR/rsm.txt, DIR/rsm.json. Under `mpirun -n N` the runs are spread over the "
+             "N ranks (rank 0 writes every file)");
   add_run_options(*doe_cmd, doe.base);
   add_dem_mode_options(*doe_cmd, doe.base.dem, false);
   doe.base.dem_mode_allowed = true;
@@ -33,6 +34,7 @@ Command add_doe(CLI::App& app) {
   return {doe_cmd, [=]() -> int {
     record_given(*doe_cmd, doe.base);
     const studies::DoeReport rep = studies::run_doe(doe);
+    if (rep.rank != 0) return 0;  // an mpirun worker: rank 0 reports and writes
     std::cout << rep.summary_text;
     if (!doe_no_rsm && !rep.interrupted) {
       std::cout << studies::doe_response_surfaces(rep, doe.out_dir);

@@ -5,6 +5,7 @@
 
 #include "ntsu/errors.hpp"
 #include "ntsu/solvers/integrator.hpp"
+#include "ntsu/support/mpi.hpp"
 
 namespace ntsu::cli {
 
@@ -18,6 +19,8 @@ int run_guarded(const std::function<int()>& command) noexcept {
   };
   try {
     return command();
+  } catch (const studies::mpi::PeerError& e) {
+    return static_cast<int>(e.exit_code());  // another rank's error: rank 0 prints it for the job
   } catch (const solvers::SolverError& e) {
     return report("solver failure", e.what(), e.exit_code());
   } catch (const Error& e) {

@@ -10,6 +10,7 @@
 #include "exit_codes.hpp"
 #include "ntsu/errors.hpp"
 #include "ntsu/run/outputs.hpp"
+#include "ntsu/support/mpi.hpp"
 
 int main(int argc, char** argv) {
   using namespace ntsu;
@@ -38,7 +39,15 @@ int main(int argc, char** argv) {
   }
 
   for (const cli::Command& c : commands) {
-    if (c.app->parsed()) return cli::run_guarded(c.run);
+    if (!c.app->parsed()) continue;
+    const std::string name = c.app->get_name();
+    if (studies::mpi::launched_size() > 1 && name != "doe" && name != "sensitivity") {
+      // N copies of one run would write the same files: refused rather than run N times
+      std::cerr << "ntsu: error: mpirun: ntsu " << name << " runs in one process; under mpirun -n N only doe and "
+                << "sensitivity spread their runs over the ranks (run it without mpirun, or with -n 1)\n";
+      return static_cast<int>(ExitCode::bad_input);
+    }
+    return cli::run_guarded(c.run);
   }
   return static_cast<int>(ExitCode::bad_input);  // require_subcommand(1) makes this unreachable
 }

@@ -230,3 +230,19 @@ foreach(case IN LISTS NTSU_CLI_FAULT_CASES)
            COMMAND ${NTSU_BASH} ${CMAKE_CURRENT_LIST_DIR}/faults.sh $<TARGET_FILE:ntsu> ${case})
   set_tests_properties(cli.faults.${case} PROPERTIES TIMEOUT 240 SKIP_RETURN_CODE 77 LABELS "cli;cli_faults")
 endforeach()
+
+# MPI-distributed sweeps (issue 13): mpirun --oversubscribe -n 2 / -n 3 against --jobs 1; skipped
+# (exit 77) when ntsu is built without MPI.
+#   ctest -L cli_mpi
+set(NTSU_CLI_MPI_CASES
+    same_rows
+    resume
+    handshake
+    rank_failure
+    other_commands)
+foreach(case IN LISTS NTSU_CLI_MPI_CASES)
+  add_test(NAME cli.mpi.${case}
+           COMMAND ${NTSU_BASH} ${CMAKE_CURRENT_LIST_DIR}/mpi.sh $<TARGET_FILE:ntsu> ${case})
+  set_tests_properties(cli.mpi.${case} PROPERTIES TIMEOUT 180 SKIP_RETURN_CODE 77 LABELS "cli;cli_mpi"
+                       ENVIRONMENT "NTSU_MPI_BUILT=$<IF:$<BOOL:${NTSU_MPI}>,ON,OFF>")
+endforeach()

@@ -4,11 +4,17 @@
 #include <unistd.h>
 
 #include <chrono>
+#include <regex>
+#include <system_error>
 #include <filesystem>
 
 #include <sys/resource.h>
 
 #include "ntsu/doe/sweep.hpp"
+#include "ntsu/errors.hpp"
+#include "ntsu/field_data/files.hpp"
+#include "ntsu/support/mpi.hpp"
+#include "ntsu/support/process.hpp"
 #include "ntsu/run/dem_run.hpp"
 #include "ntsu/run/outputs.hpp"
 #include "ntsu/soil_surrogate/surrogate_soil.hpp"
@@ -16,6 +22,45 @@
 namespace ntsu::studies {
 namespace {
 using Clock = std::chrono::steady_clock;
+
+/// The MPI sweep (issue 13): an LHS of b.mpi_samples runs by `mpirun -n 1` and `-n 2` (one thread
+/// per rank), each a child process; the sweep's own wall time (its summary line) is compared, so
+/// mpirun's start-up is not counted.
+std::string mpi_bench(const BenchOptions& b, const std::filesystem::path& tmp) {
+  namespace fs = std::filesystem;
+  if (!mpi::built()) return "  mpi: not built (no MPI found at configure time: install libopenmpi-dev, NTSU_MPI=ON)\n";
+  if (b.ntsu_executable.empty()) return "  mpi: not timed (no ntsu executable to launch under mpirun)\n";
+  auto sweep = [&](int ranks) {
+    const fs::path out = tmp / fmt::format("mpi-{}", ranks), log = tmp / fmt::format("mpi-{}.out", ranks),
+                   err = tmp / fmt::format("mpi-{}.err", ranks);
+    fs::create_directories(tmp);
+    std::vector<std::string> argv{"mpirun", "-n", std::to_string(ranks), "--oversubscribe"};
+    if (::geteuid() == 0) argv.emplace_back("--allow-run-as-root");
+    argv.push_back(b.ntsu_executable.string());
+    for (const char* a : {"doe", "--design", "lhs", "--jobs", "1", "--no-rsm", "--samples"}) argv.emplace_back(a);
+    argv.push_back(std::to_string(b.mpi_samples));
+    argv.emplace_back("--out");
+    argv.push_back(out.string());
+    for (const std::string& a : b.run_arguments) argv.push_back(a);
+    int rc = -1;
+    try {
+      rc = wait_process(spawn_process(argv, log, err, true));
+    } catch (const std::system_error& e) {
+      throw ComputeError(fmt::format("bench: cannot start mpirun: {}", e.code().message()));
+    }
+    const std::string text = fs::exists(log) ? field_data::read_text_file(log, "mpirun output") : std::string();
+    std::smatch m;
+    if (rc != 0 || !std::regex_search(text, m, std::regex("wall ([0-9.]+) s"))) {
+      const std::string e = fs::exists(err) ? field_data::read_text_file(err, "mpirun errors") : std::string();
+      throw ComputeError(fmt::format("bench: mpirun -n {} ... ntsu doe failed (exit {}): {}", ranks, rc, e.substr(0, 600)));
+    }
+    return std::stod(m[1].str());
+  };
+  const double r1 = sweep(1), r2 = sweep(2);
+  return fmt::format("  mpi lhs ({} runs): 1 rank {:.3f} s, 2 ranks {:.3f} s (speed-up {:.2f}, efficiency {:.0f}%; "
+                     "mpirun -n R --oversubscribe ntsu doe --jobs 1, the sweep's wall time)\n",
+                     b.mpi_samples, r1, r2, r1 / r2, 50.0 * r1 / r2);
+}
 }  // namespace
 
 std::string run_bench(const BenchOptions& b) {
@@ -55,12 +100,13 @@ std::string run_bench(const BenchOptions& b) {
     };
     const double p1 = sweep("paper", 1, 0), p2 = sweep("paper", 2, 0);
     const double l1 = sweep("lhs", 1, b.lhs_samples), l2 = sweep("lhs", 2, b.lhs_samples);
+    const std::string mpi_text = mpi_bench(b, tmp);
     std::error_code ec;
     fs::remove_all(tmp, ec);
     studies_text = fmt::format(
         "  doe paper (19 runs): 1 job {:.3f} s, 2 jobs {:.3f} s (speed-up {:.2f}, efficiency {:.0f}%)\n"
         "  doe lhs ({} runs):   1 job {:.3f} s, 2 jobs {:.3f} s (speed-up {:.2f}, efficiency {:.0f}%)\n",
-        p1, p2, p1 / p2, 50.0 * p1 / p2, b.lhs_samples, l1, l2, l1 / l2, 50.0 * l1 / l2);
+        p1, p2, p1 / p2, 50.0 * p1 / p2, b.lhs_samples, l1, l2, l1 / l2, 50.0 * l1 / l2) + mpi_text;
   }
   const auto [cv_best, cv_mean] = time_runs("cvode", b.repeats, &r);
   const auto [gsl_best, gsl_mean] = time_runs("gsl", std::max(1, b.repeats / 4), nullptr);

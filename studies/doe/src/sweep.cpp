@@ -2,6 +2,7 @@
 #include "ntsu/doe/sweep.hpp"
 #include "ntsu/support/interrupt.hpp"
 #include "ntsu/support/jobs.hpp"
+#include "ntsu/support/mpi.hpp"
 #include "ntsu/support/progress.hpp"
 #include "ntsu/field_data/bed_file.hpp"
 #include "ntsu/run/dem_run.hpp"
@@ -212,7 +213,7 @@ std::string results_csv_text(const Design& d, const Base& b, const std::vector<D
 }
 
 std::string results_json_text(const Design& d, const Base& b, const std::vector<DoeRow>& rows,
-                              const Json& summary) {
+                              const Json& summary, int ranks) {
   Json j;
   j["ntsu_version"] = ntsu_version();
   j["command"] = "doe";
@@ -230,6 +231,7 @@ std::string results_json_text(const Design& d, const Base& b, const std::vector<
   j["factors"] = factors_json(d);
   j["notes"] = d.notes;
   j["summary"] = summary;
+  j["ranks"] = ranks;  // the rank count of the job (1 without mpirun); with "rank", what mpirun changes
   Json a = Json::array();
   for (const DoeRow& r : rows) {
     Json row;
@@ -241,6 +243,7 @@ std::string results_json_text(const Design& d, const Base& b, const std::vector<
     row["status"] = r.status;
     row["error"] = r.error;
     row["metrics"] = r.metrics;
+    row["rank"] = r.rank ? Json(*r.rank) : Json();  // null: reused from DIR/runs or not run
     a.push_back(row);
   }
   j["rows"] = a;
@@ -319,72 +322,92 @@ struct Outcome {
   std::uint64_t seed = 0;
   bool reused = false;
   bool computed = false;
+  std::optional<int> rank;  ///< the rank that computed it now (results.json)
 };
 
-/// One row: reuse its record if the inputs match, else simulate and record. Throws OutputError.
-Outcome run_row(const Base& b, const Design& d, const DesignRow& row, const fs::path& record_file,
-                const std::function<bool()>& may_compute) {
-  Outcome out;
-  out.seed = b.settings.seed;
+/// A row's resolved inputs: the complete inputs of its record, or the error resolving them.
+struct Resolved {
   std::optional<RunInputs> in;
   Json inputs;
-  std::string resolve_error;
+  std::string error;
+};
+
+Resolved resolve_row(const Base& b, const Design& d, const DesignRow& row) {
+  Resolved r;
   try {
-    in = resolve_run(b, d, row);
-    out.seed = in->settings.seed;
-    inputs = run_inputs_json(d, row, &*in);
-    if (!b.dem_json.is_null()) inputs["dem"] = b.dem_json;
+    r.in = resolve_run(b, d, row);
+    r.inputs = run_inputs_json(d, row, &*r.in);
+    if (!b.dem_json.is_null()) r.inputs["dem"] = b.dem_json;
   } catch (const std::exception& e) {
-    resolve_error = e.what();
-    inputs = run_inputs_json(d, row, nullptr);
+    r.error = e.what();
+    r.inputs = run_inputs_json(d, row, nullptr);
   }
-  if (in) {
-    if (const auto text = read_record(record_file)) {
-      if (auto metrics = reusable_run_metrics(*text, inputs)) {
-        out.status = "ok";
-        out.metrics = std::move(*metrics);
-        out.reused = true;
-        return out;
-      }
+  return r;
+}
+
+/// The seed of a row, known without running it (the base seed when its inputs do not resolve).
+std::uint64_t row_seed(const Base& b, const Design& d, const DesignRow& row) {
+  try {
+    return resolve_run(b, d, row).settings.seed;
+  } catch (const std::exception&) {
+    return b.settings.seed;
+  }
+}
+
+/// Rank 0, before any run is handed out: a row whose record holds these inputs and status ok is
+/// reused; any other stays "not run" until it is computed.
+Outcome reuse_check(const Base& b, const Design& d, const DesignRow& row, const fs::path& record_file) {
+  Outcome out;
+  const Resolved r = resolve_row(b, d, row);
+  out.seed = r.in ? r.in->settings.seed : b.settings.seed;
+  if (!r.in) return out;
+  if (const auto text = read_record(record_file)) {
+    if (auto metrics = reusable_run_metrics(*text, r.inputs)) {
+      out.status = "ok";
+      out.metrics = std::move(*metrics);
+      out.reused = true;
     }
   }
-  if (!may_compute()) return out;  // stopped: stays "not run"
-  out.computed = true;
-  std::optional<bool> dem_interrupted;
-  Json solver;
-  if (!in) {
-    out.status = "failed";
-    out.error = resolve_error;
-  } else {
+  return out;
+}
+
+/// Computes one row on any rank: the text of its record (status ok or failed, its complete
+/// inputs, metrics and solver counts); nullopt when a DEM run was interrupted (it stays "not run").
+/// A DEM run on rank 0 keeps its checkpoint and outputs in runs/run_<test>/ (write_dem_files);
+/// on the other ranks it writes nothing. Throws OutputError when the DEM run's files cannot be
+/// written.
+std::optional<std::string> compute_record(const Base& b, const Design& d, const DesignRow& row,
+                                          const fs::path& record_file, bool write_dem_files) {
+  const Resolved rs = resolve_row(b, d, row);
+  std::string status = "failed", error = rs.error;
+  Json metrics, solver;
+  if (rs.in) {
+    const RunInputs& in = *rs.in;
     try {
       RunResult r;
-      if (in->settings.soil_model == "dem") {
+      if (in.settings.soil_model == "dem") {
         // the full DEM mode: one run at a time on every DEM thread, resumable inside the run
         // (its checkpoint in runs/run_<test>/, continued by the next doe over the same DIR)
         RunBase rb;
-        rb.unit = in->unit;
-        rb.soil = in->soil;
-        rb.settings = in->settings;
-        rb.json = inputs;
+        rb.unit = in.unit;
+        rb.soil = in.soil;
+        rb.settings = in.settings;
+        rb.json = rs.inputs;
         DemModeOptions dm = b.dem;
         const fs::path dir = record_file.parent_path() / record_file.stem();
         std::error_code ec;
-        dm.resume = fs::exists(dir / "checkpoint.bin", ec);
+        dm.resume = write_dem_files && fs::exists(dir / "checkpoint.bin", ec);
         dm.progress = false;
         dm.handle_signals = false;
         dm.stop_requested = b.stop_requested;
-        DemRunReport rep = run_dem(rb, dm, dir, true);
-        if (rep.interrupted) {
-          out.status = "not run";
-          out.computed = false;
-          return out;
-        }
+        DemRunReport rep = run_dem(rb, dm, dir, write_dem_files);
+        if (rep.interrupted) return std::nullopt;
         r = std::move(rep.result);
       } else {
-        r = simulate(in->unit, in->soil, in->settings);
+        r = simulate(in.unit, in.soil, in.settings);
       }
-      out.status = "ok";
-      out.metrics = metrics_json(r.metrics);
+      status = "ok";
+      metrics = metrics_json(r.metrics);
       solver = {{"steps", r.solver.steps},
                 {"rhs_evaluations", r.solver.rhs_evaluations},
                 {"root_evaluations", r.solver.root_evaluations},
@@ -392,25 +415,52 @@ Outcome run_row(const Base& b, const Design& d, const DesignRow& row, const fs::
     } catch (const OutputError&) {
       throw;  // the run's own files (DEM mode) cannot be written: the sweep cannot record results
     } catch (const std::exception& e) {
-      out.status = "failed";
-      out.error = e.what();
+      error = e.what();
     } catch (...) {
-      out.status = "failed";
-      out.error = "unknown error";
+      error = "unknown error";
     }
   }
   Json rec;
   rec["ntsu_version"] = ntsu_version();
   rec["command"] = "doe";
   rec["test"] = row.test;
-  rec["status"] = out.status;
-  rec["error"] = out.error;
-  rec["seed"] = out.seed;
-  rec["inputs"] = inputs;
-  rec["metrics"] = out.metrics;
+  rec["status"] = status;
+  rec["error"] = error;
+  rec["seed"] = rs.in ? rs.in->settings.seed : b.settings.seed;
+  rec["inputs"] = rs.inputs;
+  rec["metrics"] = metrics;
   rec["solver"] = solver;
-  write_file_atomically(record_file, rec.dump(2) + "\n");
+  return rec.dump(2) + "\n";
+}
+
+/// Rank 0: the outcome of a computed row, read from its record text (whichever rank computed it,
+/// so the tables are the same for any rank count).
+Outcome outcome_of(const std::string& record_text, int rank) {
+  const Json rec = Json::parse(record_text);
+  Outcome out;
+  out.status = rec.at("status").get<std::string>();
+  out.error = rec.at("error").get<std::string>();
+  out.seed = rec.at("seed").get<std::uint64_t>();
+  out.metrics = rec.at("metrics");
+  out.computed = true;
+  out.rank = rank;
   return out;
+}
+
+/// What the ranks of an mpirun job must agree on (the start handshake): everything that decides
+/// the runs and the tables.
+std::string handshake_text(const DoeOptions& o, const Base& b, const Design& d) {
+  Json j;
+  j["inputs"] = b.json;
+  j["dem"] = b.dem_json;
+  j["design"] = {{"name", d.name}, {"samples", d.samples}, {"centre_points", d.centre_points},
+                 {"seed", d.seed ? Json(*d.seed) : Json()}};
+  j["factors"] = factors_json(d);
+  Json rows = Json::array();
+  for (const DesignRow& r : d.rows) rows.push_back({r.test, row_factors_json(d, r.values), r.source});
+  j["rows"] = rows;
+  j["seed_per_run"] = o.seed_per_run;
+  return j.dump();
 }
 
 }  // namespace
@@ -440,48 +490,64 @@ std::vector<std::string> results_columns(const Design& d) {
 
 DoeReport run_doe(const DoeOptions& o) {
   const auto t0 = Clock::now();
-  // Validate everything before anything is written.
-  Base base = load_base(o);
-  const bool factors_given = o.factors_file.has_value();
-  const std::vector<Factor> factors = factors_given ? load_factors(*o.factors_file) : default_factors();
-  DesignSpec spec;
-  spec.design = o.design;
-  spec.samples = o.samples;
-  spec.centre_points = o.centre_points;
-  spec.seed = o.design_seed.value_or(base.settings.seed);
+  const mpi::World world = mpi::world();
+  // Validate everything before anything is written. Under mpirun every rank validates its own
+  // inputs and the handshake compares them (and the ntsu versions) before any rank goes on.
+  Base base;
   DoeReport rep;
-  rep.design = make_design(spec, factors, factors_given);
-  const Design& d = rep.design;
-  refuse_factor_options(o, d);
-  if (base.settings.soil_model == "dem") {
-    for (const Factor& f : d.factors)
-      if (f.target == FactorTarget::cone_index || f.target == FactorTarget::soil_parameter ||
-          f.target == FactorTarget::roughness_class)
-        throw InputError("factor '" + f.name + "': the DEM mode's soil is its bed (--bed), which a design factor "
-                         "cannot change; give a factors file (--factors) without soil factors");
+  std::exception_ptr invalid;
+  std::string agreed;
+  try {
+    base = load_base(o);
+    const bool factors_given = o.factors_file.has_value();
+    const std::vector<Factor> factors = factors_given ? load_factors(*o.factors_file) : default_factors();
+    DesignSpec spec;
+    spec.design = o.design;
+    spec.samples = o.samples;
+    spec.centre_points = o.centre_points;
+    spec.seed = o.design_seed.value_or(base.settings.seed);
+    rep.design = make_design(spec, factors, factors_given);
+    refuse_factor_options(o, rep.design);
+    if (base.settings.soil_model == "dem") {
+      for (const Factor& f : rep.design.factors)
+        if (f.target == FactorTarget::cone_index || f.target == FactorTarget::soil_parameter ||
+            f.target == FactorTarget::roughness_class)
+          throw InputError("factor '" + f.name + "': the DEM mode's soil is its bed (--bed), which a design factor "
+                           "cannot change; give a factors file (--factors) without soil factors");
+    }
+    if (world.rank == 0) check_output_directory(o.out_dir);  // only rank 0 writes
+    agreed = handshake_text(o, base, rep.design);
+  } catch (...) {
+    invalid = std::current_exception();
   }
-  check_output_directory(o.out_dir);
+  mpi::handshake(agreed, invalid);
+  const Design& d = rep.design;
 
   const fs::path runs_dir = o.out_dir / "runs";
-  std::error_code ec;
-  fs::create_directories(runs_dir, ec);
-  if (ec) throw OutputError("output directory " + runs_dir.string() + ": " + ec.message());
+  if (world.rank == 0) {
+    std::error_code ec;
+    fs::create_directories(runs_dir, ec);
+    if (ec) throw OutputError("output directory " + runs_dir.string() + ": " + ec.message());
+  }
 
   const std::size_t n = d.rows.size();
   const std::size_t jobs = base.settings.soil_model == "dem"
                                ? 1
                                : std::max<std::size_t>(1, std::min<std::size_t>(static_cast<std::size_t>(resolve_jobs(o.jobs)), n));
   rep.jobs = static_cast<int>(jobs);
+  rep.rank = world.rank;
+  rep.ranks = world.size;
 
-  // The sweep on the job pool: each run writes only its own outcome and record file; base and
-  // design are read-only. A run's failure stays in its row; an output error stops the sweep.
+  // The sweep: rank 0 finds the runs already done (their records), then hands out the others one
+  // at a time to the ranks' job pools (one rank: its job pool). Each computed run comes back as
+  // the text of its record, which rank 0 writes and reads its outcome from; base and design are
+  // read-only. A run's failure stays in its row; an output error stops the sweep.
   SignalGuard signals(o.handle_signals);
   std::vector<Outcome> outcomes(n);
   std::atomic<std::size_t> done{0}, computing{0};
-  std::atomic<bool> hook_stop{false};
-  auto stopping = [&] {
-    return hook_stop.load() || signals.triggered() || (o.stop && o.stop->load());
-  };
+  std::atomic<bool> hook_stop{false}, any_rank_stopped{false};
+  auto own_stop = [&] { return hook_stop.load() || signals.triggered() || (o.stop && o.stop->load()); };
+  auto stopping = [&] { return own_stop() || any_rank_stopped.load(); };
   auto may_compute = [&]() -> bool {
     if (stopping()) return false;
     if (o.stop_after_runs && computing.fetch_add(1) >= *o.stop_after_runs) {
@@ -491,15 +557,46 @@ DoeReport run_doe(const DoeOptions& o) {
     return true;
   };
   base.stop_requested = stopping;
-  ProgressBar bar("ntsu doe", o.progress);
-  parallel_for(n, static_cast<int>(jobs), [&](std::size_t i) {
-    if (stopping()) return;
-    const DesignRow& row = d.rows[i];
-    outcomes[i] = run_row(base, d, row, runs_dir / fmt::format("run_{}.json", row.test), may_compute);
+  auto record_file = [&](std::size_t i) { return runs_dir / fmt::format("run_{}.json", d.rows[i].test); };
+  std::vector<std::size_t> pending;
+  if (world.rank == 0) {
+    parallel_for(n, static_cast<int>(jobs), [&](std::size_t i) { outcomes[i] = reuse_check(base, d, d.rows[i], record_file(i)); });
+    for (std::size_t i = 0; i < n; ++i) {
+      if (outcomes[i].reused) {
+        ++done;
+      } else {
+        pending.push_back(i);
+      }
+    }
+  }
+  ProgressBar bar("ntsu doe", o.progress && world.rank == 0);
+  mpi::MapHooks hooks;
+  hooks.compute = [&](std::size_t i) -> std::optional<std::string> {
+    if (!may_compute()) return std::nullopt;
+    return compute_record(base, d, d.rows[i], record_file(i), world.rank == 0);
+  };
+  hooks.accept = [&](std::size_t i, int rank, const std::string& text) {
+    write_file_atomically(record_file(i), text);
+    outcomes[i] = outcome_of(text, rank);
     const std::size_t k = done.fetch_add(1) + 1;
     bar.update(static_cast<double>(k) / static_cast<double>(n), fmt::format("{}/{} runs", k, n));
-  });
+  };
+  hooks.rank_failed = [&](std::size_t i, int rank, const std::string& error) {
+    Outcome& oc = outcomes[i];
+    oc.status = "failed";
+    oc.error = error;
+    oc.computed = true;
+    oc.rank = rank;
+    oc.seed = row_seed(base, d, d.rows[i]);
+  };
+  hooks.stop = own_stop;
+  hooks.stopping = &any_rank_stopped;
+  mpi::map(pending, static_cast<int>(jobs), hooks);
   bar.finish();
+  if (world.rank != 0) {  // a worker: rank 0 holds the results and writes the tables
+    rep.wall_time_s = std::chrono::duration<double>(Clock::now() - t0).count();
+    return rep;
+  }
 
   // The table, in design order.
   for (std::size_t i = 0; i < n; ++i) {
@@ -514,14 +611,8 @@ DoeReport run_doe(const DoeOptions& o) {
     row.error = oc.error;
     row.metrics = oc.metrics;
     row.reused = oc.reused;
-    row.seed = oc.status == "not run" ? base.settings.seed : oc.seed;
-    if (oc.status == "not run") {
-      // Its seed is still known without running it.
-      try {
-        row.seed = resolve_run(base, d, r).settings.seed;
-      } catch (const std::exception&) {
-      }
-    }
+    row.rank = oc.rank;
+    row.seed = oc.status == "not run" ? row_seed(base, d, r) : oc.seed;  // known without running it
     rep.computed += oc.computed ? 1 : 0;
     rep.reused += oc.reused ? 1 : 0;
     rep.failed += oc.status == "failed" ? 1 : 0;
@@ -539,13 +630,14 @@ DoeReport run_doe(const DoeOptions& o) {
   rep.results_json = o.out_dir / "results.json";
   // both or neither: a failed write leaves the earlier pair (or none), never a new csv beside an old json
   write_files_atomically(o.out_dir, {{rep.results_csv.filename().string(), results_csv_text(d, base, rep.rows, summary)},
-                                     {rep.results_json.filename().string(), results_json_text(d, base, rep.rows, summary)}});
+                                     {rep.results_json.filename().string(), results_json_text(d, base, rep.rows, summary, rep.ranks)}});
   rep.wall_time_s = std::chrono::duration<double>(Clock::now() - t0).count();
 
   std::string text = fmt::format(
-      "ntsu {} doe: design {}, {} runs on {} thread{}: {} ok ({} computed, {} reused from {}), {} failed{}, "
+      "ntsu {} doe: design {}, {} runs on {}{} thread{}: {} ok ({} computed, {} reused from {}), {} failed{}, "
       "wall {:.3f} s\n",
-      ntsu_version(), d.name, n, jobs, jobs == 1 ? "" : "s", n - rep.failed - rep.not_run, rep.computed,
+      ntsu_version(), d.name, n, rep.ranks > 1 ? fmt::format("{} ranks x ", rep.ranks) : std::string(), jobs,
+      jobs == 1 ? "" : "s", n - rep.failed - rep.not_run, rep.computed,
       rep.reused, runs_dir.string(), rep.failed,
       rep.not_run ? fmt::format(", {} not run", rep.not_run) : std::string(), rep.wall_time_s);
   text += "  seeding: " + seeding_text(d, base) + "\n";

@@ -1,9 +1,6 @@
 #include "ntsu/errors.hpp"
 #include "ntsu/plot/plot.hpp"
 
-#include <fcntl.h>
-#include <spawn.h>
-#include <sys/wait.h>
 #include <unistd.h>
 
 #include <algorithm>
@@ -17,6 +14,7 @@
 #include <regex>
 #include <set>
 #include <sstream>
+#include <system_error>
 #include <utility>
 
 #include "ntsu/field_data/files.hpp"
@@ -26,8 +24,8 @@
 #include "ntsu/run/run.hpp"
 #include "ntsu/rsm/rsm.hpp"
 #include "ntsu/field_data/table.hpp"
+#include "ntsu/support/process.hpp"
 
-extern char** environ;
 
 namespace ntsu::studies {
 namespace {
@@ -799,26 +797,11 @@ struct Running {
 };
 
 pid_t spawn_gnuplot(const fs::path& gnuplot, const fs::path& script, const fs::path& err) {
-  posix_spawn_file_actions_t fa;
-  posix_spawn_file_actions_init(&fa);
-  posix_spawn_file_actions_addopen(&fa, 0, "/dev/null", O_RDONLY, 0);
-  posix_spawn_file_actions_addopen(&fa, 1, "/dev/null", O_WRONLY, 0);
-  posix_spawn_file_actions_addopen(&fa, 2, err.c_str(), O_WRONLY | O_CREAT | O_TRUNC, 0644);
-  std::string prog = gnuplot.string(), arg = script.string();
-  char* argv[] = {prog.data(), arg.data(), nullptr};
-  pid_t pid = 0;
-  const int rc = posix_spawn(&pid, prog.c_str(), &fa, nullptr, argv, environ);
-  posix_spawn_file_actions_destroy(&fa);
-  if (rc != 0) throw PlotError(fmt::format("cannot start gnuplot ({}): {}", prog, std::strerror(rc)));
-  return pid;
-}
-
-int wait_exit(pid_t pid) {
-  int st = 0;
-  while (waitpid(pid, &st, 0) < 0) {
-    if (errno != EINTR) return -1;
+  try {
+    return spawn_process({gnuplot.string(), script.string()}, {}, err);
+  } catch (const std::system_error& e) {
+    throw PlotError(fmt::format("cannot start gnuplot ({}): {}", gnuplot.string(), e.code().message()));
   }
-  return WIFEXITED(st) ? WEXITSTATUS(st) : 128 + (WIFSIGNALED(st) ? WTERMSIG(st) : 0);
 }
 
 bool is_executable(const fs::path& p) {
@@ -1057,7 +1040,7 @@ PlotReport run_plot(const PlotOptions& options) {
     std::vector<Running> running;
     std::string failure;
     auto reap = [&](const Running& r) {
-      const int code = wait_exit(r.pid);
+      const int code = wait_process(r.pid);
       if (code != 0 && failure.empty()) {
         std::string msg = read_capture(errs[r.job]);
         if (msg.size() > 2000) msg = "..." + msg.substr(msg.size() - 2000);

@@ -5,11 +5,14 @@
 
 #include <chrono>
 #include <cmath>
+#include <cstdlib>
+#include <map>
 
 #include "ntsu/doe/design.hpp"
 #include "ntsu/doe/sweep.hpp"
 #include "ntsu/errors.hpp"
 #include "ntsu/run/outputs.hpp"
+#include "ntsu/support/mpi.hpp"
 
 namespace ntsu::studies {
 namespace {
@@ -47,7 +50,8 @@ std::string run_sensitivity(const SensitivityOptions& o) {
     for (const auto& p : problems) m += (m.empty() ? "" : "\n") + p;
     throw InputError(m);
   }
-  check_output_directory(o.out_dir);
+  const mpi::World world = mpi::world();
+  if (world.rank == 0) check_output_directory(o.out_dir);  // only rank 0 writes
 
   const std::vector<std::string>& responses = metric_names();
   const auto model = [&](const std::vector<double>& x) {
@@ -59,7 +63,50 @@ std::string run_sensitivity(const SensitivityOptions& o) {
     return y;
   };
   const auto t0 = std::chrono::steady_clock::now();
-  const SobolResult r = sobol_indices(ranges, responses, model, o.sobol);
+  SobolModel evaluate = model;
+  std::vector<std::string> distributed;
+  std::map<std::vector<double>, std::size_t> point_index;
+  if (world.size > 1) {
+    // mpirun (issue 13): the ranks agree on the inputs, share the model evaluations (rank 0 hands
+    // out the sample points, each comes back as exact hex floats), then rank 0 computes the indices
+    Json agreed{{"inputs", base.json}, {"samples", o.sobol.samples}, {"seed", o.sobol.seed},
+                {"second_order", o.sobol.second_order}, {"bootstrap", o.sobol.bootstrap}};
+    for (const SobolFactor& f : ranges) agreed["factors"].push_back({f.name, f.low, f.high});
+    mpi::handshake(agreed.dump(), nullptr);
+    const std::vector<std::vector<double>> x = saltelli_sample(ranges, o.sobol);
+    distributed.resize(x.size());
+    std::vector<std::size_t> tasks(x.size());
+    for (std::size_t i = 0; i < x.size(); ++i) tasks[i] = i;
+    mpi::MapHooks hooks;
+    hooks.compute = [&](std::size_t i) -> std::optional<std::string> {
+      try {
+        std::string t = "y";
+        for (double v : model(x[i])) t += fmt::format(" {:a}", v);
+        return t;
+      } catch (const std::exception& e) {
+        return std::string("e") + e.what();  // a point where the model fails: NaN there, as sobol_indices does
+      }
+    };
+    hooks.accept = [&](std::size_t i, int, const std::string& t) { distributed[i] = t; };
+    hooks.rank_failed = [&](std::size_t i, int, const std::string& e) { distributed[i] = "e" + e; };
+    mpi::map(tasks, o.sobol.jobs, hooks);
+    if (world.rank != 0) return {};  // a worker: rank 0 writes the results
+    for (std::size_t i = 0; i < x.size(); ++i) point_index.emplace(x[i], i);
+    evaluate = [&](const std::vector<double>& p) {
+      const std::string& t = distributed.at(point_index.at(p));
+      if (t.empty() || t[0] != 'y') throw ComputeError(t.empty() ? "not evaluated" : t.substr(1));
+      std::vector<double> y;
+      for (const char* c = t.c_str() + 1; *c != '\0';) {
+        char* end = nullptr;
+        const double v = std::strtod(c, &end);
+        if (end == c) break;
+        y.push_back(v);
+        c = end;
+      }
+      return y;
+    };
+  }
+  const SobolResult r = sobol_indices(ranges, responses, evaluate, o.sobol);
   const double wall = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
 
   const std::size_t k = ranges.size();

@@ -1,11 +1,12 @@
 #pragma once
 /// ntsu bench: the surrogate run against real time and against the GSL cross-check integrator, and
-/// (--studies) the paper design and an LHS sweep on 1 and 2 jobs. The DEM kernel bench is in
+/// (--studies) the paper design and an LHS sweep on 1 and 2 jobs, and the MPI sweep on 1 and 2 ranks. The DEM kernel bench is in
 /// dem_studies/cone.hpp (run_dem_bench).
 
 #include <filesystem>
 #include <optional>
 #include <string>
+#include <vector>
 
 #include "ntsu/run/commands.hpp"
 
@@ -16,6 +17,11 @@ struct BenchOptions {
   int repeats = 20;
   bool studies = false;  ///< also time the paper design (1 and 2 jobs) and a 500-run LHS
   int lhs_samples = 500;
+  /// --studies with MPI built: the MPI sweep of an LHS of this many runs on 1 and 2 ranks, each
+  /// `mpirun -n R --oversubscribe ntsu_executable doe --jobs 1 ...` as a child process.
+  int mpi_samples = 2000;
+  std::filesystem::path ntsu_executable;   ///< the ntsu to launch under mpirun (empty: not timed)
+  std::vector<std::string> run_arguments;  ///< the run options as given, passed on to those doe runs
 };
 
 /// Times the run (default: the centre point) and reports simulated seconds per wall second,

@@ -19,6 +19,12 @@
 ///                     a failed run has empty metric cells and its error message.
 ///   DIR/results.json  ntsu_version, command, design, inputs, seeding, factors, notes, summary, rows.
 /// Neither holds wall times or the job count, so the same inputs give byte-identical files.
+///
+/// Under mpirun (mpi.hpp) every rank validates its inputs and the ranks compare them in a start
+/// handshake; rank 0 decides which runs are done, hands out the others to the ranks one at a
+/// time, writes every record and both tables. results.csv and the records are the same for any
+/// rank count; results.json records "ranks" (the rank count) and each row's "rank" (the rank that
+/// computed it, null for a reused or not-run row): those keys alone differ.
 
 #include <atomic>
 #include <cstddef>
@@ -68,6 +74,7 @@ struct DoeRow {
   std::string error;          ///< failed: the message
   Json metrics;               ///< metrics_json of the run (null unless ok)
   bool reused = false;        ///< taken from DIR/runs (not recomputed)
+  std::optional<int> rank;    ///< the MPI rank that computed it now (0 without mpirun); none: reused, not run
 };
 
 struct DoeReport {
@@ -78,7 +85,9 @@ struct DoeReport {
   std::size_t failed = 0;
   std::size_t not_run = 0;   ///< left when interrupted
   bool interrupted = false;  ///< stopped by a signal, `stop` or stop_after_runs: rerun to resume
-  int jobs = 0;              ///< threads used
+  int jobs = 0;              ///< threads used (on each rank)
+  int rank = 0;              ///< this process's MPI rank; only rank 0 has rows, tables and a summary
+  int ranks = 1;             ///< the rank count of the mpirun job (1 without mpirun)
   double wall_time_s = 0.0;
   std::filesystem::path results_csv, results_json;
   std::string summary_text;  ///< short human summary (runs, reused, failed, wall time, files)
