@@ -95,15 +95,19 @@ case "$CASE" in
     LHS=(doe --design lhs --samples 200 --duration 1.2 --settle 0.4 --no-rsm --jobs 1)
     run lref "${LHS[@]}" --out "$W/lref"
     expect_rc 0
-    timeout 120 "${MPIRUN[@]}" -n 2 "$NTSU" "${LHS[@]}" --out "$W/lhs" >"$L/part.out" 2>"$L/part.err" &
+    "${MPIRUN[@]}" -n 2 "$NTSU" "${LHS[@]}" --out "$W/lhs" >"$L/part.out" 2>"$L/part.err" &
     pid=$!
     for _ in $(seq 1 600); do
       [ "$(ls "$W/lhs/runs" 2>/dev/null | wc -l)" -ge 20 ] && break
       sleep 0.05
     done
-    kill -TERM "$pid"
+    kill -TERM "$pid"   # mpirun passes SIGTERM on to the ranks: rank 0 stops handing out runs
     wait "$pid"
     echo "--- interrupted mpirun -> exit $?" >&2
+    # mpirun may return before its ranks are done: rank 0 writes results.csv last, on its way out
+    for _ in $(seq 1 200); do [ -e "$W/lhs/results.csv" ] && break; sleep 0.05; done
+    sleep 0.2
+    grep -q ',not run,' "$W/lhs/results.csv" 2>/dev/null || fail "the interrupted sweep's results.csv has no 'not run' row"
     kept=$(ls "$W/lhs/runs" 2>/dev/null | grep -c '^run_.*\.json$')
     [ "$kept" -ge 20 ] && [ "$kept" -lt 200 ] || fail "after SIGTERM $kept run records (expected 20..199)"
     ls "$W/lhs/runs" | grep -q '\.tmp' && fail "a half-written record was left"
