@@ -239,6 +239,7 @@ set(NTSU_CLI_MPI_CASES
     resume
     handshake
     rank_failure
+    sensitivity
     other_commands)
 foreach(case IN LISTS NTSU_CLI_MPI_CASES)
   add_test(NAME cli.mpi.${case}

@@ -8,6 +8,7 @@
 #                 ntsu version (the test hook NTSU_TEST_MPI_VERSION): exit 2, one message, nothing written
 #   rank_failure  a rank that fails (the test hook NTSU_TEST_MPI_FAIL_AFTER) has its run's row
 #                 failed and the rest finish on the other ranks; a rerun completes the table
+#   sensitivity   `mpirun -n 2 ntsu sensitivity`: sensitivity.csv as one rank's, .json but for wall_time_s
 #   other_commands  `mpirun -n 2 ntsu simulate` is refused (exit 2)
 # Skipped (exit 77) when ntsu is built without MPI (NTSU_MPI_BUILT=OFF from CMake).
 #
@@ -151,6 +152,16 @@ PY
     expect_rc 0
     grep -q "(1 computed, 18 reused" "$OUT_FILE" || fail "the rerun did not compute just the failed run: $(head -n 1 "$OUT_FILE")"
     cmp -s "$W/ref/results.csv" "$W/rf/results.csv" || fail "the completed results.csv differs from --jobs 1's"
+    ;;
+  sensitivity)
+    SENS=(sensitivity --samples 16 --duration 1.2 --settle 0.4 --jobs 1)
+    run one "${SENS[@]}" --out "$W/s1"
+    expect_rc 0
+    mpi np2 -n 2 "$NTSU" "${SENS[@]}" --out "$W/s2"
+    expect_rc 0
+    cmp -s "$W/s1/sensitivity.csv" "$W/s2/sensitivity.csv" || fail "sensitivity.csv differs from one rank's"
+    diff <(grep -v wall_time_s "$W/s1/sensitivity.json") <(grep -v wall_time_s "$W/s2/sensitivity.json") >/dev/null ||
+      fail "sensitivity.json differs from one rank's beyond wall_time_s"
     ;;
   other_commands)
     before=$(snapshot)
