@@ -1,7 +1,7 @@
 #!/usr/bin/env bash
 # MPI-distributed sweeps (issue 13): `mpirun --oversubscribe -n N ntsu doe` against `ntsu doe --jobs 1`.
-#   same_rows     -n 2 and -n 3: results.csv and every runs/run_<n>.json byte-identical to --jobs 1;
-#                 results.json the same but for "ranks" (N) and each row's "rank" (in [0, N))
+#   same_rows     -n 2 and -n 3: results.csv byte-identical to --jobs 1's; every runs/run_<n>.json and
+#                 results.json the same but for "rank" (in [0, N)) and results.json's "ranks" (N)
 #   resume        an MPI sweep stopped by SIGTERM keeps its finished runs; the rerun under mpirun
 #                 computes only the rest and gives the --jobs 1 results.csv
 #   handshake     ranks given different inputs (mpirun's MPMD form "A : B") or claiming another
@@ -52,8 +52,9 @@ same_as_reference() {
   local dir=$1 n=$2 f
   cmp -s "$W/ref/results.csv" "$dir/results.csv" ||
     { fail "$dir/results.csv differs from --jobs 1's:"; diff "$W/ref/results.csv" "$dir/results.csv" | head -n 6 >&2; }
-  for f in "$W/ref/runs"/run_*.json; do
-    cmp -s "$f" "$dir/runs/$(basename "$f")" || fail "$dir/runs/$(basename "$f") differs from --jobs 1's"
+  for f in "$W/ref/runs"/run_*.json; do  # the records: all but their "rank"
+    cmp -s <(grep -v '"rank":' "$f") <(grep -v '"rank":' "$dir/runs/$(basename "$f")") ||
+      fail "$dir/runs/$(basename "$f") differs from --jobs 1's beyond \"rank\""
   done
   python3 - "$W/ref/results.json" "$dir/results.json" "$n" <<'PY' || fail "$dir/results.json: see above"
 import json, sys
@@ -92,8 +93,9 @@ case "$CASE" in
     ;;
   resume)
     reference
-    # a 200-run LHS on 2 ranks, stopped by SIGTERM to mpirun once some runs are recorded
-    LHS=(doe --design lhs --samples 200 --duration 1.2 --settle 0.4 --no-rsm --jobs 1)
+    # a 600-run LHS on 2 ranks, stopped by SIGTERM to mpirun once some runs are recorded (the stop
+    # takes effect within about a second: mpirun passes the signal on)
+    LHS=(doe --design lhs --samples 600 --duration 1.2 --settle 0.4 --no-rsm --jobs 1)
     run lref "${LHS[@]}" --out "$W/lref"
     expect_rc 0
     "${MPIRUN[@]}" -n 2 "$NTSU" "${LHS[@]}" --out "$W/lhs" >"$L/part.out" 2>"$L/part.err" &
@@ -110,7 +112,7 @@ case "$CASE" in
     sleep 0.2
     grep -q ',not run,' "$W/lhs/results.csv" 2>/dev/null || fail "the interrupted sweep's results.csv has no 'not run' row"
     kept=$(ls "$W/lhs/runs" 2>/dev/null | grep -c '^run_.*\.json$')
-    [ "$kept" -ge 20 ] && [ "$kept" -lt 200 ] || fail "after SIGTERM $kept run records (expected 20..199)"
+    [ "$kept" -ge 20 ] && [ "$kept" -lt 600 ] || fail "after SIGTERM $kept run records (expected 20..599)"
     ls "$W/lhs/runs" | grep -q '\.tmp' && fail "a half-written record was left"
     mpi again -n 2 "$NTSU" "${LHS[@]}" --out "$W/lhs"
     expect_rc 0

@@ -243,7 +243,7 @@ std::string results_json_text(const Design& d, const Base& b, const std::vector<
     row["status"] = r.status;
     row["error"] = r.error;
     row["metrics"] = r.metrics;
-    row["rank"] = r.rank ? Json(*r.rank) : Json();  // null: reused from DIR/runs or not run
+    row["rank"] = r.rank ? Json(*r.rank) : Json();  // from its record; null: not run (or a record without it)
     a.push_back(row);
   }
   j["rows"] = a;
@@ -366,6 +366,8 @@ Outcome reuse_check(const Base& b, const Design& d, const DesignRow& row, const 
       out.status = "ok";
       out.metrics = std::move(*metrics);
       out.reused = true;
+      const Json rec = Json::parse(*text);  // valid: reusable_run_metrics parsed it
+      if (rec.contains("rank") && rec["rank"].is_number_integer()) out.rank = rec["rank"].get<int>();
     }
   }
   return out;
@@ -377,7 +379,8 @@ Outcome reuse_check(const Base& b, const Design& d, const DesignRow& row, const 
 /// on the other ranks it writes nothing. Throws OutputError when the DEM run's files cannot be
 /// written.
 std::optional<std::string> compute_record(const Base& b, const Design& d, const DesignRow& row,
-                                          const fs::path& record_file, bool write_dem_files) {
+                                          const fs::path& record_file, int rank) {
+  const bool write_dem_files = rank == 0;
   const Resolved rs = resolve_row(b, d, row);
   std::string status = "failed", error = rs.error;
   Json metrics, solver;
@@ -430,12 +433,13 @@ std::optional<std::string> compute_record(const Base& b, const Design& d, const 
   rec["inputs"] = rs.inputs;
   rec["metrics"] = metrics;
   rec["solver"] = solver;
+  rec["rank"] = rank;  // the MPI rank that computed it (0 without mpirun)
   return rec.dump(2) + "\n";
 }
 
 /// Rank 0: the outcome of a computed row, read from its record text (whichever rank computed it,
 /// so the tables are the same for any rank count).
-Outcome outcome_of(const std::string& record_text, int rank) {
+Outcome outcome_of(const std::string& record_text) {
   const Json rec = Json::parse(record_text);
   Outcome out;
   out.status = rec.at("status").get<std::string>();
@@ -443,7 +447,7 @@ Outcome outcome_of(const std::string& record_text, int rank) {
   out.seed = rec.at("seed").get<std::uint64_t>();
   out.metrics = rec.at("metrics");
   out.computed = true;
-  out.rank = rank;
+  out.rank = rec.at("rank").get<int>();
   return out;
 }
 
@@ -573,11 +577,11 @@ DoeReport run_doe(const DoeOptions& o) {
   mpi::MapHooks hooks;
   hooks.compute = [&](std::size_t i) -> std::optional<std::string> {
     if (!may_compute()) return std::nullopt;
-    return compute_record(base, d, d.rows[i], record_file(i), world.rank == 0);
+    return compute_record(base, d, d.rows[i], record_file(i), world.rank);
   };
-  hooks.accept = [&](std::size_t i, int rank, const std::string& text) {
+  hooks.accept = [&](std::size_t i, int /*rank: in the record*/, const std::string& text) {
     write_file_atomically(record_file(i), text);
-    outcomes[i] = outcome_of(text, rank);
+    outcomes[i] = outcome_of(text);
     const std::size_t k = done.fetch_add(1) + 1;
     bar.update(static_cast<double>(k) / static_cast<double>(n), fmt::format("{}/{} runs", k, n));
   };

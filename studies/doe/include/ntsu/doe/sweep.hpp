@@ -22,9 +22,9 @@
 ///
 /// Under mpirun (mpi.hpp) every rank validates its inputs and the ranks compare them in a start
 /// handshake; rank 0 decides which runs are done, hands out the others to the ranks one at a
-/// time, writes every record and both tables. results.csv and the records are the same for any
-/// rank count; results.json records "ranks" (the rank count) and each row's "rank" (the rank that
-/// computed it, null for a reused or not-run row): those keys alone differ.
+/// time, writes every record and both tables. results.csv is the same for any rank count; the
+/// records and results.json record "rank" (the rank that computed the run, kept when it is reused;
+/// null for a not-run row) and results.json "ranks" (the rank count): those keys alone differ.
 
 #include <atomic>
 #include <cstddef>
@@ -74,7 +74,7 @@ struct DoeRow {
   std::string error;          ///< failed: the message
   Json metrics;               ///< metrics_json of the run (null unless ok)
   bool reused = false;        ///< taken from DIR/runs (not recomputed)
-  std::optional<int> rank;    ///< the MPI rank that computed it now (0 without mpirun); none: reused, not run
+  std::optional<int> rank;    ///< the MPI rank that computed it (its record's; 0 without mpirun); none: not run
 };
 
 struct DoeReport {
