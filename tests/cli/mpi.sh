@@ -26,19 +26,13 @@ RUN_TIMEOUT=120
 # as root (CI containers) OpenMPI needs both variables; --oversubscribe: more ranks than cores
 export OMPI_ALLOW_RUN_AS_ROOT=1 OMPI_ALLOW_RUN_AS_ROOT_CONFIRM=1
 export OMPI_MCA_btl_vader_single_copy_mechanism=none   # containers without ptrace rights
-MPIRUN=(mpirun --oversubscribe)
 DOE=(doe --duration 1.2 --settle 0.4 --no-rsm)
 
-# mpi NAME ARGS...: `mpirun ARGS` in $W as `run` does for ntsu (RC, OUT_FILE, ERR_FILE)
+# mpi NAME ARGS...: `mpirun --oversubscribe ARGS` in $W, through common.sh's run (RC, OUT_FILE, ERR_FILE)
 mpi() {
   local name=$1
   shift
-  OUT_FILE=$L/$name.out
-  ERR_FILE=$L/$name.err
-  timeout "$(( RUN_TIMEOUT * ${NTSU_TIMEOUT_SCALE:-1} ))" "${MPIRUN[@]}" "$@" >"$OUT_FILE" 2>"$ERR_FILE"
-  RC=$?
-  echo "--- mpirun $* -> exit $RC" >&2
-  sed 's/^/    stderr: /' "$ERR_FILE" | head -n 30 >&2
+  NTSU=mpirun run "$name" --oversubscribe "$@"
 }
 
 reference() {
@@ -98,7 +92,7 @@ case "$CASE" in
     LHS=(doe --design lhs --samples 600 --duration 1.2 --settle 0.4 --no-rsm --jobs 1)
     run lref "${LHS[@]}" --out "$W/lref"
     expect_rc 0
-    "${MPIRUN[@]}" -n 2 "$NTSU" "${LHS[@]}" --out "$W/lhs" >"$L/part.out" 2>"$L/part.err" &
+    mpirun --oversubscribe -n 2 "$NTSU" "${LHS[@]}" --out "$W/lhs" >"$L/part.out" 2>"$L/part.err" &
     pid=$!
     for _ in $(seq 1 600); do
       [ "$(ls "$W/lhs/runs" 2>/dev/null | wc -l)" -ge 20 ] && break
