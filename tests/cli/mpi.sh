@@ -9,7 +9,8 @@
 #   rank_failure  a rank that fails (the test hook NTSU_TEST_MPI_FAIL_AFTER) has its run's row
 #                 failed and the rest finish on the other ranks; a rerun completes the table
 #   sensitivity   `mpirun -n 2 ntsu sensitivity`: sensitivity.csv as one rank's, .json but for wall_time_s
-#   other_commands  `mpirun -n 2 ntsu simulate` is refused (exit 2)
+#   other_commands  `mpirun -n 2 ntsu simulate` and `mpirun -n 2 ntsu sensitivity --method morris` are
+#                 refused (exit 2, nothing written)
 # Skipped (exit 77) when ntsu is built without MPI (NTSU_MPI_BUILT=OFF from CMake).
 #
 # usage: bash mpi.sh PATH_TO_NTSU CASE
@@ -165,6 +166,10 @@ PY
     expect_rc 2
     err_has "only doe and"
     [ "$before" = "$(snapshot)" ] || fail "a refused simulate changed the work tree"
+    mpi morris -n 2 "$NTSU" sensitivity --method morris --trajectories 2 "${SHORT[@]}" --out "$W/morris"
+    expect_rc 2
+    err_has "Morris screening runs in one process"
+    [ "$before" = "$(snapshot)" ] || fail "a refused Morris screening changed the work tree"
     ;;
   *)
     echo "unknown case $CASE" >&2
