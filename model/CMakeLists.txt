@@ -10,4 +10,4 @@ add_library(ntsu_model
 )
 add_library(ntsu::model ALIAS ntsu_model)
 target_include_directories(ntsu_model PUBLIC include)
-target_link_libraries(ntsu_model PUBLIC ntsu::errors Eigen3::Eigen PRIVATE ntsu_warnings)
+target_link_libraries(ntsu_model PUBLIC ntsu::errors Eigen3::Eigen PRIVATE fmt::fmt ntsu_warnings)

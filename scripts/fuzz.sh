@@ -10,8 +10,8 @@
 #
 # Environment (defaults in brackets):
 #   FUZZ_TARGETS     the targets to run, e.g. "unit_card bed_file"   [every tests/fuzz/fuzz_*.cpp]
-#   FUZZ_WORKERS     fuzzing processes per target (libFuzzer's -fork=N, which shares one corpus
-#                    and counts every worker's executions; 1: a single process)   [nproc]
+#   FUZZ_WORKERS     fuzzing processes per target, sharing its corpus (libFuzzer's -jobs=N
+#                    -workers=N); the executions are summed over them; 1: one process   [nproc]
 #   FUZZ_BUILD_JOBS  parallel compile jobs                          [nproc]
 #   FUZZ_TIMEOUT     seconds one input may take before it is a hang [10]
 #   FUZZ_RSS_MB      memory limit of a target, MB                   [2048]
@@ -95,28 +95,28 @@ for t in "${targets[@]}"; do
   mkdir -p "$findings"
   cp -n tests/fuzz/corpus/"$t"/* "$corpus"/ 2>/dev/null || true
   opts=()
-  [ -f "tests/fuzz/$t.dict" ] && opts+=("-dict=tests/fuzz/$t.dict")
+  [ -f "tests/fuzz/$t.dict" ] && opts+=("-dict=$ROOT/tests/fuzz/$t.dict")
   more=()  # corpus directories after the first are read, never written
-  [ -d "tests/fuzz/regressions/$t" ] && more+=("tests/fuzz/regressions/$t")
-  # with several workers, libFuzzer's fork mode: the parent hands corpus subsets to WORKERS child
-  # fuzzers in turn, merges what they find into the corpus and prints the running total of every
-  # child's executions ("#N: cov: ..."); it stops at the first crash, timeout or out-of-memory and
-  # keeps its input under -artifact_prefix, as a single process does
-  [ "$WORKERS" -gt 1 ] && opts+=("-fork=$WORKERS")
+  [ -d "tests/fuzz/regressions/$t" ] && more+=("$ROOT/tests/fuzz/regressions/$t")
+  # With several workers, WORKERS independent libFuzzer processes on the one corpus directory
+  # (-jobs=N -workers=N): each adds what it finds there and rereads the others' finds; each writes
+  # fuzz-<job>.log into its own log directory, and the executions are the sum over the logs. A
+  # crash, timeout or out-of-memory in any of them keeps its input under -artifact_prefix and fails
+  # the run, as a single process does.
+  logs=$ROOT/$BUILD/fuzz-logs/$t
+  rm -rf "$logs"
+  mkdir -p "$logs"
+  [ "$WORKERS" -gt 1 ] && opts+=("-jobs=$WORKERS" "-workers=$WORKERS")
   echo "fuzz.sh: fuzz_$t for $SECONDS_PER_TARGET s on $WORKERS worker(s) (log $log)" >&2
   rc=0
-  start=$(date +%s.%N)
   # shellcheck disable=SC2086  # FUZZ_ARGS is a list of options
-  "$BUILD/tests/fuzz/fuzz_$t" -max_total_time="$SECONDS_PER_TARGET" -print_final_stats=1 \
-    -timeout="$TIMEOUT" -rss_limit_mb="$RSS_MB" -artifact_prefix="$findings/" ${FUZZ_ARGS:-} \
-    "${opts[@]}" "$corpus" "${more[@]}" >"$log" 2>&1 || rc=$?
-  if [ "$WORKERS" -gt 1 ]; then
-    execs=$(sed -n 's/^#\([0-9][0-9]*\): cov:.*/\1/p' "$log" | tail -n 1)
-    rate=$(awk -v n="${execs:-0}" -v s="$start" -v e="$(date +%s.%N)" 'BEGIN { printf "%d", n / (e - s) }')
-  else
-    execs=$(sed -n 's/^stat::number_of_executed_units: *//p' "$log" | tail -n 1)
-    rate=$(sed -n 's/^stat::average_exec_per_sec: *//p' "$log" | tail -n 1)
-  fi
+  (cd "$logs" && "$ROOT/$BUILD/tests/fuzz/fuzz_$t" -max_total_time="$SECONDS_PER_TARGET" -print_final_stats=1 \
+    -timeout="$TIMEOUT" -rss_limit_mb="$RSS_MB" -artifact_prefix="$ROOT/$findings/" ${FUZZ_ARGS:-} \
+    "${opts[@]}" "$ROOT/$corpus" "${more[@]}") >"$log" 2>&1 || rc=$?
+  # one process writes its statistics to its output (the log), several to their fuzz-<job>.log
+  cat "$logs"/fuzz-*.log >>"$log" 2>/dev/null || true
+  execs=$(sed -n 's/^stat::number_of_executed_units: *//p' "$log" | awk '{ n += $1 } END { print n + 0 }')
+  rate=$(sed -n 's/^stat::average_exec_per_sec: *//p' "$log" | awk '{ n += $1 } END { print n + 0 }')
   size=$(find "$corpus" -type f | wc -l)
   found=$(find "$findings" -type f | wc -l)
   if [ "$rc" -ne 0 ] && [ "$found" -eq 0 ]; then found=1; fi  # e.g. a crash in start-up

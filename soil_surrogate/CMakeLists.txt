@@ -14,5 +14,5 @@ add_library(ntsu_soil_surrogate
 )
 add_library(ntsu::soil_surrogate ALIAS ntsu_soil_surrogate)
 target_include_directories(ntsu_soil_surrogate PUBLIC include)
-target_link_libraries(ntsu_soil_surrogate PUBLIC ntsu::model PRIVATE PkgConfig::FFTW3 OpenMP::OpenMP_CXX ntsu_warnings)
+target_link_libraries(ntsu_soil_surrogate PUBLIC ntsu::model PRIVATE PkgConfig::FFTW3 OpenMP::OpenMP_CXX fmt::fmt ntsu_warnings)
 set_source_files_properties(src/dem/engine.cpp PROPERTIES COMPILE_OPTIONS "-fno-math-errno;-fno-trapping-math")

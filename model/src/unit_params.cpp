@@ -4,6 +4,8 @@
 #include <cmath>
 #include <numbers>
 #include <sstream>
+
+#include <fmt/format.h>
 #include <stdexcept>
 
 namespace ntsu::model {
@@ -27,24 +29,19 @@ class Checker {
   }
   void in_range(const char* key, double v, double lo, double hi) {
     if (!std::isfinite(v) || v < lo || v > hi) {
-      std::ostringstream msg;
-      msg << "must be in [" << lo << ", " << hi << "]";
-      add(key, msg.str(), v);
+      add(key, fmt::format("must be in [{:g}, {:g}]", lo, hi), v);
     }
   }
   void open_range(const char* key, double v, double lo, double hi) {
     if (!std::isfinite(v) || v <= lo || v >= hi) {
-      std::ostringstream msg;
-      msg << "must be in (" << lo << ", " << hi << ")";
-      add(key, msg.str(), v);
+      add(key, fmt::format("must be in ({:g}, {:g})", lo, hi), v);
     }
   }
 
  private:
   void add(const char* key, const std::string& rule, double v) {
-    std::ostringstream msg;
-    msg << key << ": " << rule << " (got " << v << ")";
-    out_.push_back(msg.str());
+    // {:g}: the six significant digits of an ostream, without its cost per message
+    out_.push_back(fmt::format("{}: {} (got {:g})", key, rule, v));
   }
   std::vector<std::string>& out_;
 };

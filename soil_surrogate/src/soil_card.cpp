@@ -6,6 +6,8 @@
 #include <sstream>
 #include <stdexcept>
 
+#include <fmt/format.h>
+
 namespace ntsu::soil_surrogate {
 
 ConeIndexProfile::ConeIndexProfile(std::vector<double> depth_m, std::vector<double> cone_index_Pa)
@@ -62,19 +64,15 @@ std::vector<std::string> ConeIndexProfile::validate() const {
   std::vector<std::string> p;
   if (depth_.size() < 2) p.emplace_back("cone_index.depth_mm: needs at least 2 points");
   for (std::size_t i = 0; i < depth_.size(); ++i) {
-    std::ostringstream at_i;
-    at_i << "[" << i << "]";
+    const std::string at_i = "[" + std::to_string(i) + "]";
     if (!std::isfinite(depth_[i]) || depth_[i] < 0.0) {
-      p.push_back("cone_index.depth_mm" + at_i.str() + ": must be >= 0");
+      p.push_back("cone_index.depth_mm" + at_i + ": must be >= 0");
     }
     if (i > 0 && !(depth_[i] > depth_[i - 1])) {
-      p.push_back("cone_index.depth_mm" + at_i.str() + ": depths must increase strictly");
+      p.push_back("cone_index.depth_mm" + at_i + ": depths must increase strictly");
     }
     if (!std::isfinite(ci_[i]) || ci_[i] <= 0.0 || ci_[i] > 20e6) {
-      std::ostringstream m;
-      m << "cone_index.ci_MPa" << at_i.str() << ": must be in (0, 20] MPa (got " << ci_[i] / 1e6
-        << ")";
-      p.push_back(m.str());
+      p.push_back(fmt::format("cone_index.ci_MPa{}: must be in (0, 20] MPa (got {:g})", at_i, ci_[i] / 1e6));
     }
   }
   if (!depth_.empty() && (depth_.front() > 1e-9 || depth_.back() < 0.1 - 1e-9)) {
@@ -86,9 +84,7 @@ std::vector<std::string> ConeIndexProfile::validate() const {
 namespace {
 void check_range(std::vector<std::string>& p, const char* key, double v, double lo, double hi) {
   if (!std::isfinite(v) || v < lo || v > hi) {
-    std::ostringstream m;
-    m << key << ": must be in [" << lo << ", " << hi << "] (got " << v << ")";
-    p.push_back(m.str());
+    p.push_back(fmt::format("{}: must be in [{:g}, {:g}] (got {:g})", key, lo, hi, v));
   }
 }
 }  // namespace
