@@ -28,6 +28,12 @@ Command add_doe(CLI::App& app) {
   doe_cmd->add_option("--jobs", doe.jobs, "Threads (0: all cores); results do not depend on it")
       ->capture_default_str();
   doe_cmd->add_flag("--seed-per-run", doe.seed_per_run, "Run seed = --seed + test - 1 (default: one seed for all)");
+  doe_cmd->add_option("--replicates", doe.replicates,
+                      "Run each design row on R seeds (surrogate only): results.csv gives each metric's mean over "
+                      "them, a replicates column and <metric>_sd, _ci95_low, _ci95_high; the response surfaces use "
+                      "them as pure error")
+      ->type_name("R")
+      ->capture_default_str();
   doe_cmd->add_flag("--no-rsm", doe_no_rsm, "Skip the response surfaces of the results");
   doe_cmd->add_option("--out", doe.out_dir, "Output directory")->type_name("DIR")->capture_default_str();
   return {doe_cmd, [=]() -> int {

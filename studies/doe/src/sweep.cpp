@@ -59,6 +59,7 @@ using Clock = std::chrono::steady_clock;
 /// What every run starts from (read-only while the sweep runs): the resolved base runs.
 struct Base : RunBase {
   bool seed_per_run = false;
+  std::uint64_t replicates = 1;        ///< seeds per design row
   DemModeOptions dem;                  ///< the DEM mode's options (soil_model "dem")
   Json dem_json;                       ///< what of them decides a run's result
   std::function<bool()> stop_requested;  ///< the sweep's stop, for a DEM run in progress
@@ -115,10 +116,18 @@ Json row_factors_json(const Design& d, const std::vector<Level>& values) {
   return j;
 }
 
-RunInputs resolve_run(const Base& b, const Design& d, const DesignRow& row) {
+/// Replicate k (0-based) of a row: the row's seed + k (sweep.hpp gives the rule).
+RunInputs resolve_run(const Base& b, const Design& d, const DesignRow& row, std::uint64_t k) {
   RunSettings settings = b.settings;
-  if (b.seed_per_run) settings.seed = b.settings.seed + static_cast<std::uint64_t>(row.test - 1);
-  return apply_factors(b, settings, d.factors, row.values);
+  if (b.seed_per_run) settings.seed = b.settings.seed + static_cast<std::uint64_t>(row.test - 1) * b.replicates;
+  RunInputs in = apply_factors(b, settings, d.factors, row.values);
+  in.settings.seed += k;
+  return in;
+}
+
+/// The record of replicate k (0-based) of a test: replicate 1 keeps the name of an unreplicated run.
+std::string record_name(int test, std::uint64_t k) {
+  return k == 0 ? fmt::format("run_{}.json", test) : fmt::format("run_{}_rep{}.json", test, k + 1);
 }
 
 /// The complete inputs of a run: what decides its result (compared when resuming).
@@ -176,8 +185,21 @@ std::string json_cell(const Json& v) {
 std::string seeding_text(const Design& d, const Base& b) {
   for (const Factor& f : d.factors) {
     if (f.target == FactorTarget::seed) {
+      if (b.replicates > 1)
+        return fmt::format("seed is a factor (column '{}'): replicate k = 1..{} of a row uses its row's seed + k - 1",
+                           f.name, b.replicates);
       return fmt::format("seed is a factor (column '{}'): each run uses its row's seed", f.name);
     }
+  }
+  if (b.replicates > 1) {
+    if (b.seed_per_run) {
+      return fmt::format("replicate k = 1..{0} of a test uses seed {1} + (test - 1) * {0} + k - 1 (seed per run): no two "
+                         "runs share a field",
+                         b.replicates, b.settings.seed);
+    }
+    return fmt::format("replicate k = 1..{} of every test uses seed {} + k - 1 (common random numbers): every "
+                       "test crosses the same {} roughness and heterogeneity fields",
+                       b.replicates, b.settings.seed, b.replicates);
   }
   if (b.seed_per_run) {
     return fmt::format("run seed = {} + test - 1 (seed per run): replicated points differ by their fields",
@@ -196,7 +218,7 @@ std::string results_csv_text(const Design& d, const Base& b, const std::vector<D
   out += "# inputs: " + b.json.dump() + "\n";
   out += "# factors: " + factors_json(d).dump() + "\n";
   for (const auto& n : d.notes) out += "# note: " + n + "\n";
-  const auto cols = results_columns(d);
+  const auto cols = results_columns(d, static_cast<int>(b.replicates));
   for (std::size_t i = 0; i < cols.size(); ++i) out += (i ? "," : "") + cols[i];
   out += '\n';
   for (const DoeRow& r : rows) {
@@ -206,7 +228,20 @@ std::string results_csv_text(const Design& d, const Base& b, const std::vector<D
       out += ",";
       if (r.metrics.is_object() && r.metrics.contains(m)) out += json_cell(r.metrics[m]);
     }
-    out += fmt::format(",{},{},{},{}\n", r.seed, r.status, csv_cell(r.error), csv_cell(r.source));
+    out += fmt::format(",{},{},{},{}", r.seed, r.status, csv_cell(r.error), csv_cell(r.source));
+    if (b.replicates > 1) {
+      out += fmt::format(",{}", r.replicates_ok);
+      for (const auto& m : metric_names()) {
+        const bool known = r.statistics.is_object() && !r.statistics[m]["ci95"].is_null();
+        if (known) {
+          out += "," + json_cell(r.statistics[m]["std"]) + "," + json_cell(r.statistics[m]["ci95"][0]) + "," +
+                 json_cell(r.statistics[m]["ci95"][1]);
+        } else {
+          out += ",,,";
+        }
+      }
+    }
+    out += '\n';
   }
   return out;
 }
@@ -241,6 +276,12 @@ std::string results_json_text(const Design& d, const Base& b, const std::vector<
     row["status"] = r.status;
     row["error"] = r.error;
     row["metrics"] = r.metrics;
+    if (b.replicates > 1) {
+      row["replicates"] = r.replicates_ok;
+      row["seeds"] = r.seeds;
+      row["statistics"] = r.statistics;
+      row["replicate_runs"] = r.replicate_runs;
+    }
     a.push_back(row);
   }
   j["rows"] = a;
@@ -253,6 +294,12 @@ Base load_base(const DoeOptions& o) {
   Base b;
   static_cast<RunBase&>(b) = resolve_run_base(o.base);
   b.seed_per_run = o.seed_per_run;
+  if (o.replicates < 1 || o.replicates > 100000)
+    throw InputError(fmt::format("--replicates: must be in [1, 100000] (got {})", o.replicates));
+  if (b.settings.soil_model == "dem" && o.replicates > 1)
+    throw InputError("--replicates: the DEM mode's soil is its bed, one realization; replicates are the surrogate's "
+                     "random fields on other seeds");
+  b.replicates = static_cast<std::uint64_t>(o.replicates);
   const SimulateOptions& s = o.base;
   if (b.settings.soil_model == "dem") {
     b.dem = s.dem;
@@ -273,6 +320,7 @@ Base load_base(const DoeOptions& o) {
   j["cone_index_MPa"] = b.soil.cone_index.mean_0_100mm() / 1e6;
   j["seed"] = b.settings.seed;
   j["seed_per_run"] = b.seed_per_run;
+  if (b.replicates > 1) j["replicates"] = b.replicates;
   j["settings"] = settings_json(b.settings);
   j["unit"] = unit_json(apply_overrides(b.unit, b.settings));
   j["soil"] = soil_json(b.soil);
@@ -319,18 +367,70 @@ struct Outcome {
   std::uint64_t seed = 0;
   bool reused = false;
   bool computed = false;
+  // a row's replicates combined (combine_replicates)
+  std::size_t replicates_ok = 0;
+  std::vector<std::uint64_t> seeds;
+  Json statistics;
+  Json replicate_runs = Json::array();
 };
 
+/// The runs of each row's replicates (runs[row * reps + k]) as one outcome per row: status ok
+/// (all ok), partial (some failed), failed (none ok) or not run (any not run: no statistics); the
+/// metrics are the means of the ok ones, statistics their replicate_statistics. `seed_of(t)`
+/// gives the seed of a run that was not run.
+std::vector<Outcome> combine_replicates(const std::vector<Outcome>& runs, std::size_t reps,
+                                        const std::function<std::uint64_t(std::size_t)>& seed_of) {
+  std::vector<Outcome> rows(runs.size() / reps);
+  for (std::size_t i = 0; i < rows.size(); ++i) {
+    Outcome& row = rows[i];
+    std::vector<Json> ok;
+    std::size_t not_run = 0, reused = 0;
+    for (std::size_t k = 0; k < reps; ++k) {
+      const std::size_t t = i * reps + k;
+      const Outcome& r = runs[t];
+      std::uint64_t seed = r.seed;
+      if (r.status == "not run") {
+        ++not_run;
+        try {
+          seed = seed_of(t);
+        } catch (const std::exception&) {
+        }
+      }
+      row.seeds.push_back(seed);
+      row.replicate_runs.push_back({{"replicate", k + 1}, {"seed", seed}, {"status", r.status}, {"error", r.error}});
+      if (r.status == "ok") ok.push_back(r.metrics);
+      if (r.status == "failed") {
+        row.error += fmt::format("{}replicate {} (seed {}): {}", row.error.empty() ? "" : "; ", k + 1, seed, r.error);
+      }
+      reused += r.reused ? 1 : 0;
+    }
+    row.seed = row.seeds.front();
+    row.replicates_ok = ok.size();
+    row.reused = reused == reps;
+    if (not_run > 0) {
+      row.status = "not run";
+      continue;
+    }
+    row.status = ok.size() == reps ? "ok" : ok.empty() ? "failed" : "partial";
+    if (ok.empty()) continue;
+    Json stats = replicate_statistics(ok);
+    row.statistics = stats["metrics"];
+    row.metrics = Json::object();
+    for (const auto& m : metric_names()) row.metrics[m] = row.statistics[m]["mean"];
+  }
+  return rows;
+}
+
 /// One row: reuse its record if the inputs match, else simulate and record. Throws OutputError.
-Outcome run_row(const Base& b, const Design& d, const DesignRow& row, const fs::path& record_file,
-                const std::function<bool()>& may_compute) {
+Outcome run_row(const Base& b, const Design& d, const DesignRow& row, std::uint64_t replicate,
+                const fs::path& record_file, const std::function<bool()>& may_compute) {
   Outcome out;
   out.seed = b.settings.seed;
   std::optional<RunInputs> in;
   Json inputs;
   std::string resolve_error;
   try {
-    in = resolve_run(b, d, row);
+    in = resolve_run(b, d, row, replicate);
     out.seed = in->settings.seed;
     inputs = run_inputs_json(d, row, &*in);
     if (!b.dem_json.is_null()) inputs["dem"] = b.dem_json;
@@ -403,6 +503,7 @@ Outcome run_row(const Base& b, const Design& d, const DesignRow& row, const fs::
   rec["ntsu_version"] = ntsu_version();
   rec["command"] = "doe";
   rec["test"] = row.test;
+  if (b.replicates > 1) rec["replicate"] = replicate + 1;
   rec["status"] = out.status;
   rec["error"] = out.error;
   rec["seed"] = out.seed;
@@ -430,11 +531,17 @@ std::optional<Json> reusable_run_metrics(std::string_view record_text, const Jso
   return std::nullopt;
 }
 
-std::vector<std::string> results_columns(const Design& d) {
+std::vector<std::string> results_columns(const Design& d, int replicates) {
   std::vector<std::string> c{"test"};
   for (const Factor& f : d.factors) c.push_back(f.name);
   for (const auto& m : metric_names()) c.push_back(m);
   for (const char* s : {"seed", "status", "error", "source"}) c.emplace_back(s);
+  if (replicates > 1) {
+    c.emplace_back("replicates");
+    for (const auto& m : metric_names()) {
+      for (const char* s : {"_sd", "_ci95_low", "_ci95_high"}) c.push_back(m + s);
+    }
+  }
   return c;
 }
 
@@ -468,15 +575,19 @@ DoeReport run_doe(const DoeOptions& o) {
   if (ec) throw OutputError("output directory " + runs_dir.string() + ": " + ec.message());
 
   const std::size_t n = d.rows.size();
+  // The runs: design rows x replicates, task t = replicate t % R of row t / R.
+  const std::size_t reps = base.replicates;
+  const std::size_t tasks = n * reps;
+  rep.replicates = static_cast<int>(reps);
   const std::size_t jobs = base.settings.soil_model == "dem"
                                ? 1
-                               : std::max<std::size_t>(1, std::min<std::size_t>(static_cast<std::size_t>(resolve_jobs(o.jobs)), n));
+                               : std::max<std::size_t>(1, std::min<std::size_t>(static_cast<std::size_t>(resolve_jobs(o.jobs)), tasks));
   rep.jobs = static_cast<int>(jobs);
 
   // The sweep on the job pool: each run writes only its own outcome and record file; base and
   // design are read-only. A run's failure stays in its row; an output error stops the sweep.
   SignalGuard signals(o.handle_signals);
-  std::vector<Outcome> outcomes(n);
+  std::vector<Outcome> outcomes(tasks);
   std::atomic<std::size_t> done{0}, computing{0};
   std::atomic<bool> hook_stop{false};
   auto stopping = [&] {
@@ -492,14 +603,30 @@ DoeReport run_doe(const DoeOptions& o) {
   };
   base.stop_requested = stopping;
   ProgressBar bar("ntsu doe", o.progress);
-  parallel_for(n, static_cast<int>(jobs), [&](std::size_t i) {
+  parallel_for(tasks, static_cast<int>(jobs), [&](std::size_t t) {
     if (stopping()) return;
-    const DesignRow& row = d.rows[i];
-    outcomes[i] = run_row(base, d, row, runs_dir / fmt::format("run_{}.json", row.test), may_compute);
+    const DesignRow& row = d.rows[t / reps];
+    const std::uint64_t replicate = t % reps;
+    outcomes[t] = run_row(base, d, row, replicate, runs_dir / record_name(row.test, replicate), may_compute);
     const std::size_t k = done.fetch_add(1) + 1;
-    bar.update(static_cast<double>(k) / static_cast<double>(n), fmt::format("{}/{} runs", k, n));
+    bar.update(static_cast<double>(k) / static_cast<double>(tasks), fmt::format("{}/{} runs", k, tasks));
   });
   bar.finish();
+  for (const Outcome& oc : outcomes) {
+    rep.computed += oc.computed ? 1 : 0;
+    rep.reused += oc.reused ? 1 : 0;
+  }
+  std::size_t replicate_runs_ok = 0, replicate_runs_failed = 0;
+  if (reps > 1) {
+    for (Outcome& oc : outcomes) {
+      if (oc.status == "not run") continue;
+      replicate_runs_ok += oc.status == "ok" ? 1 : 0;
+      replicate_runs_failed += oc.status == "failed" ? 1 : 0;
+    }
+    outcomes = combine_replicates(outcomes, reps, [&](std::size_t t) {
+      return resolve_run(base, d, d.rows[t / reps], t % reps).settings.seed;
+    });
+  }
 
   // The table, in design order.
   for (std::size_t i = 0; i < n; ++i) {
@@ -514,27 +641,38 @@ DoeReport run_doe(const DoeOptions& o) {
     row.error = oc.error;
     row.metrics = oc.metrics;
     row.reused = oc.reused;
+    row.replicates_ok = oc.replicates_ok;
+    row.seeds = oc.seeds;
+    row.statistics = oc.statistics;
+    row.replicate_runs = oc.replicate_runs;
     row.seed = oc.status == "not run" ? base.settings.seed : oc.seed;
     if (oc.status == "not run") {
       // Its seed is still known without running it.
       try {
-        row.seed = resolve_run(base, d, r).settings.seed;
+        row.seed = resolve_run(base, d, r, 0).settings.seed;
       } catch (const std::exception&) {
       }
     }
-    rep.computed += oc.computed ? 1 : 0;
-    rep.reused += oc.reused ? 1 : 0;
     rep.failed += oc.status == "failed" ? 1 : 0;
+    rep.partial += oc.status == "partial" ? 1 : 0;
     rep.not_run += oc.status == "not run" ? 1 : 0;
     rep.rows.push_back(std::move(row));
   }
   rep.interrupted = rep.not_run > 0;
   Json summary;
   summary["runs"] = n;
-  summary["ok"] = n - rep.failed - rep.not_run;
+  summary["ok"] = n - rep.failed - rep.partial - rep.not_run;
+  if (reps > 1) summary["partial"] = rep.partial;
   summary["failed"] = rep.failed;
   summary["not_run"] = rep.not_run;
   summary["complete"] = rep.not_run == 0;
+  if (reps > 1) {
+    summary["replicates"] = reps;
+    summary["replicate_runs"] = tasks;
+    summary["replicate_runs_ok"] = replicate_runs_ok;
+    summary["replicate_runs_failed"] = replicate_runs_failed;
+    summary["replicate_runs_not_run"] = tasks - replicate_runs_ok - replicate_runs_failed;
+  }
   rep.results_csv = o.out_dir / "results.csv";
   rep.results_json = o.out_dir / "results.json";
   // both or neither: a failed write leaves the earlier pair (or none), never a new csv beside an old json
@@ -542,24 +680,34 @@ DoeReport run_doe(const DoeOptions& o) {
                                      {rep.results_json.filename().string(), results_json_text(d, base, rep.rows, summary)}});
   rep.wall_time_s = std::chrono::duration<double>(Clock::now() - t0).count();
 
-  std::string text = fmt::format(
-      "ntsu {} doe: design {}, {} runs on {} thread{}: {} ok ({} computed, {} reused from {}), {} failed{}, "
-      "wall {:.3f} s\n",
-      ntsu_version(), d.name, n, jobs, jobs == 1 ? "" : "s", n - rep.failed - rep.not_run, rep.computed,
-      rep.reused, runs_dir.string(), rep.failed,
-      rep.not_run ? fmt::format(", {} not run", rep.not_run) : std::string(), rep.wall_time_s);
+  std::string text;
+  if (reps > 1) {
+    text = fmt::format(
+        "ntsu {} doe: design {}, {} rows x {} replicates = {} runs on {} thread{}: {} ok, {} computed, {} reused "
+        "from {}, {} failed; rows: {} ok, {} partial, {} failed{}, wall {:.3f} s\n",
+        ntsu_version(), d.name, n, reps, tasks, jobs, jobs == 1 ? "" : "s", replicate_runs_ok, rep.computed,
+        rep.reused, runs_dir.string(), replicate_runs_failed, n - rep.failed - rep.partial - rep.not_run, rep.partial,
+        rep.failed, rep.not_run ? fmt::format(", {} not run", rep.not_run) : std::string(), rep.wall_time_s);
+  } else {
+    text = fmt::format(
+        "ntsu {} doe: design {}, {} runs on {} thread{}: {} ok ({} computed, {} reused from {}), {} failed{}, "
+        "wall {:.3f} s\n",
+        ntsu_version(), d.name, n, jobs, jobs == 1 ? "" : "s", n - rep.failed - rep.not_run, rep.computed,
+        rep.reused, runs_dir.string(), rep.failed,
+        rep.not_run ? fmt::format(", {} not run", rep.not_run) : std::string(), rep.wall_time_s);
+  }
   text += "  seeding: " + seeding_text(d, base) + "\n";
   for (const DoeRow& r : rep.rows) {
-    if (r.status == "failed") {
+    if (r.status == "failed" || r.status == "partial") {
       std::string e = r.error;
       for (char& c : e) c = c == '\n' ? ';' : c;
-      text += fmt::format("  failed: test {}: {}\n", r.test, e);
+      text += fmt::format("  {}: test {}: {}\n", r.status, r.test, e);
     }
   }
   if (rep.interrupted) {
-    text += fmt::format("  interrupted: {} runs not run; run the same command again to resume (finished runs "
+    text += fmt::format("  interrupted: {} {} not run; run the same command again to resume (finished runs "
                         "are kept in {})\n",
-                        rep.not_run, runs_dir.string());
+                        rep.not_run, reps > 1 ? "rows" : "runs", runs_dir.string());
   }
   text += fmt::format("  wrote {}, {}\n", rep.results_csv.string(), rep.results_json.string());
   rep.summary_text = text;

@@ -138,12 +138,17 @@ Json metrics_json(const RunMetrics& m) {
 }
 
 Json replicate_statistics(const std::vector<RunMetrics>& runs) {
-  Json j;
-  j["count"] = runs.size();
   std::vector<Json> each;
   for (const RunMetrics& m : runs) each.push_back(metrics_json(m));
-  const double n = static_cast<double>(runs.size());
-  const double t = runs.size() > 1 ? gsl_cdf_tdist_Pinv(0.975, n - 1.0) : NAN;
+  return replicate_statistics(each);
+}
+
+Json replicate_statistics(const std::vector<Json>& each) {
+  Json j;
+  j["count"] = each.size();
+  const double n = static_cast<double>(each.size());
+  const bool spread = each.size() > 1;
+  const double t = spread ? gsl_cdf_tdist_Pinv(0.975, n - 1.0) : NAN;
   for (const std::string& name : metric_names()) {
     double sum = 0.0, lo = INFINITY, hi = -INFINITY;
     for (const Json& e : each) {
@@ -155,9 +160,14 @@ Json replicate_statistics(const std::vector<RunMetrics>& runs) {
     const double mean = sum / n;
     double ss = 0.0;
     for (const Json& e : each) ss += (e[name].get<double>() - mean) * (e[name].get<double>() - mean);
-    const double sd = runs.size() > 1 ? std::sqrt(ss / (n - 1.0)) : 0.0;
-    const double half = runs.size() > 1 ? t * sd / std::sqrt(n) : 0.0;
-    j["metrics"][name] = {{"mean", mean}, {"std", sd}, {"ci95", {mean - half, mean + half}}, {"min", lo}, {"max", hi}};
+    const double sd = spread ? std::sqrt(ss / (n - 1.0)) : 0.0;
+    const double half = spread ? t * sd / std::sqrt(n) : 0.0;
+    // one run has no spread: its sd and interval are not defined (null)
+    j["metrics"][name] = {{"mean", mean},
+                          {"std", spread ? Json(sd) : Json(nullptr)},
+                          {"ci95", spread ? Json{mean - half, mean + half} : Json(nullptr)},
+                          {"min", lo},
+                          {"max", hi}};
   }
   return j;
 }

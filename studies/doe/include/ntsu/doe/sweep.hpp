@@ -10,6 +10,12 @@
 /// Seeds: every run uses the base seed (common random numbers: all runs cross the same roughness
 /// and heterogeneity field, so replicated points give identical results) unless seed is a factor
 /// or seed_per_run is set (run seed = base seed + test - 1).
+/// Replicates (replicates = R > 1, surrogate only): each design row runs on R seeds, replicate
+/// k = 1..R on the row's seed + k - 1, where the row's seed is the rule above except that with
+/// seed_per_run it is base seed + (test - 1) R (so no two runs of the sweep share a seed; R = 1 is
+/// the rule above). Without seed_per_run every row crosses the same R fields (common random
+/// numbers again). Each replicate is its own run and record: replicate 1 in runs/run_<test>.json
+/// (so a sweep rerun with more replicates reuses it), replicate k >= 2 in runs/run_<test>_rep<k>.json.
 ///
 /// Outputs (written atomically, beside their final names, then renamed):
 ///   DIR/results.csv   '#' lines (version, design, seeding, inputs, factors, notes), then the header
@@ -17,7 +23,17 @@
 ///                     <the other metrics of metrics_json in its order>, seed, status, error, source
 ///                     one row per run in design order; status ok | failed | not run (interrupted);
 ///                     a failed run has empty metric cells and its error message.
-///   DIR/results.json  ntsu_version, command, design, inputs, seeding, factors, notes, summary, rows.
+///                     With replicates: one row per design row; the metric cells are the means
+///                     over the replicates that finished ok, seed is replicate 1's, and the
+///                     header ends in replicates (the ok count), then per metric <metric>_sd,
+///                     <metric>_ci95_low, <metric>_ci95_high (replicate_statistics; empty with
+///                     one ok replicate); status ok (all ok) | partial (some failed: the error
+///                     names them, the statistics are over the ok ones) | failed (none ok) |
+///                     not run (a replicate not run: no statistics until the sweep is resumed).
+///   DIR/results.json  ntsu_version, command, design, inputs, seeding, factors, notes, summary, rows;
+///                     with replicates each row adds replicates, seeds, statistics (per metric
+///                     mean, std, ci95, min, max) and replicate_runs (replicate, seed, status,
+///                     error), and the summary the replicate counts.
 /// Neither holds wall times or the job count, so the same inputs give byte-identical files.
 
 #include <atomic>
@@ -45,6 +61,7 @@ struct DoeOptions {
   std::optional<std::uint64_t> design_seed;  ///< lhs sampling seed; default base.settings.seed
   int jobs = 0;            ///< threads; 0: std::thread::hardware_concurrency()
   bool seed_per_run = false;  ///< run seed = base seed + test - 1 (replicates then differ)
+  int replicates = 1;  ///< seeds per design row, in [1, 100000]; > 1 only with the surrogate
   /// Cards and run settings every run starts from (unit_card, soil_card or cone_index_MPa,
   /// velocity_kmh, settings); its out_dir and write_files are not used.
   SimulateOptions base{};
@@ -64,10 +81,15 @@ struct DoeRow {
   std::string source;         ///< from the design
   std::string note;
   std::uint64_t seed = 0;
-  std::string status;         ///< "ok", "failed" or "not run"
+  std::string status;         ///< "ok", "failed" or "not run"; with replicates also "partial"
   std::string error;          ///< failed: the message
-  Json metrics;               ///< metrics_json of the run (null unless ok)
-  bool reused = false;        ///< taken from DIR/runs (not recomputed)
+  Json metrics;               ///< metrics_json of the run (null unless ok); replicates: the means
+  bool reused = false;        ///< taken from DIR/runs (not recomputed); replicates: all were
+  // With replicates (DoeReport::replicates > 1):
+  std::size_t replicates_ok = 0;      ///< replicates that finished ok
+  std::vector<std::uint64_t> seeds;   ///< of replicate 1..R
+  Json statistics;                    ///< replicate_statistics(...)["metrics"] of the ok ones (or null)
+  Json replicate_runs = Json::array();  ///< per replicate: replicate, seed, status, error
 };
 
 struct DoeReport {
@@ -75,8 +97,10 @@ struct DoeReport {
   std::vector<DoeRow> rows;  ///< design order
   std::size_t computed = 0;  ///< runs simulated now (ok or failed)
   std::size_t reused = 0;    ///< runs taken from DIR/runs
-  std::size_t failed = 0;
-  std::size_t not_run = 0;   ///< left when interrupted
+  std::size_t failed = 0;    ///< rows failed (with replicates: rows where none finished ok)
+  std::size_t partial = 0;   ///< replicates: rows where some (not all) replicates failed
+  std::size_t not_run = 0;   ///< rows left when interrupted
+  int replicates = 1;        ///< seeds per design row
   bool interrupted = false;  ///< stopped by a signal, `stop` or stop_after_runs: rerun to resume
   int jobs = 0;              ///< threads used
   double wall_time_s = 0.0;
@@ -109,7 +133,8 @@ struct RunInputs {
 /// nullopt otherwise: an unreadable, torn or edited record is rerun and replaced.
 [[nodiscard]] std::optional<Json> reusable_run_metrics(std::string_view record_text, const Json& inputs);
 
-/// The results.csv header for a design (test, factors, metrics, seed, status, error, source).
-[[nodiscard]] std::vector<std::string> results_columns(const Design& design);
+/// The results.csv header for a design (test, factors, metrics, seed, status, error, source; with
+/// replicates > 1 then replicates and <metric>_sd, _ci95_low, _ci95_high per metric).
+[[nodiscard]] std::vector<std::string> results_columns(const Design& design, int replicates = 1);
 
 }  // namespace ntsu::studies

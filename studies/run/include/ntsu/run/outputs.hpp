@@ -37,8 +37,11 @@ void check_output_directory(const std::filesystem::path& dir);
 [[nodiscard]] const std::vector<std::string>& metric_names();
 
 /// Per metric over replicated runs (the same settings on other seeds): mean, sample sd, the 95%
-/// interval of the mean (Student t, R - 1 degrees of freedom), min and max; and "count".
+/// interval of the mean (Student t, R - 1 degrees of freedom), min and max; and "count". With a
+/// single run, std and ci95 are null (not defined).
 [[nodiscard]] Json replicate_statistics(const std::vector<RunMetrics>& runs);
+/// The same over runs' metrics_json objects (e.g. read back from run records).
+[[nodiscard]] Json replicate_statistics(const std::vector<Json>& metrics);
 
 /// summary.json content: version, command, seed, inputs, metrics, solver statistics.
 [[nodiscard]] Json run_summary(const RunResult& r, const Json& inputs, std::uint64_t seed);
