@@ -3,6 +3,7 @@
 // table's aliased design, and bad input.
 
 #include <gsl/gsl_cdf.h>
+#include <fmt/format.h>
 #include <gtest/gtest.h>
 #include <unistd.h>
 
@@ -648,3 +649,181 @@ TEST(RsmBadInput, OtherFilesInAnExistingOutputDirectoryAreLeftAlone) {
 }
 
 }  // namespace
+
+// ---- replicated rows (means of replicates, ntsu doe --replicates) ---------------------------
+
+namespace replicates {
+
+/// Observations at known settings: a quadratic in two factors on a 3 x 3 grid, the centre setting
+/// in three rows (so rows with identical settings group too), each row with 1 to 4 observations
+/// of noise (a fixed sequence) and a cubic term that shows as lack of fit.
+struct Observations {
+  std::vector<std::vector<double>> setting;  ///< per row: X1, X2
+  std::vector<std::vector<double>> y;        ///< per row: its observations
+};
+
+Observations observations() {
+  Observations o;
+  const int counts[] = {3, 1, 2, 4, 2, 3, 1, 2, 3, 2, 4};
+  std::size_t row = 0;
+  double phase = 0.0;
+  auto add = [&](double x1, double x2) {
+    o.setting.push_back({x1, x2});
+    std::vector<double> ys;
+    for (int j = 0; j < counts[row]; ++j) {
+      phase += 1.0;
+      const double c1 = (x1 - 20.0) / 10.0, c2 = (x2 - 3.0) / 2.0;
+      ys.push_back(5.0 + 1.5 * c1 - 0.8 * c2 + 0.6 * c1 * c2 + 1.2 * c1 * c1 - 0.4 * c2 * c2 + 0.5 * c1 * c1 * c1 +
+                   0.3 * std::sin(17.3 * phase + 1.1));
+    }
+    o.y.push_back(ys);
+    ++row;
+  };
+  for (double x1 : {10.0, 20.0, 30.0}) {
+    for (double x2 : {1.0, 3.0, 5.0}) add(x1, x2);
+  }
+  add(20.0, 3.0);
+  add(20.0, 3.0);
+  return o;
+}
+
+/// One row per observation: the existing identical-settings path.
+Table individual(const Observations& o) {
+  std::vector<std::vector<double>> rows;
+  for (std::size_t i = 0; i < o.y.size(); ++i) {
+    for (double v : o.y[i]) rows.push_back({o.setting[i][0], o.setting[i][1], v});
+  }
+  return Table::parse_csv(csv({"X1", "X2", "y"}, rows), "individual.csv");
+}
+
+/// One row per setting row: mean, sample sd (empty for one observation) and count.
+Table collapsed(const Observations& o) {
+  std::ostringstream out;
+  out << std::setprecision(17) << "X1,X2,y,replicates,y_sd\n";
+  for (std::size_t i = 0; i < o.y.size(); ++i) {
+    const double n = static_cast<double>(o.y[i].size());
+    double m = 0.0, ss = 0.0;
+    for (double v : o.y[i]) m += v;
+    m /= n;
+    for (double v : o.y[i]) ss += (v - m) * (v - m);
+    out << o.setting[i][0] << "," << o.setting[i][1] << "," << m << "," << o.y[i].size() << ",";
+    if (o.y[i].size() > 1) out << std::sqrt(ss / (n - 1.0));
+    out << "\n";
+  }
+  return Table::parse_csv(out.str(), "collapsed.csv");
+}
+
+void expect_close(std::optional<double> a, std::optional<double> b, const std::string& what) {
+  ASSERT_EQ(a.has_value(), b.has_value()) << what;
+  if (a) {
+    EXPECT_NEAR(*a, *b, 1e-9 * std::max({1.0, std::fabs(*a), std::fabs(*b)})) << what;
+  }
+}
+
+void expect_same_row(const AnovaRow& a, const AnovaRow& b) {
+  EXPECT_EQ(a.source, b.source);
+  expect_close(a.sum_of_squares, b.sum_of_squares, a.source + " SS");
+  EXPECT_EQ(a.df, b.df) << a.source;
+  expect_close(a.mean_square, b.mean_square, a.source + " MS");
+  expect_close(a.F, b.F, a.source + " F");
+  expect_close(a.p, b.p, a.source + " p");
+}
+
+}  // namespace replicates
+
+TEST(RsmReplicates, MeansOfReplicatesFitAsTheIndividualObservations) {
+  using namespace replicates;
+  const Observations o = observations();
+  const RsmSpec spec{{"X1", "X2"}, {"y"}, {}};
+  const RsmStudy ind = fit_rsm(individual(o), spec);
+  const RsmStudy col = fit_rsm(collapsed(o), spec);
+  EXPECT_FALSE(ind.replicated);
+  ASSERT_TRUE(col.replicated);
+  EXPECT_EQ(col.runs, 11u);
+  EXPECT_EQ(col.observations, 27u);
+  EXPECT_EQ(ind.runs, 27u);
+  const ResponseSurface& a = ind.surfaces.at(0);
+  const ResponseSurface& b = col.surfaces.at(0);
+  EXPECT_EQ(b.observations, 27u);
+  ASSERT_EQ(a.coefficients.size(), b.coefficients.size());
+  for (std::size_t c = 0; c < a.coefficients.size(); ++c) {
+    const std::string& t = a.coefficients[c].term;
+    EXPECT_EQ(t, b.coefficients[c].term);
+    expect_close(a.coefficients[c].estimate, b.coefficients[c].estimate, t + " estimate");
+    expect_close(a.coefficients[c].standard_error, b.coefficients[c].standard_error, t + " se");
+    expect_close(a.coefficients[c].t, b.coefficients[c].t, t + " t");
+    expect_close(a.coefficients[c].p, b.coefficients[c].p, t + " p");
+  }
+  for (std::size_t c = 0; c < a.actual_coefficients.size(); ++c)
+    expect_close(a.actual_coefficients[c].value, b.actual_coefficients.at(c).value, a.actual_coefficients[c].term);
+  expect_same_row(a.model, b.model);
+  ASSERT_EQ(a.term_rows.size(), b.term_rows.size());
+  for (std::size_t r = 0; r < a.term_rows.size(); ++r) expect_same_row(a.term_rows[r], b.term_rows[r]);
+  expect_same_row(a.residual, b.residual);
+  ASSERT_TRUE(a.pure_error && b.pure_error && a.lack_of_fit && b.lack_of_fit);
+  // 27 observations at 9 distinct settings: pure error 18 df, lack of fit 9 - 6 = 3 df
+  EXPECT_EQ(b.pure_error->df, 18u);
+  EXPECT_EQ(b.lack_of_fit->df, 3u);
+  EXPECT_GT(*b.lack_of_fit->F, 1.0);
+  expect_same_row(*a.pure_error, *b.pure_error);
+  expect_same_row(*a.lack_of_fit, *b.lack_of_fit);
+  expect_same_row(a.total, b.total);
+  expect_close(a.fit.r_squared, b.fit.r_squared, "R^2");
+  expect_close(a.fit.adjusted_r_squared, b.fit.adjusted_r_squared, "adjusted R^2");
+  expect_close(a.fit.predicted_r_squared, b.fit.predicted_r_squared, "predicted R^2");
+  expect_close(a.fit.press, b.fit.press, "PRESS");
+  expect_close(a.fit.std_dev, b.fit.std_dev, "std dev");
+  expect_close(a.fit.mean, b.fit.mean, "mean");
+  expect_close(a.fit.cv_percent, b.fit.cv_percent, "C.V.");
+  ASSERT_EQ(a.main_effects.size(), b.main_effects.size());
+  for (std::size_t f = 0; f < a.main_effects.size(); ++f) {
+    expect_close(a.main_effects[f].predicted_plus, b.main_effects[f].predicted_plus, "main effect +1");
+    ASSERT_EQ(a.main_effects[f].level_means.size(), b.main_effects[f].level_means.size());
+    for (std::size_t l = 0; l < a.main_effects[f].level_means.size(); ++l) {
+      expect_close(a.main_effects[f].level_means[l].mean, b.main_effects[f].level_means[l].mean, "level mean");
+      EXPECT_EQ(a.main_effects[f].level_means[l].runs, b.main_effects[f].level_means[l].runs);
+    }
+  }
+  for (std::size_t r = 0; r < a.ranking.size(); ++r) {
+    EXPECT_EQ(a.ranking[r].factor, b.ranking[r].factor);
+    expect_close(a.ranking[r].partial_ss, b.ranking[r].partial_ss, "ranking " + a.ranking[r].factor);
+  }
+  // The report says so.
+  EXPECT_CONTAINS(rsm_text(col), "27 observations");
+  const auto j = rsm_json(col, "test");
+  EXPECT_EQ(j["replicates"]["observations"], 27);
+  EXPECT_EQ(j["surfaces"][0]["observations"], 27);
+  EXPECT_FALSE(rsm_json(ind, "test").contains("replicates"));
+  // Ignoring the replicates: 11 rows, other pure error.
+  RsmSpec plain = spec;
+  plain.use_replicates = false;
+  const RsmStudy rows_only = fit_rsm(collapsed(o), plain);
+  EXPECT_FALSE(rows_only.replicated);
+  EXPECT_EQ(rows_only.surfaces.at(0).residual.df, 5u);
+}
+
+TEST(RsmReplicates, BadReplicateColumnsAreNamed) {
+  const RsmSpec spec{{"X1", "X2"}, {"y"}, {}};
+  const std::string head = "X1,X2,y,replicates";
+  auto table = [&](const std::string& header, const std::string& body) {
+    return Table::parse_csv(header + "\n" + body, "t.csv");
+  };
+  std::string body;
+  for (int i = 0; i < 9; ++i) body += fmt::format("{},{},{},2\n", i % 3, i / 3, i * 0.5 + (i % 2) * i);
+  try {
+    (void)fit_rsm(table(head, body), spec);
+    ADD_FAILURE() << "a missing y_sd column was accepted";
+  } catch (const RsmError& e) {
+    EXPECT_CONTAINS(e.what(), "'y_sd'");
+  }
+  std::string bad;
+  for (int i = 0; i < 9; ++i)
+    bad += fmt::format("{},{},{},{},{}\n", i % 3, i / 3, i * 0.5 + (i % 2) * i, i == 4 ? "2.5" : "2", i == 6 ? "" : "0.1");
+  try {
+    (void)fit_rsm(table(head + ",y_sd", bad), spec);
+    ADD_FAILURE() << "a fractional count and an empty sd of 2 replicates were accepted";
+  } catch (const RsmError& e) {
+    EXPECT_CONTAINS(e.what(), "t.csv:6: column 'replicates': 2.5");
+    EXPECT_CONTAINS(e.what(), "t.csv:8: column 'y_sd': empty");
+  }
+}

@@ -775,18 +775,31 @@ std::string doe_response_surfaces(const DoeReport& report, const std::filesystem
     if (!report.design.factors[f].text_levels()) numeric_factors.push_back(f);
   }
   if (numeric_factors.empty()) return "response surface: no numeric factor\n";
-  // A table of the ok rows only (failed runs have no metrics).
+  // A table of the ok rows only (failed runs have no metrics); with replicates, of the rows with
+  // any ok replicate: their means, counts and sds, which fit_rsm uses as pure error.
+  const bool replicated = report.replicates > 1;
   std::string csv = "test";
   for (std::size_t f : numeric_factors) csv += "," + report.design.factors[f].name;
   for (const char* r : responses) csv += std::string(",") + r;
+  if (replicated) {
+    csv += std::string(",") + kReplicatesColumn;
+    for (const char* r : responses) csv += std::string(",") + r + "_sd";
+  }
   csv += "\n";
   std::size_t ok = 0;
   for (const DoeRow& row : report.rows) {
-    if (row.status != "ok") continue;
+    if (row.status != "ok" && row.status != "partial") continue;
     ++ok;
     csv += std::to_string(row.test);
     for (std::size_t f : numeric_factors) csv += fmt::format(",{:.17g}", std::get<double>(row.values[f]));
     for (const char* r : responses) csv += fmt::format(",{:.17g}", row.metrics[r].get<double>());
+    if (replicated) {
+      csv += fmt::format(",{}", row.replicates_ok);
+      for (const char* r : responses) {
+        const Json& sd = row.statistics[r]["std"];
+        csv += sd.is_null() ? std::string(",") : fmt::format(",{:.17g}", sd.get<double>());
+      }
+    }
     csv += "\n";
   }
   RsmSpec spec;

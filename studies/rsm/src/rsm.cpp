@@ -119,14 +119,27 @@ struct FitInput {
   std::vector<std::vector<double>> natural;  ///< [run][factor]
   std::vector<std::vector<double>> coded;    ///< [run][factor]
   std::vector<double> y;
+  /// Per run: the number of observations its y is the mean of (1 unless replicated), and their
+  /// sum of squares about it, (R - 1) s^2 (0 unless replicated).
+  std::vector<double> weight, within_ss;
 };
 
 ResponseSurface fit_response(const FitInput& in) {
   const std::size_t n = in.y.size();
   const std::size_t k = in.factor_names.size();
+  // A run that is the mean of w observations: the fit on the observations is the least squares
+  // of the runs weighted by w (rows scaled by sqrt(w)); the observations' scatter about their
+  // mean, within_ss, adds to every sum of squares about a fitted or group value.
+  std::size_t obs = 0;
+  std::vector<double> sqrt_w(n);
+  for (std::size_t r = 0; r < n; ++r) {
+    obs += static_cast<std::size_t>(in.weight[r]);
+    sqrt_w[r] = std::sqrt(in.weight[r]);
+  }
   ResponseSurface s;
   s.response = in.response;
   s.runs = n;
+  s.observations = obs;
   s.terms = quadratic_terms(k);
   const std::size_t p_full = s.terms.size();
 
@@ -134,7 +147,7 @@ ResponseSurface fit_response(const FitInput& in) {
   std::vector<std::vector<double>> basis;
   for (std::size_t t = 0; t < p_full; ++t) {
     std::vector<double> col(n);
-    for (std::size_t r = 0; r < n; ++r) col[r] = term_value(s.terms[t], in.coded[r]);
+    for (std::size_t r = 0; r < n; ++r) col[r] = term_value(s.terms[t], in.coded[r]) * sqrt_w[r];
     const double norm0 = std::sqrt(std::inner_product(col.begin(), col.end(), col.begin(), 0.0));
     std::vector<double> v = col;
     for (int pass = 0; pass < 2; ++pass) {
@@ -153,23 +166,23 @@ ResponseSurface fit_response(const FitInput& in) {
     s.kept_terms.push_back(t);
   }
   const std::size_t p = s.kept_terms.size();
-  if (n < p + 2) {
+  if (obs < p + 2) {
     throw RsmError(fmt::format(
-        "response '{}': {} runs for {} model terms ({} estimable{}): {} residual degrees of "
+        "response '{}': {} {} for {} model terms ({} estimable{}): {} residual degrees of "
         "freedom, at least 2 are needed (more runs or fewer factors)",
-        in.response, n, p_full, p,
+        in.response, obs, obs == n ? "runs" : "observations", p_full, p,
         s.aliased_terms.empty() ? "" : fmt::format(", {} aliased", s.aliased_terms.size()),
-        n >= p ? n - p : 0));
+        obs >= p ? obs - p : 0));
   }
-  const std::size_t df_error = n - p;
+  const std::size_t df_error = obs - p;
 
   // -- least squares on the kept terms: X = QR
   Matrix X = make_matrix(n, p);
   Vector y = make_vector(n);
   for (std::size_t r = 0; r < n; ++r) {
-    gsl_vector_set(y.get(), r, in.y[r]);
+    gsl_vector_set(y.get(), r, in.y[r] * sqrt_w[r]);
     for (std::size_t c = 0; c < p; ++c) {
-      gsl_matrix_set(X.get(), r, c, term_value(s.terms[s.kept_terms[c]], in.coded[r]));
+      gsl_matrix_set(X.get(), r, c, term_value(s.terms[s.kept_terms[c]], in.coded[r]) * sqrt_w[r]);
     }
   }
   Vector tau = make_vector(p);
@@ -193,7 +206,9 @@ ResponseSurface fit_response(const FitInput& in) {
   }
 
   // -- residuals, leverage, sums of squares
-  const double ybar = std::accumulate(in.y.begin(), in.y.end(), 0.0) / static_cast<double>(n);
+  double ysum = 0.0;
+  for (std::size_t r = 0; r < n; ++r) ysum += in.weight[r] * in.y[r];
+  const double ybar = ysum / static_cast<double>(obs);
   s.fitted.resize(n);
   s.residuals.resize(n);
   s.leverage.resize(n);
@@ -207,10 +222,10 @@ ResponseSurface fit_response(const FitInput& in) {
     s.residuals[r] = in.y[r] - f;
     double h = 0.0;
     for (std::size_t c = 0; c < p; ++c) h += std::pow(gsl_matrix_get(Q.get(), r, c), 2);
-    s.leverage[r] = h;
-    sse += s.residuals[r] * s.residuals[r];
-    ssm += (f - ybar) * (f - ybar);
-    sst += (in.y[r] - ybar) * (in.y[r] - ybar);
+    s.leverage[r] = h / in.weight[r];  // of each of the run's observations
+    sse += in.weight[r] * s.residuals[r] * s.residuals[r] + in.within_ss[r];
+    ssm += in.weight[r] * (f - ybar) * (f - ybar);
+    sst += in.weight[r] * (in.y[r] - ybar) * (in.y[r] - ybar) + in.within_ss[r];
   }
   const double mse_value = sse / static_cast<double>(df_error);
   const std::optional<double> mse =
@@ -236,7 +251,7 @@ ResponseSurface fit_response(const FitInput& in) {
   }
   s.model = make_row("Model", ssm, p - 1, mse, df_error);
   s.residual = make_row("Residual", sse, df_error, std::nullopt, df_error);
-  s.total = make_row("Cor total", sst, n - 1, std::nullopt, df_error);
+  s.total = make_row("Cor total", sst, obs - 1, std::nullopt, df_error);
 
   // -- pure error and lack of fit from groups of identical factor settings
   std::vector<std::size_t> order(n);
@@ -248,14 +263,19 @@ ResponseSurface fit_response(const FitInput& in) {
   for (std::size_t g = 0; g < n;) {
     std::size_t e = g + 1;
     while (e < n && in.natural[order[e]] == in.natural[order[g]]) ++e;
-    double mean = 0.0;
-    for (std::size_t a = g; a < e; ++a) mean += in.y[order[a]];
-    mean /= static_cast<double>(e - g);
-    for (std::size_t a = g; a < e; ++a) ss_pe += std::pow(in.y[order[a]] - mean, 2);
+    double mean = 0.0, count = 0.0;
+    for (std::size_t a = g; a < e; ++a) {
+      mean += in.weight[order[a]] * in.y[order[a]];
+      count += in.weight[order[a]];
+    }
+    mean /= count;
+    for (std::size_t a = g; a < e; ++a) {
+      ss_pe += in.weight[order[a]] * std::pow(in.y[order[a]] - mean, 2) + in.within_ss[order[a]];
+    }
     ++groups;
     g = e;
   }
-  const std::size_t df_pe = n - groups;
+  const std::size_t df_pe = obs - groups;
   const std::size_t df_lof = groups - p;  // p <= rank <= distinct settings
   if (df_pe > 0) {
     s.pure_error = make_row("Pure error", ss_pe, df_pe, std::nullopt, df_pe);
@@ -273,7 +293,7 @@ ResponseSurface fit_response(const FitInput& in) {
   if (sst > 0.0) {
     fit.r_squared = 1.0 - sse / sst;
     fit.adjusted_r_squared =
-        1.0 - (sse / static_cast<double>(df_error)) / (sst / static_cast<double>(n - 1));
+        1.0 - (sse / static_cast<double>(df_error)) / (sst / static_cast<double>(obs - 1));
   }
   double press = 0.0;
   for (std::size_t r = 0; r < n; ++r) {
@@ -282,7 +302,7 @@ ResponseSurface fit_response(const FitInput& in) {
       fit.leverage_one_runs.push_back(r);
       continue;
     }
-    press += std::pow(s.residuals[r] / gap, 2);
+    press += in.weight[r] * std::pow(s.residuals[r] / gap, 2) + in.within_ss[r] / (gap * gap);
   }
   if (fit.leverage_one_runs.empty()) {
     fit.press = press;
@@ -369,9 +389,13 @@ ResponseSurface fit_response(const FitInput& in) {
       LevelMean lm;
       lm.level = in.natural[idx[g]][f];
       lm.coded = in.coded[idx[g]][f];
-      lm.runs = e - g;
-      for (std::size_t u = g; u < e; ++u) lm.mean += in.y[idx[u]];
-      lm.mean /= static_cast<double>(lm.runs);
+      double count = 0.0;
+      for (std::size_t u = g; u < e; ++u) {
+        lm.mean += in.weight[idx[u]] * in.y[idx[u]];
+        count += in.weight[idx[u]];
+      }
+      lm.runs = static_cast<std::size_t>(count);
+      lm.mean /= count;
       me.level_means.push_back(lm);
       g = e;
     }
@@ -549,9 +573,50 @@ RsmStudy fit_rsm(const Table& table, const RsmSpec& spec) {
   for (const auto& r : spec.responses) rcols.push_back(column(r));
   if (!cell_problems.empty()) throw TableError(join(cell_problems, "\n"));
 
+  // Replicated runs: a row that is the mean of R observations with sample sd s.
+  const bool replicated = spec.use_replicates && table.has_column(kReplicatesColumn) &&
+                          std::find(spec.factors.begin(), spec.factors.end(), kReplicatesColumn) == spec.factors.end() &&
+                          std::find(spec.responses.begin(), spec.responses.end(), kReplicatesColumn) == spec.responses.end();
+  std::vector<double> weight(table.rows(), 1.0);
+  std::vector<std::vector<double>> within(spec.responses.size(), std::vector<double>(table.rows(), 0.0));
+  if (replicated) {
+    std::vector<std::string> problems;
+    weight = table.numeric(kReplicatesColumn);
+    for (std::size_t r = 0; r < weight.size(); ++r) {
+      if (!(weight[r] >= 1.0 && weight[r] <= 1e9 && weight[r] == std::floor(weight[r]))) {
+        problems.push_back(fmt::format("{}:{}: column '{}': {} is not a replicate count (an integer >= 1)",
+                                       table.source(), table.line_of(r), kReplicatesColumn, weight[r]));
+      }
+    }
+    for (std::size_t q = 0; q < spec.responses.size(); ++q) {
+      const std::string sd_column = spec.responses[q] + "_sd";
+      if (!table.has_column(sd_column)) {
+        problems.push_back(fmt::format("{}: the table has a '{}' column (rows are means of replicates), but "
+                                       "response '{}' has no standard deviation column '{}'",
+                                       table.source(), kReplicatesColumn, spec.responses[q], sd_column));
+        continue;
+      }
+      const std::vector<double> sd = table.numeric_or_empty(sd_column);
+      for (std::size_t r = 0; r < sd.size() && r < weight.size(); ++r) {
+        if (std::isnan(sd[r]) && weight[r] == 1.0) continue;  // one observation: no spread
+        if (!(sd[r] >= 0.0)) {
+          problems.push_back(fmt::format("{}:{}: column '{}': {} (must be a standard deviation >= 0; empty only "
+                                         "for one replicate)",
+                                         table.source(), table.line_of(r), sd_column,
+                                         std::isnan(sd[r]) ? std::string("empty") : fmt::format("{}", sd[r])));
+          continue;
+        }
+        within[q][r] = (weight[r] - 1.0) * sd[r] * sd[r];
+      }
+    }
+    if (!problems.empty()) throw RsmError(join(problems, "\n"));
+  }
+
   RsmStudy study;
   study.source = table.source();
   study.runs = table.rows();
+  study.replicated = replicated;
+  study.observations = static_cast<std::size_t>(std::accumulate(weight.begin(), weight.end(), 0.0));
   study.factors = spec.factors;
   study.responses = spec.responses;
   const std::size_t n = table.rows();
@@ -592,9 +657,11 @@ RsmStudy fit_rsm(const Table& table, const RsmSpec& spec) {
       in.coded[r][f] = (fcols[f][r] - study.coding[f].centre) / study.coding[f].half_range;
     }
   }
+  in.weight = weight;
   for (std::size_t q = 0; q < spec.responses.size(); ++q) {
     in.response = spec.responses[q];
     in.y = rcols[q];
+    in.within_ss = within[q];
     try {
       study.surfaces.push_back(fit_response(in));
     } catch (const RsmError& e) {
@@ -608,7 +675,15 @@ RsmStudy fit_rsm(const Table& table, const RsmSpec& spec) {
 std::string rsm_text(const RsmStudy& study) {
   std::string out;
   put(out, "ntsu rsm: full quadratic response surfaces, least squares in coded factors\n");
-  put(out, "input: {} ({} runs)\n\n", study.source, study.runs);
+  put(out, "input: {} ({} runs)\n", study.source, study.runs);
+  if (study.replicated) {
+    put(out,
+        "replicates: each run is the mean of its replicates (counts in column '{}', standard deviations in "
+        "<response>_sd), {} observations in all:\n  the fit weights each mean by its count, and pure error "
+        "includes the replicates' scatter\n",
+        kReplicatesColumn, study.observations);
+  }
+  put(out, "\n");
   put(out, "Factors, coded x = (X - centre) / half range:\n");
   for (std::size_t f = 0; f < study.coding.size(); ++f) {
     const FactorCoding& c = study.coding[f];
@@ -703,6 +778,13 @@ nlohmann::ordered_json rsm_json(const RsmStudy& study, std::string_view version)
   j["command"] = "rsm";
   j["input"] = study.source;
   j["runs"] = study.runs;
+  if (study.replicated) {
+    j["replicates"] = {{"column", kReplicatesColumn},
+                       {"sd_columns", "<response>_sd"},
+                       {"observations", study.observations},
+                       {"used_as", "each run is the mean of its replicates: the fit weights it by their count; "
+                                   "pure error includes their scatter"}};
+  }
   j["model"] =
       "full quadratic in coded factors x = (X - centre) / half_range; aliased terms dropped; "
       "partial (type III) sums of squares; ranking by the sum of the partial SS of the terms "
@@ -723,6 +805,7 @@ nlohmann::ordered_json rsm_json(const RsmStudy& study, std::string_view version)
     Json r;
     r["response"] = s.response;
     r["runs"] = s.runs;
+    if (study.replicated) r["observations"] = s.observations;
     r["terms"] = Json::array();
     for (const ModelTerm& t : s.terms) r["terms"].push_back(t.label);
     r["aliased_terms"] = s.aliased_terms;

@@ -48,6 +48,18 @@
 ///   reported beside it for reading.)
 /// Requirements (else RsmError naming the response and the counts): after dropping aliased terms
 ///   df_E = n - p >= 2.
+/// Replicated runs (a table with a column `replicates`, e.g. `ntsu doe --replicates`, and per
+///   response Y a column Y_sd): row i holds the mean ybar_i of R_i observations with sample sd s_i
+///   (empty allowed when R_i = 1). Everything above is then the fit on the N = sum R_i
+///   observations: the least squares of the means weighted by R_i (rows scaled by sqrt(R_i)), and
+///   with W_i = (R_i - 1) s_i^2 the observations' scatter about their mean,
+///     SSE = sum R_i (ybar_i - yhat_i)^2 + sum W_i, df_E = N - p,
+///     SST = sum R_i (ybar_i - ybar)^2 + sum W_i (ybar = sum R_i ybar_i / N), df N - 1,
+///     SS_PE = sum_g [sum_{i in g} W_i + sum_{i in g} R_i (ybar_i - ybar_g)^2] over groups g of rows
+///     with identical settings (ybar_g weighted by R_i), df_PE = sum_g (N_g - 1) = N - m,
+///     leverage of each observation of row i = h_i / R_i (h_i of the scaled row), PRESS =
+///     sum [R_i (ybar_i - yhat_i)^2 + W_i] / (1 - h_i / R_i)^2, level means weighted by R_i.
+///   Coefficients, SS, df, F and p equal those of the table of individual observations (tested).
 
 #include "ntsu/errors.hpp"
 #include <cstddef>
@@ -152,7 +164,8 @@ struct ActualCoefficient {
 
 struct ResponseSurface {
   std::string response;
-  std::size_t runs = 0;
+  std::size_t runs = 0;          ///< table rows
+  std::size_t observations = 0;  ///< runs, or with replicates the sum of the counts
   std::vector<ModelTerm> terms;            ///< the full quadratic
   std::vector<std::string> aliased_terms;  ///< dropped, not estimable
   std::vector<std::size_t> kept_terms;    ///< fitted terms: coefficients[c] is terms[kept_terms[c]]
@@ -178,14 +191,22 @@ struct RsmSpec {
   std::vector<std::string> responses;  ///< column names
   /// Optional fixed coding of some factors (by name); the others are coded on the data's range.
   std::vector<FactorCoding> coding;
+  /// A table with a kReplicatesColumn column (not a factor or response) holds means of
+  /// replicates (see above); false: every row is one observation, those columns are ignored.
+  bool use_replicates = true;
 
   /// Every problem with the names against the table, each naming the name (empty: fine).
   [[nodiscard]] std::vector<std::string> validate(const Table& table) const;
 };
 
+/// The column of replicate counts (ntsu doe --replicates).
+inline constexpr const char* kReplicatesColumn = "replicates";
+
 struct RsmStudy {
   std::string source;  ///< the table's source
   std::size_t runs = 0;
+  bool replicated = false;       ///< rows are means of replicates (kReplicatesColumn)
+  std::size_t observations = 0;  ///< sum of the replicate counts (runs without replicates)
   std::vector<std::string> factors, responses;
   std::vector<FactorCoding> coding;       ///< per factor
   std::vector<ResponseSurface> surfaces;  ///< per response
