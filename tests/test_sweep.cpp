@@ -410,3 +410,156 @@ levels = [2.5]
   (void)run_doe(l);
   EXPECT_EQ(slurp(dir / "lhs1/results.csv"), slurp(dir / "lhs2/results.csv"));
 }
+
+// ---- replicates -------------------------------------------------------------------------------
+
+namespace {
+
+DoeOptions replicated(const fs::path& dir, const std::string& out, int jobs, int replicates) {
+  DoeOptions o = quick(dir / out, jobs);
+  o.design = (dir / "runs.csv").string();
+  o.replicates = replicates;
+  return o;
+}
+
+}  // namespace
+
+TEST(SweepReplicates, EachRowRunsOnItsSeedsWhateverTheJobsAndResumesPerReplicate) {
+  const Scratch scratch("replicates");
+  const fs::path& dir = scratch.path;
+  write(dir / "runs.csv", "test,velocity_m_per_s\n1,1.5\n2,1.94\n3,2.4\n");
+  const DoeReport a = run_doe(replicated(dir, "a", 1, 3));
+  ASSERT_EQ(a.rows.size(), 3u);
+  EXPECT_EQ(a.replicates, 3);
+  EXPECT_EQ(a.computed, 9u);
+  for (const DoeRow& r : a.rows) {
+    EXPECT_EQ(r.status, "ok");
+    EXPECT_EQ(r.replicates_ok, 3u);
+    EXPECT_EQ(r.seeds, (std::vector<std::uint64_t>{1, 2, 3})) << "common random numbers: seed + k - 1";
+  }
+  // The row's metric is the mean of its replicates' records; the sd and interval are theirs.
+  std::vector<double> v;
+  for (const char* f : {"run_2.json", "run_2_rep2.json", "run_2_rep3.json"}) {
+    const Json rec = Json::parse(slurp(dir / "a/runs" / f));
+    EXPECT_EQ(rec["replicate"], v.size() + 1) << f;
+    v.push_back(rec["metrics"]["max_amplitude_mm"].get<double>());
+  }
+  EXPECT_FALSE(v[0] == v[1] && v[1] == v[2]) << "the replicates' fields differ";
+  const double mean = (v[0] + v[1] + v[2]) / 3.0;
+  const double sd = std::sqrt(((v[0] - mean) * (v[0] - mean) + (v[1] - mean) * (v[1] - mean) +
+                               (v[2] - mean) * (v[2] - mean)) / 2.0);
+  const DoeRow& row = a.rows[1];
+  EXPECT_NEAR(row.metrics["max_amplitude_mm"].get<double>(), mean, 1e-12 * mean);
+  EXPECT_NEAR(row.statistics["max_amplitude_mm"]["std"].get<double>(), sd, 1e-12 * mean);
+  const double half = 4.302652729911275 * sd / std::sqrt(3.0);  // t(0.975, 2)
+  EXPECT_NEAR(row.statistics["max_amplitude_mm"]["ci95"][0].get<double>(), mean - half, 1e-9 * mean);
+  // The table: one row per design row, the statistics columns at the end.
+  const auto lines = table_lines(dir / "a/results.csv");
+  ASSERT_EQ(lines.size(), 4u);
+  const auto header = cells(lines[0]);
+  EXPECT_EQ(header, results_columns(a.design, 3));
+  EXPECT_EQ(header.size(), 2u + 22u + 4u + 1u + 3u * 22u);
+  const auto second = cells(lines[2]);
+  EXPECT_EQ(second[column(header, "replicates")], "3");
+  EXPECT_EQ(second[column(header, "seed")], "1");
+  EXPECT_EQ(std::stod(second[column(header, "max_amplitude_mm")]), row.metrics["max_amplitude_mm"].get<double>());
+  EXPECT_EQ(std::stod(second[column(header, "max_amplitude_mm_sd")]), row.statistics["max_amplitude_mm"]["std"].get<double>());
+  EXPECT_EQ(std::stod(second[column(header, "max_amplitude_mm_ci95_high")]),
+            row.statistics["max_amplitude_mm"]["ci95"][1].get<double>());
+  const Json results = Json::parse(slurp(dir / "a/results.json"));
+  EXPECT_EQ(results["rows"][1]["seeds"], Json::parse("[1,2,3]"));
+  EXPECT_EQ(results["rows"][1]["replicates"], 3);
+  EXPECT_EQ(results["summary"]["replicate_runs"], 9);
+
+  // Two jobs: byte-identical files.
+  (void)run_doe(replicated(dir, "b", 2, 3));
+  EXPECT_EQ(slurp(dir / "a/results.csv"), slurp(dir / "b/results.csv"));
+  EXPECT_EQ(slurp(dir / "a/results.json"), slurp(dir / "b/results.json"));
+
+  // Interrupted after 4 runs, then resumed: the same files, the 4 replicates reused.
+  DoeOptions part = replicated(dir, "c", 2, 3);
+  part.stop_after_runs = 4;
+  const DoeReport first = run_doe(part);
+  EXPECT_TRUE(first.interrupted);
+  EXPECT_EQ(first.computed, 4u);
+  part.stop_after_runs.reset();
+  const DoeReport resumed = run_doe(part);
+  EXPECT_FALSE(resumed.interrupted);
+  EXPECT_EQ(resumed.reused, 4u);
+  EXPECT_EQ(resumed.computed, 5u);
+  EXPECT_EQ(slurp(dir / "a/results.csv"), slurp(dir / "c/results.csv"));
+  EXPECT_EQ(slurp(dir / "a/results.json"), slurp(dir / "c/results.json"));
+  // One replicate's record lost: only it is rerun.
+  fs::remove(dir / "c/runs/run_3_rep2.json");
+  const DoeReport again = run_doe(part);
+  EXPECT_EQ(again.computed, 1u);
+  EXPECT_EQ(again.reused, 8u);
+  EXPECT_EQ(slurp(dir / "a/results.csv"), slurp(dir / "c/results.csv"));
+
+  // Seed per run: replicate k of test t on seed 1 + (t - 1) R + k - 1; no seed shared.
+  DoeOptions spr = replicated(dir, "d", 2, 3);
+  spr.seed_per_run = true;
+  const DoeReport d = run_doe(spr);
+  EXPECT_EQ(d.rows[1].seeds, (std::vector<std::uint64_t>{4, 5, 6}));
+  EXPECT_EQ(d.rows[2].seeds, (std::vector<std::uint64_t>{7, 8, 9}));
+  // More replicates later: replicate 1 is the unreplicated run's record.
+  const DoeReport single = run_doe(replicated(dir, "e", 2, 1));
+  EXPECT_EQ(single.computed, 3u);
+  EXPECT_EQ(table_lines(dir / "e/results.csv")[0], lines[0].substr(0, lines[0].find(",replicates")));
+  const DoeReport grown = run_doe(replicated(dir, "e", 2, 3));
+  EXPECT_EQ(grown.reused, 3u);
+  EXPECT_EQ(slurp(dir / "a/results.csv"), slurp(dir / "e/results.csv"));
+}
+
+TEST(SweepReplicates, AFailingReplicateIsReportedInItsRowAndTheOthersFinish) {
+  const Scratch scratch("replicate_fails");
+  const fs::path& dir = scratch.path;
+  write(dir / "runs.csv", "test,velocity_m_per_s\n1,1.5\n2,1.94\n3,2.4\n");
+  DoeOptions o = replicated(dir, "out", 2, 3);
+  o.before_run = [](const RunSettings& s) {
+    if ((s.velocity_m_per_s == 1.94 && s.seed == 2) || s.velocity_m_per_s == 2.4)
+      throw std::runtime_error("solver gave up");
+  };
+  const DoeReport r = run_doe(o);
+  ASSERT_EQ(r.rows.size(), 3u);
+  EXPECT_EQ(r.rows[0].status, "ok");
+  EXPECT_EQ(r.rows[1].status, "partial");
+  EXPECT_EQ(r.rows[1].replicates_ok, 2u);
+  EXPECT_EQ(r.rows[1].error, "replicate 2 (seed 2): solver gave up");
+  EXPECT_FALSE(r.rows[1].statistics.is_null());
+  EXPECT_EQ(r.rows[2].status, "failed");
+  EXPECT_EQ(r.rows[2].replicates_ok, 0u);
+  EXPECT_TRUE(r.rows[2].metrics.is_null());
+  EXPECT_EQ(r.partial, 1u);
+  EXPECT_EQ(r.failed, 1u);
+  EXPECT_NE(r.summary_text.find("partial: test 2: replicate 2 (seed 2): solver gave up"), std::string::npos)
+      << r.summary_text;
+  const auto lines = table_lines(dir / "out/results.csv");
+  const auto header = cells(lines[0]);
+  const auto partial = cells(lines[2]);
+  EXPECT_EQ(partial[column(header, "status")], "partial");
+  EXPECT_EQ(partial[column(header, "replicates")], "2");
+  EXPECT_NE(partial[column(header, "max_amplitude_mm_sd")], "");
+  const auto failed = cells(lines[3]);
+  EXPECT_EQ(failed[column(header, "replicates")], "0");
+  EXPECT_EQ(failed[column(header, "max_amplitude_mm")], "");
+  EXPECT_EQ(failed[column(header, "max_amplitude_mm_sd")], "");
+}
+
+TEST(SweepReplicates, BadCountsAreRefusedBeforeAnythingIsWritten) {
+  const Scratch scratch("replicate_bad");
+  const fs::path& dir = scratch.path;
+  for (int bad : {0, -1, 100001}) {
+    DoeOptions o = quick(dir / "out", 1);
+    o.replicates = bad;
+    try {
+      (void)run_doe(o);
+      ADD_FAILURE() << bad << " accepted";
+    } catch (const ntsu::InputError& e) {
+      EXPECT_NE(std::string(e.what()).find(fmt::format("--replicates: must be in [1, 100000] (got {})", bad)),
+                std::string::npos)
+          << e.what();
+    }
+    EXPECT_FALSE(fs::exists(dir / "out"));
+  }
+}

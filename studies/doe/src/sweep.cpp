@@ -63,6 +63,7 @@ struct Base : RunBase {
   DemModeOptions dem;                  ///< the DEM mode's options (soil_model "dem")
   Json dem_json;                       ///< what of them decides a run's result
   std::function<bool()> stop_requested;  ///< the sweep's stop, for a DEM run in progress
+  std::function<void(const RunSettings&)> before_run;  ///< DoeOptions::before_run
 };
 
 
@@ -458,6 +459,7 @@ Outcome run_row(const Base& b, const Design& d, const DesignRow& row, std::uint6
   } else {
     try {
       RunResult r;
+      if (b.before_run) b.before_run(in->settings);
       if (in->settings.soil_model == "dem") {
         // the full DEM mode: one run at a time on every DEM thread, resumable inside the run
         // (its checkpoint in runs/run_<test>/, continued by the next doe over the same DIR)
@@ -602,6 +604,7 @@ DoeReport run_doe(const DoeOptions& o) {
     return true;
   };
   base.stop_requested = stopping;
+  base.before_run = o.before_run;
   ProgressBar bar("ntsu doe", o.progress);
   parallel_for(tasks, static_cast<int>(jobs), [&](std::size_t t) {
     if (stopping()) return;

@@ -40,6 +40,7 @@
 #include <cstddef>
 #include <cstdint>
 #include <filesystem>
+#include <functional>
 #include <optional>
 #include <string>
 #include <string_view>
@@ -73,6 +74,9 @@ struct DoeOptions {
   std::optional<std::size_t> stop_after_runs;
   /// Another stop request (e.g. from a caller's own signal handling); polled between runs.
   const std::atomic<bool>* stop = nullptr;
+  /// Test hook: called with each run's settings just before it is simulated; what it throws
+  /// fails that run (as a solver failure would).
+  std::function<void(const RunSettings&)> before_run;
 };
 
 struct DoeRow {
