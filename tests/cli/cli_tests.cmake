@@ -114,6 +114,8 @@ set(NTSU_CLI_STUDY_CASES
     optimize_inverted_bounds
     optimize_small
     doe_paper
+    doe_replicates
+    doe_replicates_refused
     doe_unknown_design
     doe_bad_factors
     plot_run

@@ -127,6 +127,59 @@ PY
     grep -q "19 reused" "$OUT_FILE" || fail "a rerun into the same directory should reuse the 19 runs"
     cmp -s "$W/first.csv" "$W/doe/results.csv" || fail "the resumed (1-job) table differs from the first (2-job) one"
     ;;
+  doe_replicates)
+    # 19 rows x 3 seeds: mean columns, a replicates column and sd / 95% interval per metric
+    run doe doe --duration 1.2 --settle 0.4 --replicates 3 --jobs 2 --out "$W/rep"
+    expect_rc 0
+    [ "$(grep -vc '^#' "$W/rep/results.csv")" -eq 20 ] || fail "results.csv should hold a header and 19 rows"
+    [ "$(ls "$W/rep/runs" | wc -l)" -eq 57 ] || fail "expected one record per replicate (57)"
+    [ -e "$W/rep/runs/run_7_rep3.json" ] || fail "no record runs/run_7_rep3.json"
+    header=$(grep -v '^#' "$W/rep/results.csv" | head -n 1)
+    echo "$header" | grep -q ',seed,status,error,source,replicates,seeding_intensity_mm_sd,seeding_intensity_mm_ci95_low,seeding_intensity_mm_ci95_high,' ||
+      fail "results.csv lacks the replicates, <metric>_sd, _ci95_low, _ci95_high columns: $header"
+    col() { echo "$header" | tr ',' '\n' | grep -nx "$1" | cut -d: -f1; }
+    # every row: 3 replicates ok, the mean inside its interval, the interval around it
+    bad=$(grep -v '^#' "$W/rep/results.csv" | tail -n +2 |
+          awk -F, -v r="$(col replicates)" -v s="$(col status)" -v m="$(col max_amplitude_mm)" \
+              -v lo="$(col max_amplitude_mm_ci95_low)" -v hi="$(col max_amplitude_mm_ci95_high)" \
+              '$r != 3 || $s != "ok" || !($lo < $m && $m < $hi) { print NR }')
+    [ -z "$bad" ] || fail "rows without 3 ok replicates or with the mean outside its interval: $bad"
+    grep -q '57 observations' "$W/rep/rsm.txt" || fail "doe's rsm.txt does not say it used the 57 observations"
+    grep -q 'Pure error' "$W/rep/rsm.txt" || fail "doe's rsm.txt has no pure error from the replicates"
+    run rsm rsm --input "$W/rep/results.csv" --factors working_velocity_m_per_s,spring_stiffness_N_per_mm,cone_index_MPa \
+      --responses seeding_intensity_mm,vertical_force_N,max_amplitude_mm --out "$W/rsm"
+    expect_rc 0
+    cmp -s <(sed 1,2d "$W/rep/rsm.txt") <(sed 1,2d "$W/rsm/rsm.txt") ||
+      fail "ntsu rsm on the replicated results.csv differs from doe's own response surfaces"
+    # --jobs independence, and a resume per replicate: two records lost, one torn
+    run one doe --duration 1.2 --settle 0.4 --replicates 3 --jobs 1 --out "$W/rep1"
+    expect_rc 0
+    cmp -s "$W/rep/results.csv" "$W/rep1/results.csv" || fail "results.csv differs between --jobs 2 and --jobs 1"
+    cmp -s "$W/rep/results.json" "$W/rep1/results.json" || fail "results.json differs between --jobs 2 and --jobs 1"
+    rm "$W/rep/runs/run_4_rep2.json" "$W/rep/runs/run_19.json"
+    head -c 100 "$W/rep/runs/run_12_rep3.json" > "$W/torn" && mv "$W/torn" "$W/rep/runs/run_12_rep3.json"
+    run resume doe --duration 1.2 --settle 0.4 --replicates 3 --jobs 2 --out "$W/rep"
+    expect_rc 0
+    grep -q "3 computed, 54 reused" "$OUT_FILE" || fail "the resume should recompute only the 3 damaged replicates"
+    cmp -s "$W/rep/results.csv" "$W/rep1/results.csv" || fail "the resumed table differs"
+    # --replicates 1 is today's sweep
+    run plain doe --duration 1.2 --settle 0.4 --jobs 2 --no-rsm --out "$W/plain"
+    run single doe --duration 1.2 --settle 0.4 --jobs 2 --no-rsm --replicates 1 --out "$W/single"
+    cmp -s "$W/plain/results.csv" "$W/single/results.csv" || fail "--replicates 1 changed results.csv"
+    ;;
+  doe_replicates_refused)
+    for r in 0 100001 x; do
+      run bad doe --replicates "$r" --out "$W/rep"
+      expect_rc 2
+      err_is_error
+      [ "$r" = x ] || err_has "--replicates: must be in [1, 100000] (got $r)"
+      [ ! -e "$W/rep" ] || fail "output directory created by a refused --replicates $r"
+    done
+    run dem doe --soil-model dem --replicates 2 --out "$W/rep"
+    expect_rc 2
+    err_has "--replicates: the DEM mode's soil is its bed"
+    [ ! -e "$W/rep" ] || fail "output directory created by a refused DEM --replicates"
+    ;;
   doe_unknown_design)
     run doe doe --design taguchi --out "$W/doe"
     expect_rc 2; err_is_error; err_has "taguchi" "paper" "box-behnken" "full-factorial" "lhs"
