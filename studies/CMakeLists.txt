@@ -46,7 +46,7 @@ ntsu_studies_library(field field/src/field.cpp)
 target_link_libraries(ntsu_field PUBLIC ntsu::run PRIVATE tomlplusplus::tomlplusplus GSL::gsl)
 
 ntsu_studies_library(plot plot/src/plot.cpp)
-target_link_libraries(ntsu_plot PUBLIC ntsu::run ntsu::rsm)
+target_link_libraries(ntsu_plot PUBLIC ntsu::run ntsu::rsm PRIVATE GSL::gsl)
 
 ntsu_studies_library(sensitivity sensitivity/src/sobol.cpp sensitivity/src/study.cpp)
 target_link_libraries(ntsu_sensitivity PUBLIC ntsu::run ntsu::doe PRIVATE GSL::gsl)

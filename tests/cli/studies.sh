@@ -162,6 +162,14 @@ PY
     expect_rc 0
     grep -q "3 computed, 54 reused" "$OUT_FILE" || fail "the resume should recompute only the 3 damaged replicates"
     cmp -s "$W/rep/results.csv" "$W/rep1/results.csv" || fail "the resumed table differs"
+    # the plots draw the replicates' 95% intervals (where gnuplot is installed)
+    if command -v gnuplot >/dev/null; then
+      run plot plot "$W/rep"
+      expect_rc 0
+      for p in main_effects_max_amplitude_mm simulated_vs_reference_max_amplitude_mm; do
+        grep -q '95% interval' "$W/rep/plots/$p.svg" || fail "plots/$p.svg draws no 95% interval of the replicates"
+      done
+    fi
     # --replicates 1 is today's sweep
     run plain doe --duration 1.2 --settle 0.4 --jobs 2 --no-rsm --out "$W/plain"
     run single doe --duration 1.2 --settle 0.4 --jobs 2 --no-rsm --replicates 1 --out "$W/single"

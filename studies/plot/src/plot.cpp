@@ -12,6 +12,7 @@
 #include <cstdlib>
 #include <cstring>
 #include <fmt/format.h>
+#include <gsl/gsl_cdf.h>
 #include <map>
 #include <nlohmann/json.hpp>
 #include <regex>
@@ -294,19 +295,54 @@ Plan plan_run(const fs::path& dir) {
 const std::vector<std::string> kStudyResponses = {"seeding_intensity_mm", "vertical_force_N",
                                                   "max_amplitude_mm"};
 
-/// Distinct values (to 1e-9 relative) with the mean of `y` at each, ascending.
-std::vector<std::pair<double, double>> level_means(const std::vector<double>& x, const std::vector<double>& y) {
-  std::vector<std::pair<double, std::pair<double, int>>> acc;
+/// Distinct values (to 1e-9 relative), ascending, each with the rows that hold it.
+std::vector<std::pair<double, std::vector<std::size_t>>> level_rows(const std::vector<double>& x) {
+  std::vector<std::pair<double, std::vector<std::size_t>>> acc;
   for (std::size_t i = 0; i < x.size(); ++i) {
     auto it = std::find_if(acc.begin(), acc.end(), [&](const auto& a) {
       return std::abs(a.first - x[i]) <= 1e-9 * std::max(1.0, std::abs(x[i]));
     });
-    if (it == acc.end()) acc.push_back({x[i], {y[i], 1}});
-    else { it->second.first += y[i]; ++it->second.second; }
+    if (it == acc.end()) acc.push_back({x[i], {i}});
+    else it->second.push_back(i);
   }
+  std::sort(acc.begin(), acc.end());
+  return acc;
+}
+
+/// Distinct values (to 1e-9 relative) with the mean of `y` at each, ascending.
+std::vector<std::pair<double, double>> level_means(const std::vector<double>& x, const std::vector<double>& y) {
   std::vector<std::pair<double, double>> out;
-  for (const auto& a : acc) out.push_back({a.first, a.second.first / a.second.second});
-  std::sort(out.begin(), out.end());
+  for (const auto& [level, rows] : level_rows(x)) {
+    double sum = 0.0;
+    for (std::size_t i : rows) sum += y[i];
+    out.push_back({level, sum / static_cast<double>(rows.size())});
+  }
+  return out;
+}
+
+/// Replicated rows (ntsu doe --replicates): per level of x, the mean of the rows' means and the
+/// 95% interval of that mean from the random fields alone, mean +- t * sqrt(sum s_i^2 / R_i) / m
+/// over the level's m rows (t of the pooled sum (R_i - 1) degrees of freedom; one row: its own
+/// interval). A level with a row of fewer than 2 replicates has no interval (left out).
+std::vector<std::vector<double>> level_intervals(const std::vector<double>& x, const std::vector<double>& y,
+                                                 const std::vector<double>& sd, const std::vector<double>& count) {
+  std::vector<std::vector<double>> out;
+  for (const auto& [level, rows] : level_rows(x)) {
+    double sum = 0.0, var = 0.0, df = 0.0;
+    bool known = true;
+    for (std::size_t i : rows) {
+      sum += y[i];
+      known = known && count[i] >= 2.0 && std::isfinite(sd[i]);
+      if (known) {
+        var += sd[i] * sd[i] / count[i];
+        df += count[i] - 1.0;
+      }
+    }
+    if (!known) continue;
+    const double m = static_cast<double>(rows.size());
+    const double half = gsl_cdf_tdist_Pinv(0.975, df) * std::sqrt(var) / m;
+    out.push_back({level, sum / m, sum / m - half, sum / m + half});
+  }
   return out;
 }
 
@@ -364,6 +400,15 @@ Plan plan_sweep(const fs::path& dir, const std::optional<fs::path>& reference_fi
   std::vector<std::string> keep = {"test"};
   keep.insert(keep.end(), factors.begin(), factors.end());
   keep.insert(keep.end(), responses.begin(), responses.end());
+  // Replicated rows (ntsu doe --replicates): their counts, sds and intervals come along (the
+  // response surfaces use them as pure error, the plots draw the intervals).
+  const bool replicated = results.has_column(kReplicatesColumn);
+  if (replicated) {
+    keep.push_back(kReplicatesColumn);
+    for (const auto& r : responses) {
+      for (const char* s : {"_sd", "_ci95_low", "_ci95_high"}) keep.push_back(r + s);
+    }
+  }
   for (const auto& k : keep) {
     if (!results.has_column(k)) throw InputError(results.source() + ": no column '" + k + "'");
   }
@@ -376,7 +421,7 @@ Plan plan_sweep(const fs::path& dir, const std::optional<fs::path>& reference_fi
   ok_csv += '\n';
   std::size_t ok_runs = 0;
   for (std::size_t r = 0; r < results.rows(); ++r) {
-    if (status[r] != "ok") continue;
+    if (status[r] != "ok" && status[r] != "partial") continue;  // partial: the ok replicates
     ++ok_runs;
     for (std::size_t c = 0; c < keep.size(); ++c) ok_csv += (c ? "," : "") + cells[c][r];
     ok_csv += '\n';
@@ -403,6 +448,16 @@ Plan plan_sweep(const fs::path& dir, const std::optional<fs::path>& reference_fi
   std::map<std::string, std::vector<double>> x, yv;
   for (const auto& f : factors) x[f] = ok.numeric(f);
   for (const auto& r : responses) yv[r] = ok.numeric(r);
+  std::vector<double> counts;
+  std::map<std::string, std::vector<double>> sdv, lov, hiv;
+  if (replicated) {
+    counts = ok.numeric(kReplicatesColumn);
+    for (const auto& r : responses) {
+      sdv[r] = ok.numeric_or_empty(r + "_sd");
+      lov[r] = ok.numeric_or_empty(r + "_ci95_low");
+      hiv[r] = ok.numeric_or_empty(r + "_ci95_high");
+    }
+  }
 
   // Main effects: one panel per factor.
   for (const auto& resp : responses) {
@@ -422,6 +477,16 @@ Plan plan_sweep(const fs::path& dir, const std::optional<fs::path>& reference_fi
       j.data += block(sb, sim_rows);
       std::string plot = fmt::format("plot ${} using 1:2 with linespoints lw 2 pt 7 ps 1.2 lc rgb '#1f4e9c' title {}",
                                      sb, gq(fmt::format("simulated ({} runs)", ok_runs)));
+      if (replicated) {
+        const auto bars = level_intervals(x[f], yv[resp], sdv[resp], counts);
+        if (!bars.empty()) {
+          const std::string eb = fmt::format("ci{}", fi);
+          j.data += block(eb, bars);
+          plot += fmt::format(", ${} using 1:2:3:4 with yerrorbars lw 1.5 pt 7 ps 0.1 lc rgb '#1f4e9c' title "
+                              "'95% interval (replicates)'",
+                              eb);
+        }
+      }
       if (has_ref && ref->has_column(f)) {
         std::vector<std::vector<double>> ref_rows;
         for (const auto& [lv, m] : level_means(ref->numeric(f), ref->numeric(resp))) ref_rows.push_back({lv, m});
@@ -510,13 +575,14 @@ Plan plan_sweep(const fs::path& dir, const std::optional<fs::path>& reference_fi
 
   // Simulated against reference, joined by test (else the RSM fit against the simulated runs).
   for (const auto& resp : responses) {
-    std::vector<std::vector<double>> pts;
+    std::vector<std::vector<double>> pts;  // x, y, test, ok row
     std::string title, xl, yl, series;
+    bool simulated_on_x = false;
     if (ref && ref->has_column(resp) && ref->has_column("test")) {
       const std::vector<double> rt = ref->numeric("test"), rv = ref->numeric(resp);
       for (std::size_t i = 0; i < rt.size(); ++i) {
         for (std::size_t k = 0; k < test.size(); ++k) {
-          if (test[k] == rt[i]) pts.push_back({rv[i], yv[resp][k], rt[i]});
+          if (test[k] == rt[i]) pts.push_back({rv[i], yv[resp][k], rt[i], static_cast<double>(k)});
         }
       }
       title = quantity(resp) + ": simulated against reference (joined by test)";
@@ -528,7 +594,8 @@ Plan plan_sweep(const fs::path& dir, const std::optional<fs::path>& reference_fi
       const auto it = std::find_if(study->surfaces.begin(), study->surfaces.end(),
                                    [&](const ResponseSurface& s) { return s.response == resp; });
       if (it != study->surfaces.end()) {
-        for (std::size_t k = 0; k < test.size(); ++k) pts.push_back({yv[resp][k], it->fitted[k], test[k]});
+        for (std::size_t k = 0; k < test.size(); ++k) pts.push_back({yv[resp][k], it->fitted[k], test[k], static_cast<double>(k)});
+        simulated_on_x = true;
         title = quantity(resp) + ": response-surface fit against simulated (no reference values)";
         xl = "simulated (actual) " + axis_label(resp);
         yl = "quadratic fit (predicted) " + axis_label(resp);
@@ -539,10 +606,25 @@ Plan plan_sweep(const fs::path& dir, const std::optional<fs::path>& reference_fi
       plan.notes.push_back("no predicted-vs-actual plot of " + resp);
       continue;
     }
+    // The simulated value's 95% interval from its replicates (where known), on its axis.
+    std::vector<std::vector<double>> bars;
+    if (replicated) {
+      for (const auto& p : pts) {
+        const std::size_t k = static_cast<std::size_t>(p[3]);
+        if (std::isfinite(lov[resp][k]) && std::isfinite(hiv[resp][k])) {
+          bars.push_back({p[0], p[1], lov[resp][k], hiv[resp][k]});
+        }
+      }
+    }
+    for (auto& p : pts) p.resize(3);
     double lo = pts.front()[0], hi = lo;
     for (const auto& p : pts) {
       lo = std::min({lo, p[0], p[1]});
       hi = std::max({hi, p[0], p[1]});
+    }
+    for (const auto& b : bars) {
+      lo = std::min(lo, b[2]);
+      hi = std::max(hi, b[3]);
     }
     const double pad = 0.05 * std::max(hi - lo, 1e-9 * std::max(1.0, std::abs(hi)));
     lo -= pad;
@@ -552,13 +634,20 @@ Plan plan_sweep(const fs::path& dir, const std::optional<fs::path>& reference_fi
     j.width = 700;
     j.height = 640;
     j.data = block("pts", pts) + block("diag", {{lo, lo}, {hi, hi}});
+    std::string interval;
+    if (!bars.empty()) {
+      j.data += block("ci", bars);
+      interval = fmt::format("$ci using 1:2:3:4 with {} lw 1.2 pt 7 ps 0.1 lc rgb '#1f4e9c' title "
+                             "'95% interval of the simulated mean (replicates)', ",
+                             simulated_on_x ? "xerrorbars" : "yerrorbars");
+    }
     j.commands = std::string(kCommon) +
                  fmt::format("set title {}\nset xlabel {}\nset ylabel {}\nset xrange [{}:{}]\nset yrange [{}:{}]\n"
                              "set size ratio -1\nset key top left\n"
-                             "plot $diag using 1:2 with lines lw 1.5 dt 2 lc rgb '#555555' title '1:1', "
+                             "plot $diag using 1:2 with lines lw 1.5 dt 2 lc rgb '#555555' title '1:1', {}"
                              "$pts using 1:2 with points pt 7 ps 1.3 lc rgb '#1f4e9c' title {}, "
                              "$pts using 1:2:(sprintf('%d', int($3))) with labels offset 1.2, 0.6 font ',8' notitle\n",
-                             gq(title), gq(xl), gq(yl), num(lo), num(hi), num(lo), num(hi), gq(series));
+                             gq(title), gq(xl), gq(yl), num(lo), num(hi), num(lo), num(hi), interval, gq(series));
     plan.jobs.push_back(std::move(j));
   }
   plan.notes.push_back(fmt::format("{} factors, {} responses, {} ok runs{}", factors.size(), responses.size(), ok_runs,
