@@ -1,18 +1,22 @@
 #include "ntsu/support/jobs.hpp"
 
 #include <tbb/blocked_range.h>
+#include <tbb/global_control.h>
+#include <tbb/info.h>
 #include <tbb/parallel_for.h>
 #include <tbb/partitioner.h>
 #include <tbb/task_arena.h>
 
 #include <algorithm>
-#include <thread>
+#include <optional>
 
 namespace ntsu::studies {
 
 int resolve_jobs(int jobs) {
   if (jobs > 0) return jobs;
-  return static_cast<int>(std::max(1u, std::thread::hardware_concurrency()));
+  // the cores this process may run on (its affinity mask: taskset, a cgroup's CPU set, mpirun's
+  // binding of a rank to its core), not every core of the machine
+  return std::max(1, tbb::info::default_concurrency());
 }
 
 void parallel_for(std::size_t n, int jobs, const std::function<void(std::size_t)>& fn) {
@@ -22,6 +26,11 @@ void parallel_for(std::size_t n, int jobs, const std::function<void(std::size_t)
     for (std::size_t i = 0; i < n; ++i) fn(i);
     return;
   }
+  // More threads than the process's cores (an explicit --jobs): raise oneTBB's worker limit, which
+  // would otherwise hold the arena to the cores (and say so on stderr)
+  std::optional<tbb::global_control> more;
+  if (threads > tbb::info::default_concurrency())
+    more.emplace(tbb::global_control::max_allowed_parallelism, static_cast<std::size_t>(threads));
   tbb::task_arena arena(threads);
   arena.execute([&] {
     // One index per task, taken in order: dynamic scheduling of runs of unequal cost.

@@ -66,7 +66,7 @@ struct DoeOptions {
   int samples = 20;        ///< lhs: number of runs, >= 1
   int centre_points = 3;   ///< box-behnken: centre runs after the edges, >= 0
   std::optional<std::uint64_t> design_seed;  ///< lhs sampling seed; default base.settings.seed
-  int jobs = 0;            ///< threads; 0: std::thread::hardware_concurrency()
+  int jobs = 0;            ///< threads; 0: the cores this process may run on (resolve_jobs)
   bool seed_per_run = false;  ///< run seed = base seed + test - 1 (replicates then differ)
   int replicates = 1;  ///< seeds per design row, in [1, 100000]; > 1 only with the surrogate
   /// Cards and run settings every run starts from (unit_card, soil_card or cone_index_MPa,

@@ -12,7 +12,8 @@
 
 namespace ntsu::studies {
 
-/// Threads for a job count option: 0 means every core; otherwise `jobs` (>= 1).
+/// Threads for a job count option: 0 means every core this process may run on (its affinity
+/// mask); otherwise `jobs` (>= 1), honoured even beyond the cores.
 [[nodiscard]] int resolve_jobs(int jobs);
 
 void parallel_for(std::size_t n, int jobs, const std::function<void(std::size_t)>& fn);
