@@ -57,7 +57,7 @@ ntsu_studies_library(sensitivity sensitivity/src/sobol.cpp sensitivity/src/morri
 target_link_libraries(ntsu_sensitivity PUBLIC ntsu::run ntsu::doe PRIVATE GSL::gsl)
 
 ntsu_studies_library(bench bench/src/bench.cpp)
-target_link_libraries(ntsu_bench PUBLIC ntsu::run ntsu::doe)
+target_link_libraries(ntsu_bench PUBLIC ntsu::run ntsu::doe ntsu::sensitivity)
 
 # Everything above, for the tests and the executable.
 add_library(ntsu_studies INTERFACE)

@@ -5,6 +5,8 @@
 #include <limits>
 #include <fmt/format.h>
 
+#include <functional>
+
 #include <charconv>
 #include <cmath>
 #include <system_error>
@@ -21,7 +23,8 @@ std::string_view trim(std::string_view s) {
 
 /// Splits one line into cells (quotes removed). Throws on an unterminated quote or text after a
 /// closing quote.
-std::vector<std::string> split_cells(std::string_view line, const std::string& where) {
+/// The cells of one line; `where` gives "file:line" for a message (built only for one).
+std::vector<std::string> split_cells(std::string_view line, const std::function<std::string()>& where) {
   std::vector<std::string> cells;
   std::size_t i = 0;
   for (;;) {
@@ -46,12 +49,12 @@ std::vector<std::string> split_cells(std::string_view line, const std::string& w
         cell += line[k++];
       }
       if (!closed) {
-        throw TableError(fmt::format("{}: cell {}: unterminated quote", where, cells.size() + 1));
+        throw TableError(fmt::format("{}: cell {}: unterminated quote", where(), cells.size() + 1));
       }
       while (k < line.size() && (line[k] == ' ' || line[k] == '\t')) ++k;
       if (k < line.size() && line[k] != ',') {
         throw TableError(
-            fmt::format("{}: cell {}: text after the closing quote", where, cells.size() + 1));
+            fmt::format("{}: cell {}: text after the closing quote", where(), cells.size() + 1));
       }
       i = k;
     } else {
@@ -96,6 +99,7 @@ Table Table::parse_csv(std::string_view text, std::string source, RaggedRows rag
   Table t;
   t.source_ = std::move(source);
   bool have_header = false;
+  std::string columns;  // the header's column list, for the messages of ragged rows
   std::size_t line_no = 0;
   std::size_t pos = 0;
   while (pos < text.size()) {
@@ -115,17 +119,17 @@ Table Table::parse_csv(std::string_view text, std::string source, RaggedRows rag
     }
     if (trim(line).empty()) continue;
 
-    const std::string where = fmt::format("{}:{}", t.source_, line_no);
+    const auto where = [&] { return fmt::format("{}:{}", t.source_, line_no); };
     std::vector<std::string> cells = split_cells(line, where);
     if (!have_header) {
       for (std::size_t c = 0; c < cells.size(); ++c) {
         if (cells[c].empty()) {
-          throw TableError(fmt::format("{}: header cell {} is empty", where, c + 1));
+          throw TableError(fmt::format("{}: header cell {} is empty", where(), c + 1));
         }
         for (std::size_t d = 0; d < c; ++d) {
           if (cells[d] == cells[c]) {
             throw TableError(
-                fmt::format("{}: column '{}' appears twice in the header", where, cells[c]));
+                fmt::format("{}: column '{}' appears twice in the header", where(), cells[c]));
           }
         }
       }
@@ -135,8 +139,9 @@ Table Table::parse_csv(std::string_view text, std::string source, RaggedRows rag
       continue;
     }
     if (cells.size() != t.columns_.size()) {
-      std::string message = fmt::format("{}: {} cells, the header has {} columns ({})", where,
-                                        cells.size(), t.columns_.size(), t.column_list());
+      if (columns.empty()) columns = t.column_list();  // once per table, for every ragged row
+      std::string message = fmt::format("{}: {} cells, the header has {} columns ({})", where(),
+                                        cells.size(), t.columns_.size(), columns);
       if (ragged == RaggedRows::refuse) throw TableError(message);
       t.ragged_.push_back({line_no, std::move(message)});
       continue;

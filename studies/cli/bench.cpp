@@ -1,4 +1,6 @@
 // ntsu bench: its options and what it runs.
+#include <fmt/format.h>
+
 #include <iostream>
 
 #include "commands.hpp"
@@ -22,6 +24,9 @@ Command add_bench(CLI::App& app) {
   bench_cmd->add_option("--mpi-samples", bench.mpi_samples,
                         "Runs of the MPI sweep of --studies (mpirun -n 1 and -n 2 as child processes; MPI builds)")
       ->capture_default_str()->check(CLI::Range(2, 1000000));
+  bench_cmd->add_option("--sobol-samples", bench.sobol_samples,
+                        "N of the Sobol study of --studies (a power of 2 >= 16: N (3 + 2) runs)")
+      ->capture_default_str();
 
   static studies::DemBenchOptions dem_bench;
   static bool bench_dem = false;
@@ -65,12 +70,19 @@ Command add_bench(CLI::App& app) {
       if (bench_cmd->count(dem_opt) > 0)
         throw ntsu::InputError(std::string(dem_opt) + ": a DEM option; add --dem (ntsu bench --dem " + dem_opt + " ...)");
     bench.run.write_files = false;
+    for (const char* studies_opt : {"--lhs-samples", "--mpi-samples", "--sobol-samples"})
+      if (!bench.studies && bench_cmd->count(studies_opt) > 0)
+        throw ntsu::InputError(std::string(studies_opt) + ": times a study; add --studies");
+    if (bench.sobol_samples < 16 || (bench.sobol_samples & (bench.sobol_samples - 1)) != 0)
+      throw ntsu::InputError(fmt::format("--sobol-samples: must be a power of 2, at least 16 (got {})", bench.sobol_samples));
     if (bench.studies) {
       // the MPI sweep launches this ntsu under mpirun with the run options given here
       std::error_code ec;
       bench.ntsu_executable = std::filesystem::read_symlink("/proc/self/exe", ec);
       for (const std::string& name : bench.run.given) {
-        if (name == "--repeats" || name == "--studies" || name == "--lhs-samples" || name == "--mpi-samples") continue;
+        if (name == "--repeats" || name == "--studies" || name == "--lhs-samples" || name == "--mpi-samples" ||
+            name == "--sobol-samples")
+          continue;
         const CLI::Option* opt = bench_cmd->get_option(name);
         bench.run_arguments.push_back(name);
         if (opt->get_type_size() != 0)

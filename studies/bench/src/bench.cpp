@@ -13,10 +13,12 @@
 #include "ntsu/doe/sweep.hpp"
 #include "ntsu/errors.hpp"
 #include "ntsu/field_data/files.hpp"
+#include "ntsu/support/jobs.hpp"
 #include "ntsu/support/mpi.hpp"
 #include "ntsu/support/process.hpp"
 #include "ntsu/run/dem_run.hpp"
 #include "ntsu/run/outputs.hpp"
+#include "ntsu/sensitivity/study.hpp"
 #include "ntsu/soil_surrogate/surrogate_soil.hpp"
 
 namespace ntsu::studies {
@@ -101,12 +103,28 @@ std::string run_bench(const BenchOptions& b) {
     const double p1 = sweep("paper", 1, 0), p2 = sweep("paper", 2, 0);
     const double l1 = sweep("lhs", 1, b.lhs_samples), l2 = sweep("lhs", 2, b.lhs_samples);
     const std::string mpi_text = mpi_bench(b, tmp);
+    // the Sobol study as `ntsu sensitivity --samples N --no-second-order --bootstrap 0` runs it
+    SensitivityOptions so;
+    so.base = b.run;
+    so.sobol.samples = b.sobol_samples;
+    so.sobol.second_order = false;
+    so.sobol.bootstrap = 0;
+    so.sobol.jobs = 0;
+    so.out_dir = tmp / "sobol";
+    const auto s0 = Clock::now();
+    (void)run_sensitivity(so);
+    const double sobol_s = std::chrono::duration<double>(Clock::now() - s0).count();
+    const std::size_t sobol_runs = b.sobol_samples * 5;
     std::error_code ec;
     fs::remove_all(tmp, ec);
     studies_text = fmt::format(
         "  doe paper (19 runs): 1 job {:.3f} s, 2 jobs {:.3f} s (speed-up {:.2f}, efficiency {:.0f}%)\n"
         "  doe lhs ({} runs):   1 job {:.3f} s, 2 jobs {:.3f} s (speed-up {:.2f}, efficiency {:.0f}%)\n",
-        p1, p2, p1 / p2, 50.0 * p1 / p2, b.lhs_samples, l1, l2, l1 / l2, 50.0 * l1 / l2) + mpi_text;
+        p1, p2, p1 / p2, 50.0 * p1 / p2, b.lhs_samples, l1, l2, l1 / l2, 50.0 * l1 / l2) + mpi_text +
+        fmt::format("  sobol (N = {}, first and total indices of 3 factors: {} runs on {} thread{}): {:.2f} s, {:.0f} "
+                    "runs/s (issue 13's goal for N = 8192: under 60 s on 2 cores)\n",
+                    b.sobol_samples, sobol_runs, resolve_jobs(0), resolve_jobs(0) == 1 ? "" : "s", sobol_s,
+                    static_cast<double>(sobol_runs) / sobol_s);
   }
   const auto [cv_best, cv_mean] = time_runs("cvode", b.repeats, &r);
   const auto [gsl_best, gsl_mean] = time_runs("gsl", std::max(1, b.repeats / 4), nullptr);

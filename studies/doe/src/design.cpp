@@ -763,19 +763,19 @@ Design design_from_table(const Table& t, const std::vector<Factor>& factors, boo
   std::set<int> seen_tests;
   for (std::size_t i = 0; i < t.rows(); ++i) {
     const std::size_t line = t.line_of(i);
-    const std::string at = fmt::format("{}:{}", source, line);
+    const auto at = [&] { return fmt::format("{}:{}", source, line); };  // for a message only
     DesignRow r;
     r.test = static_cast<int>(i + 1);
     if (test_col) {
       const auto n = parse_number(tests[i]);
       if (!n || *n < 1 || *n > 1e9 || std::floor(*n) != *n) {
-        p.emplace_back(line, at + ": column 'test': must be a positive integer (got '" + tests[i] + "')");
+        p.emplace_back(line, at() + ": column 'test': must be a positive integer (got '" + tests[i] + "')");
         continue;
       }
       r.test = static_cast<int>(*n);
     }
     if (!seen_tests.insert(r.test).second) {
-      p.emplace_back(line, fmt::format("{}: column 'test': test {} appears twice", at, r.test));
+      p.emplace_back(line, fmt::format("{}: column 'test': test {} appears twice", at(), r.test));
     }
     for (std::size_t j = 0; j < used.size(); ++j) {
       const std::string& cell = cells[j][i];
@@ -785,12 +785,12 @@ Design design_from_table(const Table& t, const std::vector<Factor>& factors, boo
       } else if (auto x = parse_number(cell)) {
         v = *x;
       } else {
-        p.emplace_back(line, at + ": column '" + used[j].name + "' (" + used[j].key + "): must be a number (got '" +
+        p.emplace_back(line, at() + ": column '" + used[j].name + "' (" + used[j].key + "): must be a number (got '" +
                                  cell + "')");
         continue;
       }
       if (const std::string m = check_level(used[j], v); !m.empty()) {
-        p.emplace_back(line, at + ": column '" + used[j].name + "' (" + used[j].key + "): " + m);
+        p.emplace_back(line, at() + ": column '" + used[j].name + "' (" + used[j].key + "): " + m);
         continue;
       }
       r.values.push_back(v);

@@ -20,6 +20,9 @@ struct BenchOptions {
   /// --studies with MPI built: the MPI sweep of an LHS of this many runs on 1 and 2 ranks, each
   /// `mpirun -n R --oversubscribe ntsu_executable doe --jobs 1 ...` as a child process.
   int mpi_samples = 2000;
+  /// --studies: a Sobol study (first-order and total indices) of the study's three factors at
+  /// N = sobol_samples, N (3 + 2) runs, on every core (issue 13: 2^13, 40,960 runs, in < 1 min).
+  std::size_t sobol_samples = 8192;
   std::filesystem::path ntsu_executable;   ///< the ntsu to launch under mpirun (empty: not timed)
   std::vector<std::string> run_arguments;  ///< the run options as given, passed on to those doe runs
 };
