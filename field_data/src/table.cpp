@@ -24,8 +24,10 @@ std::string_view trim(std::string_view s) {
 /// Splits one line into cells (quotes removed). Throws on an unterminated quote or text after a
 /// closing quote.
 /// The cells of one line; `where` gives "file:line" for a message (built only for one).
-std::vector<std::string> split_cells(std::string_view line, const std::function<std::string()>& where) {
+std::vector<std::string> split_cells(std::string_view line, const std::function<std::string()>& where,
+                                     std::size_t expected) {
   std::vector<std::string> cells;
+  cells.reserve(expected);  // the header's column count: one allocation for a row that matches it
   std::size_t i = 0;
   for (;;) {
     // Skip blanks before the cell so that ` "a"` is a quoted cell.
@@ -120,7 +122,7 @@ Table Table::parse_csv(std::string_view text, std::string source, RaggedRows rag
     if (trim(line).empty()) continue;
 
     const auto where = [&] { return fmt::format("{}:{}", t.source_, line_no); };
-    std::vector<std::string> cells = split_cells(line, where);
+    std::vector<std::string> cells = split_cells(line, where, have_header ? t.columns_.size() : 8);
     if (!have_header) {
       for (std::size_t c = 0; c < cells.size(); ++c) {
         if (cells[c].empty()) {

@@ -54,8 +54,14 @@ constexpr double kMaxExactInteger = 9007199254740992.0;  // 2^53
 constexpr std::size_t kMaxRuns = 1'000'000;
 
 std::string join_lines(const std::vector<std::string>& v) {
+  std::size_t size = 0;
+  for (const auto& x : v) size += x.size() + 1;
   std::string s;
-  for (const auto& x : v) s += (s.empty() ? "" : "\n") + x;
+  s.reserve(size);  // one allocation, however many problems
+  for (const auto& x : v) {
+    if (!s.empty()) s += '\n';
+    s += x;
+  }
   return s;
 }
 
