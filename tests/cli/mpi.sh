@@ -27,6 +27,10 @@ RUN_TIMEOUT=120
 # as root (CI containers) OpenMPI needs both variables; --oversubscribe: more ranks than cores
 export OMPI_ALLOW_RUN_AS_ROOT=1 OMPI_ALLOW_RUN_AS_ROOT_CONFIRM=1
 export OMPI_MCA_btl_vader_single_copy_mechanism=none   # containers without ptrace rights
+# Under ASan (scripts/sanitize.sh): OpenMPI's own allocations at MPI_Init are not freed at
+# MPI_Finalize; scripts/lsan.supp names its libraries, and full stack unwinding lets LeakSanitizer
+# see them past the plugins that OpenMPI has unloaded by then (ntsu's own leaks are still reported)
+[ -n "${ASAN_OPTIONS:-}" ] && export ASAN_OPTIONS="$ASAN_OPTIONS:fast_unwind_on_malloc=0"
 DOE=(doe --duration 1.2 --settle 0.4 --no-rsm)
 
 # mpi NAME ARGS...: `mpirun --oversubscribe ARGS` in $W, through common.sh's run (RC, OUT_FILE, ERR_FILE)
