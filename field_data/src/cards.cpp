@@ -1,4 +1,5 @@
 #include "ntsu/errors.hpp"
+#include "ntsu/join.hpp"
 #include "ntsu/field_data/cards.hpp"
 
 #include <cmath>
@@ -23,9 +24,7 @@ extern const char* const reference_doe_levels_csv;
 namespace {
 
 std::string join(const std::string& source, const std::vector<std::string>& problems) {
-  std::string s = "invalid card " + source + ":";
-  for (const auto& p : problems) s += "\n  " + p;
-  return s;
+  return join_problems("invalid card " + source + ":", problems);
 }
 
 std::string read_file(const std::filesystem::path& file) { return detail::read_card_file(file, "card file"); }

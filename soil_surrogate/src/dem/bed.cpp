@@ -8,6 +8,7 @@
 #include <stdexcept>
 
 #include "ntsu/errors.hpp"
+#include "ntsu/join.hpp"
 
 #include "binary_io.hpp"
 #include "text.hpp"
@@ -64,12 +65,6 @@ std::vector<std::string> differing(const DemParams& a, const DemParams& b, bool 
   for (const auto& e : kParams)
     if ((with_bond || !e.bond) && !(e.ref(x) == e.ref(y))) out.emplace_back(e.key);
   return out;
-}
-
-std::string join_problems(const std::string& head, const std::vector<std::string>& problems) {
-  std::string s = head;
-  for (const auto& p : problems) s += "\n  " + p;
-  return s;
 }
 
 }  // namespace

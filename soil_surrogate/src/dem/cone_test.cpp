@@ -1,4 +1,5 @@
 #include "ntsu/errors.hpp"
+#include "ntsu/join.hpp"
 #include "ntsu/soil_surrogate/dem/cone_test.hpp"
 
 #include "text.hpp"
@@ -164,11 +165,7 @@ ConeTest::ConeTest(Engine engine, const ConeTestSetup& setup) : engine_(std::mov
 ConeTest::ConeTest(const DemParams& params, const ConeTestSetup& setup, int threads)
     : engine_(params, setup.box, threads), setup_(setup) {
   std::vector<std::string> problems = setup.validate(params);
-  if (!problems.empty()) {
-    std::string msg = "invalid cone-test set-up:";
-    for (const auto& p : problems) msg += "\n  " + p;
-    throw InputError(msg);
-  }
+  if (!problems.empty()) throw InputError(join_problems("invalid cone-test set-up:", problems));
   const FillLattice lattice = fill_lattice(params, setup.box);
   if (lattice.z0_m + static_cast<double>(lattice.layers(setup.particles)) * lattice.spacing_m > setup.box.z_max_m)
     throw InputError("test.particles: the generated lattice (" + std::to_string(lattice.layers(setup.particles)) +

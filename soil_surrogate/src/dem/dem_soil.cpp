@@ -1,4 +1,5 @@
 #include "ntsu/soil_surrogate/dem/dem_soil.hpp"
+#include "ntsu/join.hpp"
 
 #include <algorithm>
 #include <cmath>
@@ -123,11 +124,8 @@ void DemSoil::start(const model::BodyStates& at_start) {
   const Bed& bed = bed_;
   const model::UnitParams& unit = unit_;
   const DemSoilSettings& settings = settings_;
-  if (auto p = validate(settings, bed, unit, at_start); !p.empty()) {
-    std::string msg = "invalid DEM-mode settings:";
-    for (const auto& q : p) msg += "\n  " + q;
-    throw InputError(msg);
-  }
+  if (auto p = validate(settings, bed, unit, at_start); !p.empty())
+    throw InputError(join_problems("invalid DEM-mode settings:", p));
   steps_per_interval_ =
       static_cast<std::size_t>(std::llround(settings.coupling_interval_s / settings.dem_step_s));
   driven_ = unit.dem.rolling == "driven";

@@ -1,4 +1,5 @@
 #include "ntsu/errors.hpp"
+#include "ntsu/join.hpp"
 #include "ntsu/soil_surrogate/dem/engine.hpp"
 
 #include "binary_io.hpp"
@@ -151,10 +152,7 @@ void check_pose(const shapes::Pose& pose, const std::string& what, std::vector<s
 }
 
 void throw_problems(const std::string& head, const std::vector<std::string>& problems) {
-  if (problems.empty()) return;
-  std::string msg = head;
-  for (const auto& p : problems) msg += "\n  " + p;
-  throw InputError(msg);
+  if (!problems.empty()) throw InputError(join_problems(head, problems));
 }
 
 /// Copies the per-particle blocks of `stride` entries of the particles kept (map[i] != npos).
@@ -177,11 +175,7 @@ double Penetrometer::base_area_m2() const { return std::numbers::pi * base_radiu
 
 Engine::Engine(const DemParams& params, const Box& box, int threads) : params_(params), box_(box) {
   const auto problems = params.validate();
-  if (!problems.empty()) {
-    std::string msg = "invalid DEM parameters:";
-    for (const auto& p : problems) msg += "\n  " + p;
-    throw InputError(msg);
-  }
+  if (!problems.empty()) throw InputError(join_problems("invalid DEM parameters:", problems));
   if (!(box.x_max_m > box.x_min_m && box.y_max_m > box.y_min_m && box.z_max_m > box.z_min_m))
     throw InputError("DEM box: every max must exceed its min");
   // (a box read from a damaged checkpoint: its cell counts below must fit an int)
@@ -442,11 +436,7 @@ void Engine::set_bond_params(const BondParams& bond) {
   DemParams p = params_;
   p.bond = bond;
   const auto problems = p.validate();
-  if (!problems.empty()) {
-    std::string msg = "invalid DEM parameters:";
-    for (const auto& q : problems) msg += "\n  " + q;
-    throw InputError(msg);
-  }
+  if (!problems.empty()) throw InputError(join_problems("invalid DEM parameters:", problems));
   params_ = p;
 }
 

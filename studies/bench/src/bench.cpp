@@ -1,6 +1,7 @@
 #include "ntsu/bench/bench.hpp"
 
 #include <fmt/format.h>
+#include <nlohmann/json.hpp>
 #include <unistd.h>
 
 #include <chrono>
@@ -114,7 +115,10 @@ std::string run_bench(const BenchOptions& b) {
     const auto s0 = Clock::now();
     (void)run_sensitivity(so);
     const double sobol_s = std::chrono::duration<double>(Clock::now() - s0).count();
-    const std::size_t sobol_runs = b.sobol_samples * 5;
+    // the run count the study itself reports (N (k + 2) for k factors, without second order)
+    const std::size_t sobol_runs =
+        nlohmann::json::parse(field_data::read_text_file(so.out_dir / "sensitivity.json", "sensitivity report"))
+            .at("evaluations").get<std::size_t>();
     std::error_code ec;
     fs::remove_all(tmp, ec);
     studies_text = fmt::format(

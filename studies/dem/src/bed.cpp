@@ -8,6 +8,7 @@
 
 #include "ntsu/dem_studies/cone.hpp"
 #include "ntsu/errors.hpp"
+#include "ntsu/join.hpp"
 #include "ntsu/field_data/bed_file.hpp"
 #include "ntsu/field_data/dem_params.hpp"
 #include "ntsu/run/outputs.hpp"
@@ -22,12 +23,6 @@ namespace {
 
 using Clock = std::chrono::steady_clock;
 double seconds_since(Clock::time_point t0) { return std::chrono::duration<double>(Clock::now() - t0).count(); }
-
-std::string join_problems(const std::string& head, const std::vector<std::string>& problems) {
-  std::string s = head;
-  for (const auto& p : problems) s += "\n  " + p;
-  return s;
-}
 
 /// Everything a bed run is made of, checked; `json` is what the checkpoint and the bed file record.
 struct BedInputs {

@@ -1,4 +1,5 @@
 #include "ntsu/errors.hpp"
+#include "ntsu/join.hpp"
 #include "ntsu/dem_studies/cone.hpp"
 
 #include <fmt/format.h>
@@ -34,12 +35,6 @@ struct DemInputs {
   Json json;
   int threads = 1;
 };
-
-std::string join_problems(const std::string& head, const std::vector<std::string>& problems) {
-  std::string s = head;
-  for (const auto& p : problems) s += "\n  " + p;
-  return s;
-}
 
 Json params_json(const dem::DemParams& p) {
   Json j;

@@ -1,5 +1,6 @@
 #include "ntsu/doe/design.hpp"
 
+#include "ntsu/join.hpp"
 #include "ntsu/field_data/cards.hpp"
 
 #include <fmt/format.h>
@@ -52,18 +53,6 @@ constexpr std::array<RunKey, 6> kRunKeys{{
 constexpr const char* kNominalConeIndexKey = "soil.nominal_cone_index_MPa";
 constexpr double kMaxExactInteger = 9007199254740992.0;  // 2^53
 constexpr std::size_t kMaxRuns = 1'000'000;
-
-std::string join_lines(const std::vector<std::string>& v) {
-  std::size_t size = 0;
-  for (const auto& x : v) size += x.size() + 1;
-  std::string s;
-  s.reserve(size);  // one allocation, however many problems
-  for (const auto& x : v) {
-    if (!s.empty()) s += '\n';
-    s += x;
-  }
-  return s;
-}
 
 bool contains(const std::vector<std::string>& v, std::string_view s) {
   return std::find(v.begin(), v.end(), s) != v.end();

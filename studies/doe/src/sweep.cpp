@@ -380,8 +380,8 @@ struct Outcome {
 };
 /// The runs of each row's replicates (runs[row * reps + k]) as one outcome per row: status ok
 /// (all ok), partial (some failed), failed (none ok) or not run (any not run: no statistics); the
-/// metrics are the means of the ok ones, statistics their replicate_statistics. `seed_of(t)`
-/// gives the seed of a run that was not run.
+/// metrics are the means of the ok ones, statistics their replicate_statistics. `seed_of(t)` gives
+/// the seed of a run that was not run (row_seed: it does not throw).
 std::vector<Outcome> combine_replicates(const std::vector<Outcome>& runs, std::size_t reps,
                                         const std::function<std::uint64_t(std::size_t)>& seed_of) {
   std::vector<Outcome> rows(runs.size() / reps);
@@ -395,10 +395,7 @@ std::vector<Outcome> combine_replicates(const std::vector<Outcome>& runs, std::s
       std::uint64_t seed = r.seed;
       if (r.status == "not run") {
         ++not_run;
-        try {
-          seed = seed_of(t);
-        } catch (const std::exception&) {
-        }
+        seed = seed_of(t);
       }
       row.seeds.push_back(seed);
       row.replicate_runs.push_back({{"replicate", k + 1}, {"seed", seed}, {"status", r.status}, {"error", r.error},

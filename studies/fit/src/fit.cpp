@@ -1,4 +1,5 @@
 #include "ntsu/errors.hpp"
+#include "ntsu/join.hpp"
 #include "ntsu/fit/fit.hpp"
 
 #include <fmt/format.h>
@@ -684,11 +685,7 @@ std::string run_optimize(const OptimizeOptions& o) {
   if (o.ssc_min_N_per_mm < 0.0 || o.ssc_max_N_per_mm > 1000.0) problems.push_back("bounds: SSC must lie in [0, 1000] N/mm");
   if (o.grid < 3 || o.grid > 50) problems.push_back(fmt::format("grid: must be in [3, 50] (got {})", o.grid));
   if (auto p = cone_index_problem(o.cone_index_MPa, "cone-index"); !p.empty()) problems.push_back(p);
-  if (!problems.empty()) {
-    std::string s;
-    for (const auto& p : problems) s += (s.empty() ? "" : "\n") + p;
-    throw InputError(s);
-  }
+  if (!problems.empty()) throw InputError(join_lines(problems));
   const RunFactory factory(o.base);  // resolves and checks the run options
   if (!o.out_dir.empty()) check_output_directory(o.out_dir);
   struct Point {

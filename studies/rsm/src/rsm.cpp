@@ -1,5 +1,6 @@
 #include "ntsu/rsm/rsm.hpp"
 
+#include "ntsu/join.hpp"
 #include "ntsu/field_data/files.hpp"
 
 #include <fmt/format.h>
@@ -427,14 +428,6 @@ ResponseSurface fit_response(const FitInput& in) {
   return s;
 }
 
-std::string join(const std::vector<std::string>& items, std::string_view sep) {
-  std::string out;
-  for (std::size_t i = 0; i < items.size(); ++i) {
-    if (i) out += sep;
-    out += items[i];
-  }
-  return out;
-}
 
 // ---- report formatting --------------------------------------------------------------------
 

@@ -1,4 +1,5 @@
 #include "ntsu/run/dem_run.hpp"
+#include "ntsu/join.hpp"
 
 #include <fmt/format.h>
 
@@ -64,11 +65,7 @@ Prepared prepare(const RunBase& in, const DemModeOptions& o, const field_data::B
   const auto y0 = st.initial_state ? *st.initial_state
                                    : model::hanging_initial_state(m, st.drop_clearance_m + pr.soil->highest_surface_m());
   pr.at_start = model::soil_body_states(m, 0.0, y0);
-  if (auto p = dem::validate(ds, bed.bed, pr.unit, pr.at_start); !p.empty()) {
-    std::string msg;
-    for (const auto& q : p) msg += (msg.empty() ? "" : "\n") + q;
-    throw InputError(msg);
-  }
+  if (auto p = dem::validate(ds, bed.bed, pr.unit, pr.at_start); !p.empty()) throw InputError(join_lines(p));
   return pr;
 }
 

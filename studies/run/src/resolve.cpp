@@ -1,4 +1,5 @@
 #include "ntsu/run/resolve.hpp"
+#include "ntsu/join.hpp"
 
 #include <fmt/format.h>
 
@@ -69,10 +70,7 @@ RunBase resolve_run_base(const SimulateOptions& o) {
   }
   for (auto& p : b.settings.validate()) problems.push_back(std::move(p));
   auto fail_if_any = [&] {
-    if (problems.empty()) return;
-    std::string m;
-    for (const auto& p : problems) m += (m.empty() ? "" : "\n") + p;
-    throw InputError(m);
+    if (!problems.empty()) throw InputError(join_lines(problems));
   };
   fail_if_any();  // before the cards: a card's problems are reported with the card's name
 

@@ -1,4 +1,5 @@
 #include "ntsu/errors.hpp"
+#include "ntsu/join.hpp"
 #include "ntsu/run/run.hpp"
 
 #include <algorithm>
@@ -335,15 +336,10 @@ soil_surrogate::TerrainSettings terrain_settings(const RunSettings& st) {
 
 RunResult simulate(const model::UnitParams& unit_in, const soil_surrogate::SoilCard& card,
                    const RunSettings& st) {
-  auto join = [](const std::vector<std::string>& v) {
-    std::string s;
-    for (const auto& x : v) s += (s.empty() ? "" : "\n") + x;
-    return s;
-  };
-  if (auto p = st.validate(); !p.empty()) throw InputError(join(p));
+  if (auto p = st.validate(); !p.empty()) throw InputError(join_lines(p));
   const model::UnitParams unit = apply_overrides(unit_in, st);
-  if (auto p = unit.validate(); !p.empty()) throw InputError(join(p));
-  if (auto p = card.validate(); !p.empty()) throw InputError(join(p));
+  if (auto p = unit.validate(); !p.empty()) throw InputError(join_lines(p));
+  if (auto p = card.validate(); !p.empty()) throw InputError(join_lines(p));
   if (st.soil_model != "surrogate")
     throw InputError("soil-model: '" + st.soil_model + "' runs need their own inputs (a bed for 'dem'): run them "
                      "through run_dem (ntsu simulate --soil-model dem --bed FILE)");

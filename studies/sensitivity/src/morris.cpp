@@ -1,5 +1,6 @@
 // Morris elementary effects (morris.hpp).
 #include "ntsu/sensitivity/morris.hpp"
+#include "ntsu/join.hpp"
 
 #include <fmt/format.h>
 
@@ -28,10 +29,7 @@ double distance_terms(std::size_t n, std::size_t k) {
 
 void throw_problems(const std::vector<MorrisFactor>& factors, const MorrisOptions& o) {
   const auto p = morris_problems(factors, o);
-  if (p.empty()) return;
-  std::string m;
-  for (const auto& s : p) m += (m.empty() ? "" : "\n") + s;
-  throw InputError(m);
+  if (!p.empty()) throw InputError(join_lines(p));
 }
 
 /// One random trajectory: levels as integers (exact grid values), a direction per factor, an order.

@@ -1,5 +1,6 @@
 // Sobol indices by Saltelli sampling (sobol.hpp).
 #include "ntsu/sensitivity/sobol.hpp"
+#include "ntsu/join.hpp"
 
 #include <fmt/format.h>
 #include <gsl/gsl_qrng.h>
@@ -165,11 +166,7 @@ std::vector<std::vector<double>> saltelli_sample(const std::vector<SobolFactor>&
 
 SobolResult sobol_indices(const std::vector<SobolFactor>& factors, const std::vector<std::string>& responses,
                           const SobolModel& model, const SobolOptions& o) {
-  if (const auto p = sobol_problems(factors, o); !p.empty()) {
-    std::string m;
-    for (const auto& s : p) m += (m.empty() ? "" : "\n") + s;
-    throw InputError(m);
-  }
+  if (const auto p = sobol_problems(factors, o); !p.empty()) throw InputError(join_lines(p));
   if (responses.empty()) throw InputError("responses: at least one is needed");
   const std::size_t k = factors.size(), n = o.samples, nr = responses.size();
   const std::vector<std::vector<double>> x = saltelli_sample(factors, o);

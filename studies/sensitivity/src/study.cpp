@@ -1,5 +1,6 @@
 // ntsu sensitivity (study.hpp).
 #include "ntsu/sensitivity/study.hpp"
+#include "ntsu/join.hpp"
 
 #include <fmt/format.h>
 
@@ -75,11 +76,7 @@ std::string run_sensitivity(const SensitivityOptions& o) {
   const std::vector<SobolFactor> ranges = numeric_ranges(factors, problems);
   for (auto& p : o.method == "morris" ? morris_problems(ranges, o.morris) : sobol_problems(ranges, o.sobol))
     problems.push_back(std::move(p));
-  if (!problems.empty()) {
-    std::string m;
-    for (const auto& p : problems) m += (m.empty() ? "" : "\n") + p;
-    throw InputError(m);
-  }
+  if (!problems.empty()) throw InputError(join_lines(problems));
   const mpi::World world = mpi::world();
   if (o.method == "morris" && world.size > 1)
     throw InputError(fmt::format("--method morris: Morris screening runs in one process (its r (k + 1) runs are "
