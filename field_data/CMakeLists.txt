@@ -2,7 +2,8 @@
 # built-in defaults from any directory; the files in units/ and soils/ stay the source of truth.
 set(NTSU_EMBEDDED_CARDS "")
 foreach(card units/reference_unit.toml soils/loam_ci012.toml soils/loam_ci018.toml soils/loam_ci025.toml
-             reference/doe_design_paper.csv reference/doe_levels.csv)
+             reference/doe_design_paper.csv reference/doe_levels.csv
+             dem/bond_scales.toml)
   file(READ ${CMAKE_CURRENT_SOURCE_DIR}/${card} text)
   string(MAKE_C_IDENTIFIER ${card} id)
   string(APPEND NTSU_EMBEDDED_CARDS "extern const char* const ${id} = R\"ntsu_card(${text})ntsu_card\";\n")

@@ -14,6 +14,9 @@
 #include "ntsu/field_data/cards.hpp"
 #include "ntsu/field_data/cone_target.hpp"
 #include "ntsu/field_data/dem_params.hpp"
+#include "ntsu/field_data/files.hpp"
+#include "ntsu/soil_surrogate/dem/bed.hpp"
+#include <nlohmann/json.hpp>
 #include "ntsu/soil_surrogate/dem/bond_calibration.hpp"
 #include "ntsu/soil_surrogate/dem/cone_test.hpp"
 
@@ -416,6 +419,57 @@ TEST(DemParams, StudySetsComeFromTheReferenceTables) {
   EXPECT_EQ(ntsu::field_data::study_dem_params("scaled_1").bond.normal_stiffness_per_area_N_per_m3, 5e5);
   EXPECT_EQ(ntsu::field_data::study_dem_params("scaled_2").bond.critical_shear_stress_Pa, 5e5);
   EXPECT_THROW((void)ntsu::field_data::study_dem_params("softest"), ntsu::InputError);
+}
+
+// Issue 11, item 0: each set bonded at its own calibrated scale, and each scale is its report's.
+TEST(DemParams, EachSetIsBondedAtItsCalibratedScale) {
+  namespace fd = ntsu::field_data;
+  for (const char* set : {"calibrated", "scaled_1", "scaled_2"}) {
+    SCOPED_TRACE(set);
+    const fd::SetBondScale sc = fd::set_bond_scale(set);
+    const dem::DemParams p = fd::soil_set_params(set), table = fd::study_dem_params(set);
+    EXPECT_EQ(p.bond.scale, sc.scale);
+    EXPECT_EQ(table.bond.scale, 1.0);  // the tables' own values stay as published
+    EXPECT_EQ(p.bond.normal_stiffness_per_area_N_per_m3, table.bond.normal_stiffness_per_area_N_per_m3);
+    EXPECT_TRUE(dem::differing_contact_keys(p, table).empty());
+    // the shipped file equals the embedded one
+    EXPECT_EQ(fd::parse_set_bond_scales(fd::read_text_file(NTSU_SOURCE_DIR "/field_data/dem/bond_scales.toml"), "f")
+                  .at(set == std::string("calibrated") ? 0 : set == std::string("scaled_1") ? 1 : 2).scale,
+              sc.scale);
+    // the entry is what its calibration report found, and that report is on target
+    const auto report = nlohmann::json::parse(
+        fd::read_text_file(std::string(NTSU_SOURCE_DIR "/") + sc.report + "/calibration.json"));
+    EXPECT_EQ(report.at("best_scale").get<double>(), sc.scale);
+    EXPECT_TRUE(report.at("converged").get<bool>());
+    EXPECT_EQ(report.at("target").get<std::string>(), sc.target);
+    double best_level = 0.0;
+    for (const auto& e : report.at("evaluations"))
+      if (e.at("scale").get<double>() == sc.scale) best_level = e.at("level").get<double>();
+    EXPECT_DOUBLE_EQ(best_level, sc.level);
+    EXPECT_LT(std::abs(sc.level - 1.0), 0.03);
+    const auto target = fd::load_cone_target(std::string(NTSU_SOURCE_DIR "/") + sc.target);
+    for (double ci : target.ci_MPa) EXPECT_EQ(ci, sc.target_MPa);
+    EXPECT_EQ(report.at("inputs").at("set").get<std::string>(), set);
+  }
+  EXPECT_THROW((void)fd::set_bond_scale("softest"), ntsu::InputError);
+}
+
+TEST(DemParams, BondScalesFileIsReadStrictly) {
+  namespace fd = ntsu::field_data;
+  const std::string good = fd::read_text_file(NTSU_SOURCE_DIR "/field_data/dem/bond_scales.toml");
+  std::string bad = good;
+  bad.replace(bad.find("[scaled_1]\nscale = "), std::string("[scaled_1]\nscale = ").size(), "[scaled_1]\nscale = -");
+  try {
+    (void)fd::parse_set_bond_scales(bad, "scales.toml");
+    FAIL() << "accepted a negative scale";
+  } catch (const fd::CardError& e) {
+    EXPECT_NE(std::string(e.what()).find("scales.toml:"), std::string::npos) << e.what();
+    EXPECT_NE(std::string(e.what()).find("scaled_1.scale: must be in (0, 100]"), std::string::npos) << e.what();
+  }
+  std::string missing = good;
+  missing.erase(missing.find("[scaled_2]"));
+  EXPECT_THROW((void)fd::parse_set_bond_scales(missing, "scales.toml"), fd::CardError);
+  EXPECT_THROW((void)fd::parse_set_bond_scales(good + "\n[scaled_3]\nscale = 1\n", "scales.toml"), fd::CardError);
 }
 
 TEST(DemCalibration, TargetProfileIsReadWithFileAndLine) {

@@ -162,12 +162,15 @@ TEST(DemBed, TheThreeSetsShareTheArrangementAndDifferInTheirBonds) {
   }
   expect_same_particles(beds[0], beds[1]);
   expect_same_particles(beds[0], beds[2]);
+  // they differ in their bonds: Table 3's values, and each set's own calibrated bond scale (issue 11, item 0)
   const std::vector<std::string> bond_keys{"bond.normal_stiffness_per_area_N_per_m3", "bond.shear_stiffness_per_area_N_per_m3",
-                                           "bond.critical_normal_stress_Pa", "bond.critical_shear_stress_Pa"};
+                                           "bond.critical_normal_stress_Pa", "bond.critical_shear_stress_Pa", "bond.scale"};
   EXPECT_EQ(dem::differing_param_keys(beds[0].params, beds[1].params), bond_keys);
   EXPECT_EQ(dem::differing_param_keys(beds[0].params, beds[2].params), bond_keys);
   EXPECT_EQ(beds[1].params.bond.normal_stiffness_per_area_N_per_m3, 5e5);
   EXPECT_EQ(beds[2].params.bond.critical_normal_stress_Pa, 5e5);
+  for (std::size_t k = 0; k < beds.size(); ++k)
+    EXPECT_EQ(beds[k].params.bond.scale, fd::set_bond_scale(beds[k].set).scale) << beds[k].set;
 
   // a set with other contact parameters cannot share the packing
   dem::DemParams other = fd::study_dem_params("calibrated");

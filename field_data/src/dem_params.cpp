@@ -1,6 +1,8 @@
 #include "ntsu/errors.hpp"
 #include "ntsu/field_data/dem_params.hpp"
 
+#include <fmt/format.h>
+
 #include <cmath>
 #include <sstream>
 
@@ -9,8 +11,14 @@
 #include "toml_reader.hpp"
 
 namespace ntsu::field_data {
+namespace embedded {
+extern const char* const dem_bond_scales_toml;
+}  // namespace embedded
 namespace dem = soil_surrogate::dem;
 namespace {
+
+constexpr const char* kSetBondScalesSource = "field_data/dem/bond_scales.toml";
+constexpr const char* kSets[] = {"calibrated", "scaled_1", "scaled_2"};
 
 const auto g = detail::toml_float;
 
@@ -158,6 +166,52 @@ dem::DemParams study_dem_params(const std::string& set) {
     return p;
   }
   throw InputError("unknown parameter set '" + set + "' (allowed: calibrated, scaled_1, scaled_2)");
+}
+
+}  // namespace ntsu::field_data
+
+namespace ntsu::field_data {
+
+std::vector<SetBondScale> parse_set_bond_scales(std::string_view text, const std::string& source) {
+  const toml::table root = detail::parse_toml_text(text, source);
+  std::vector<std::string> problems;
+  detail::TableReader r(root, source, problems);
+  std::vector<SetBondScale> out;
+  std::vector<std::string> ranges;  // reported only when every key was read
+  for (const char* set : kSets) {
+    SetBondScale s;
+    s.set = set;
+    s.scale = r.number(set, "scale");
+    s.target_MPa = r.number(set, "target_MPa");
+    s.level = r.number(set, "level");
+    s.target = r.string(set, "target");
+    s.report = r.string(set, "report");
+    if (!(std::isfinite(s.scale) && s.scale > 0.0 && s.scale <= 100.0))
+      ranges.push_back(fmt::format("{}.scale: must be in (0, 100] (got {})", set, s.scale));
+    if (!(std::isfinite(s.target_MPa) && s.target_MPa > 0.0 && s.target_MPa <= 10.0))
+      ranges.push_back(fmt::format("{}.target_MPa: must be in (0, 10] MPa (got {})", set, s.target_MPa));
+    if (!(std::isfinite(s.level) && s.level > 0.0 && s.level <= 10.0))
+      ranges.push_back(fmt::format("{}.level: must be in (0, 10] (got {})", set, s.level));
+    out.push_back(std::move(s));
+  }
+  r.report_unknown();
+  if (problems.empty())
+    for (const auto& p : ranges) problems.push_back(r.locate(p));
+  if (!problems.empty()) throw CardError(source, problems);
+  return out;
+}
+
+SetBondScale set_bond_scale(const std::string& set) {
+  static const std::vector<SetBondScale> scales = parse_set_bond_scales(embedded::dem_bond_scales_toml, kSetBondScalesSource);
+  for (const auto& s : scales)
+    if (s.set == set) return s;
+  throw InputError("unknown parameter set '" + set + "' (allowed: calibrated, scaled_1, scaled_2)");
+}
+
+dem::DemParams soil_set_params(const std::string& set) {
+  dem::DemParams p = study_dem_params(set);
+  p.bond.scale = set_bond_scale(set).scale;
+  return p;
 }
 
 }  // namespace ntsu::field_data

@@ -102,6 +102,12 @@ case "$CASE" in
     cmp -s <(payload cal.bed) <(payload s2.bed) || fail "the sets' particles and bonds differ"
     cmp -s cal.bed s2.bed && fail "the two sets' bed files are identical (their parameters should differ)"
     head -n 1 s2.bed | grep -qF '"normal_stiffness_per_area_N_per_m3":1700000.0' || fail "scaled_2's bond stiffness is not in its header"
+    # bonded at the set's own calibrated scale (field_data/dem/bond_scales.toml), which the header records with its source
+    want=$(awk '/^\[scaled_2\]/ { s = 1 } s && /^scale = / { print $3; exit }' "$SRC/field_data/dem/bond_scales.toml")
+    got=$(head -n 1 s2.bed | grep -oE '"bond":\{[^}]*"scale":[0-9.eE+-]+' | sed 's/.*"scale"://')
+    awk -v a="$want" -v b="$got" 'BEGIN { exit !(a != "" && a + 0 == b + 0 && a + 0 != 1) }' ||
+      fail "scaled_2's bed is bonded at scale '$got', its calibrated scale is '$want'"
+    head -n 1 s2.bed | grep -qF '"report":"field_data/dem/runs/scale_scaled_2"' || fail "the header does not say where the scale came from"
     run s2b "${TINY[@]}" --set scaled_2 --out s2b.bed --seed 2
     expect_rc 0
     cmp -s <(payload s2.bed) <(payload s2b.bed) && fail "another seed gave the same particles"

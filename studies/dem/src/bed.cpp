@@ -68,6 +68,11 @@ BedInputs resolve(const BedOptions& o) {
   nlohmann::json& j = in.json;
   j["set"] = in.params.set;
   if (o.params_file) j["params_file"] = o.params_file->string();
+  if (!o.params_file) {  // where the set's bond scale came from
+    const field_data::SetBondScale sc = field_data::set_bond_scale(in.params.set);
+    j["bond_scale"] = {{"scale", sc.scale}, {"target_MPa", sc.target_MPa}, {"level", sc.level},
+                       {"target", sc.target}, {"report", sc.report}, {"source", "field_data/dem/bond_scales.toml"}};
+  }
   j["packing_params"] = field_data::dem_params_json(in.params.packing);
   j["params"] = field_data::dem_params_json(in.params.params);
   j["setup"] = {{"length_m", s.length_m},         {"width_m", s.width_m},           {"height_m", s.height_m},
@@ -104,7 +109,7 @@ BedParams resolve_bed_params(const std::optional<std::string>& set, const std::o
     return b;
   }
   b.set = set.value_or("calibrated");
-  b.params = field_data::study_dem_params(b.set);
+  b.params = field_data::soil_set_params(b.set);  // bonded at the set's calibrated scale
   // one packing for the three sets: the calibrated set's contact parameters (the sets differ only in
   // their bonds, field_data/reference/dem_scaled_params.csv)
   b.packing = field_data::study_dem_params("calibrated");

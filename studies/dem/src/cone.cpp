@@ -84,7 +84,7 @@ DemInputs resolve(const DemInputOptions& o, std::uint64_t seed) {
     in.params = file->params;
     in.json["params_file"] = o.params_file->string();
   } else {
-    in.params = field_data::study_dem_params(o.set);
+    in.params = field_data::soil_set_params(o.set);  // at the set's calibrated bond scale
     in.json["set"] = o.set;
   }
   if (o.bond_scale) {

@@ -104,7 +104,7 @@ DemRunReport run_dem(const RunBase& in, const DemModeOptions& o, const fs::path&
     throw InputError("--bed: the DEM mode needs a prepared bed; make one with `ntsu bed --set " +
                      o.set.value_or("calibrated") + " --out FILE` and pass --bed FILE");
   const field_data::BedFile bed = field_data::read_bed_file(*o.bed_file);
-  if (o.set) field_data::check_bed_params(bed, field_data::study_dem_params(*o.set), *o.set, *o.bed_file);
+  if (o.set) field_data::check_bed_params(bed, field_data::soil_set_params(*o.set), *o.set, *o.bed_file);
   if (!(std::isfinite(o.vtk_every_s) && o.vtk_every_s >= 0.0))
     throw InputError(fmt::format("--vtk-every: must be >= 0 s (got {})", o.vtk_every_s));
   if (!(std::isfinite(o.checkpoint_every_s) && o.checkpoint_every_s > 0.0))
