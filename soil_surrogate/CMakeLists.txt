@@ -3,6 +3,7 @@ add_library(ntsu_soil_surrogate
   src/fft.cpp
   src/terrain.cpp
   src/surrogate_soil.cpp
+  src/law_fit.cpp
   src/dem/params.cpp
   src/dem/engine.cpp
   src/dem/cone_test.cpp

@@ -44,7 +44,7 @@ target_link_libraries(ntsu_doe PUBLIC ntsu::run ntsu::rsm PRIVATE tomlplusplus::
 ntsu_studies_library(fit fit/src/fit.cpp fit/src/validate_dem.cpp)
 target_link_libraries(ntsu_fit PUBLIC ntsu::run ntsu::doe ntsu::plot PRIVATE GSL::gsl)
 
-ntsu_studies_library(dem dem/src/cone.cpp dem/src/bed.cpp)
+ntsu_studies_library(dem dem/src/cone.cpp dem/src/bed.cpp dem/src/force_calibration.cpp)
 target_link_libraries(ntsu_dem PUBLIC ntsu::run)
 
 ntsu_studies_library(field field/src/field.cpp)

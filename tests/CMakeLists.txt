@@ -17,7 +17,7 @@ endfunction()
 include(GoogleTest)
 ntsu_test(test_model test_contact_law.cpp test_kinematics.cpp test_energy.cpp test_reductions.cpp
           test_impacts.cpp)
-ntsu_test(test_soil test_soil_surrogate.cpp test_terrain.cpp)
+ntsu_test(test_soil test_soil_surrogate.cpp test_terrain.cpp test_law_fit.cpp)
 ntsu_test(test_run test_metrics.cpp test_simulate.cpp test_seam.cpp test_cards.cpp test_fit.cpp
           test_reference_data.cpp)
 ntsu_test(test_doe test_design.cpp test_sweep.cpp)

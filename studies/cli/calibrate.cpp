@@ -3,6 +3,8 @@
 
 #include "commands.hpp"
 #include "ntsu/dem_studies/cone.hpp"
+#include "ntsu/dem_studies/force_calibration.hpp"
+#include "ntsu/errors.hpp"
 
 namespace ntsu::cli {
 
@@ -10,6 +12,9 @@ namespace ntsu::cli {
 Command add_calibrate(CLI::App& app) {
   static studies::CalibrateOptions cal;
   static std::optional<double> cal_fixed_scale;
+  static bool forces = false;
+  static studies::ForceCalibrationOptions fc;
+  static bool no_wheels = false, no_loading_pass = false;
   auto* cal_cmd = app.add_subcommand(
       "calibrate", "Finds the bond-parameter scale (stiffnesses and strengths together, Table 3) whose mean "
                    "cone-index profile over N packings matches a target profile; reports the fit, the spread "
@@ -17,7 +22,8 @@ Command add_calibrate(CLI::App& app) {
   add_dem_inputs(*cal_cmd, cal.dem);
   cal_cmd->get_option("--params")->excludes(cal_cmd->get_option("--set"));
   cal_cmd->get_option("--particles")->excludes(cal_cmd->get_option("--bed-height"));
-  cal_cmd->add_option("--target", cal.target, "Target profile (CSV with depth_mm and ci_MPa)")->type_name("PROFILE.csv")->required();
+  cal_cmd->add_option("--target", cal.target, "Target profile (CSV with depth_mm and ci_MPa); the bond-scale search")
+      ->type_name("PROFILE.csv");
   cal_cmd->add_option("--seeds", cal.seeds, "Packings (seeds 1..N) averaged per evaluation")->capture_default_str()->check(integer_in(1, 100));
   cal_cmd->add_option("--out", cal.out_card, "Soil card to write")->type_name("soil.toml");
   cal_cmd->add_option("--name", cal.card_name, "Name of the soil in the card (default: the file's stem)");
@@ -32,7 +38,46 @@ Command add_calibrate(CLI::App& app) {
       ->type_name("S");
   cal_cmd->add_flag("--normalize", cal.normalize_profile,
                     "Scale the card's profile to the target's mean (the DEM gives its shape; the factor is recorded)");
+  // --forces: the force laws from tool tests in a prepared bed (issue 11, item 1)
+  const std::string fg = "Force laws (--forces)";
+  cal_cmd->add_flag("--forces", forces, "Fit the surrogate's force laws to tool tests in a prepared bed instead of the "
+                                        "bond scale to a cone-index profile")->group(fg);
+  cal_cmd->add_option("--bed", fc.bed_file, "The bed the tool tests run in (ntsu bed --out FILE)")->type_name("FILE")->group(fg);
+  cal_cmd->add_option("--depths", fc.depths_mm, "Opener depths below the mean surface (mm)")->delimiter(',')->type_name("MM,...")
+      ->capture_default_str()->group(fg);
+  cal_cmd->add_option("--speeds", fc.speeds_m_per_s, "Speeds (m/s)")->delimiter(',')->type_name("M_PER_S,...")->capture_default_str()->group(fg);
+  cal_cmd->add_option("--sinkages", fc.sinkages_mm, "Wheel sinkages (mm), at the middle speed")->delimiter(',')->type_name("MM,...")
+      ->capture_default_str()->group(fg);
+  cal_cmd->add_flag("--no-wheels", no_wheels, "No gauge- and press-wheel tests")->group(fg);
+  cal_cmd->add_flag("--no-loading-pass", no_loading_pass, "No loading and unloading pass of the opener")->group(fg);
+  cal_cmd->add_option("--settle-travel", fc.settle_m, "Travel at depth before the loads count (m)")->capture_default_str()->group(fg);
+  cal_cmd->add_option("--travel", fc.travel_m, "Travel over which the loads are averaged (m)")->capture_default_str()->group(fg);
+  cal_cmd->add_option("--coupling-interval", fc.coupling_interval_s, "Interval the loads are averaged over (s)")->capture_default_str()->group(fg);
+  cal_cmd->add_option("--dem-step", fc.dem_step_s, "DEM time step (s)")->capture_default_str()->group(fg);
+  cal_cmd->add_option("--unit", fc.unit_card, "Unit card (default: the built-in reference unit)")->type_name("FILE.toml")->group(fg);
   return {cal_cmd, [=]() -> int {
+    if (forces) {
+      // the cone test's own options mean nothing here
+      for (const char* opt : {"--target", "--seeds", "--name", "--tolerance", "--max-evaluations", "--scale", "--normalize", "--params",
+                              "--bond-scale", "--particles", "--bed-height", "--bin", "--max-depth"})
+        if (cal_cmd->count(opt) > 0)
+          throw ntsu::InputError(std::string(opt) + ": not accepted with --forces (it belongs to the bond-scale search)");
+      if (cal_cmd->count("--set") > 0) fc.set = cal.dem.set;
+      fc.threads = cal.dem.threads;
+      fc.out_card = cal.out_card;
+      fc.base_card = cal.base_card;
+      if (cal.report_dir) fc.report_dir = *cal.report_dir;
+      fc.wheels = !no_wheels;
+      fc.loading_pass = !no_loading_pass;
+      const studies::ForceCalibrationReport rep = studies::run_force_calibration(fc);
+      std::cout << rep.text;
+      if (!rep.card_problem.empty()) return static_cast<int>(ntsu::ExitCode::compute_failure);
+      return rep.interrupted ? static_cast<int>(ntsu::ExitCode::interrupted) : 0;
+    }
+    for (const char* opt : {"--bed", "--depths", "--speeds", "--sinkages", "--no-wheels", "--no-loading-pass", "--settle-travel",
+                            "--travel", "--coupling-interval", "--dem-step", "--unit"})
+      if (cal_cmd->count(opt) > 0) throw ntsu::InputError(std::string(opt) + ": only with --forces");
+    if (cal_cmd->count("--target") == 0) throw ntsu::InputError("--target: required (or --forces for the force laws)");
     if (cal_fixed_scale) {
       if (!(*cal_fixed_scale > 0.0)) throw ntsu::InputError("--scale: must be > 0");
       cal.dem.bond_scale = *cal_fixed_scale;

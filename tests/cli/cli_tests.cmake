@@ -255,3 +255,10 @@ foreach(case IN LISTS NTSU_CLI_MPI_CASES)
   set_tests_properties(cli.mpi.${case} PROPERTIES TIMEOUT 180 SKIP_RETURN_CODE 77 LABELS "cli;cli_mpi"
                        ENVIRONMENT "NTSU_MPI_BUILT=$<IF:$<BOOL:${NTSU_MPI}>,ON,OFF>")
 endforeach()
+
+# ntsu calibrate --forces on a coarse bed (issue 11, item 1): cli.dem.forces.*.
+foreach(case IN ITEMS fit resume bad_input)
+  add_test(NAME cli.dem.forces.${case}
+           COMMAND ${NTSU_BASH} ${CMAKE_CURRENT_LIST_DIR}/dem_forces.sh $<TARGET_FILE:ntsu> ${case})
+  set_tests_properties(cli.dem.forces.${case} PROPERTIES TIMEOUT 300 LABELS "cli;cli_dem")
+endforeach()

@@ -726,6 +726,103 @@ Plan plan_cone(const fs::path& dir) {
 }
 
 // ---------------------------------------------------------------------------------------------
+// the force laws against the tool tests (ntsu calibrate --forces)
+
+Plan plan_forces(const fs::path& dir) {
+  Plan plan;
+  const Table t = Table::read_csv(dir / "forces.csv");
+  const std::vector<std::string> part = t.text("part");
+  const std::vector<double> depth = column_or_throw(t, "depth_mm"), speed = column_or_throw(t, "speed_m_per_s");
+  static const char* colours[] = {"#1f4e9c", "#d35400", "#27ae60", "#8e44ad", "#7f8c8d"};
+  struct Panel {
+    const char* name;
+    std::vector<std::string> parts;
+    const char* x_label;
+    const char* measured;
+    const char* law;
+    const char* y_label;
+  };
+  const std::vector<Panel> panels = {
+      {"opener_vertical", {"opener"}, "depth below the mean surface [mm]", "vertical_N", "law_vertical_N", "opener vertical force [N]"},
+      {"opener_draft", {"opener"}, "depth below the mean surface [mm]", "draft_N", "law_draft_N", "opener draft [N]"},
+      {"wheels_vertical", {"gauge_wheels", "press_wheel"}, "sinkage below the mean surface [mm]", "vertical_N", "law_vertical_N",
+       "wheel vertical force [N]"},
+      {"wheels_draft", {"gauge_wheels", "press_wheel"}, "sinkage below the mean surface [mm]", "draft_N", "law_draft_N",
+       "wheel rolling resistance [N]"}};
+  std::optional<Table> curves;
+  if (fs::exists(dir / "law_curves.csv")) curves = Table::read_csv(dir / "law_curves.csv");
+  for (const Panel& p : panels) {
+    const std::vector<double> y = column_or_throw(t, p.measured), law = column_or_throw(t, p.law);
+    const std::string sd_col = std::string(p.measured).replace(std::string(p.measured).find("_N"), 2, "_sd_N");
+    const std::vector<double> sd = column_or_throw(t, sd_col);
+    // one series per (part, speed)
+    std::vector<std::pair<std::string, double>> series;
+    for (std::size_t i = 0; i < t.rows(); ++i) {
+      if (std::find(p.parts.begin(), p.parts.end(), part[i]) == p.parts.end()) continue;
+      const std::pair<std::string, double> key{part[i], speed[i]};
+      if (std::find(series.begin(), series.end(), key) == series.end()) series.push_back(key);
+    }
+    if (series.empty()) continue;
+    PlotJob j;
+    j.name = std::string("forces_") + p.name;
+    std::string plot = "plot ";
+    for (std::size_t s = 0; s < series.size(); ++s) {
+      std::vector<std::vector<double>> rows;
+      for (std::size_t i = 0; i < t.rows(); ++i)
+        if (part[i] == series[s].first && speed[i] == series[s].second) rows.push_back({depth[i], y[i], sd[i], law[i]});
+      std::sort(rows.begin(), rows.end());
+      const std::string b = fmt::format("f{}", s);
+      j.data += block(b, rows);
+      std::string line = fmt::format("${} using 1:4", b);  // the law at the points, or on its 1 mm grid
+      if (curves) {
+        const std::vector<std::string> cp = curves->text("part");
+        const std::vector<double> cv = column_or_throw(*curves, "speed_m_per_s"), cd = column_or_throw(*curves, "depth_mm"),
+                                  cy = column_or_throw(*curves, p.law);
+        std::vector<std::vector<double>> crow;
+        for (std::size_t i = 0; i < curves->rows(); ++i)
+          if (cp[i] == series[s].first && cv[i] == series[s].second) crow.push_back({cd[i], cy[i]});
+        if (!crow.empty()) {
+          j.data += block(b + "c", crow);
+          line = fmt::format("${}c using 1:2", b);
+        }
+      }
+      const char* colour = colours[s % std::size(colours)];
+      const std::string label = fmt::format("{} {:g} m/s", series[s].first, series[s].second);
+      plot += fmt::format("${0} using 1:2:3 with yerrorbars pt 7 ps 1.2 lc rgb '{1}' title {2}, "
+                          "{5} with lines lw 2 lc rgb '{1}' title {3}{4}",
+                          b, colour, gq(label + ": DEM tool tests (mean, sd)"), gq(label + ": fitted law"),
+                          s + 1 < series.size() ? ", " : "\n", line);
+    }
+    j.commands = std::string(kCommon) + fmt::format("set title {}\nset xlabel {}\nset ylabel {}\nset key top left\n"
+                                                    "set yrange [0:*]\nset offsets graph 0.05, graph 0.05, graph 0.05, 0\n",
+                                                    gq(std::string("The surrogate's law against the DEM: ") + p.y_label),
+                                                    gq(p.x_label), gq(p.y_label)) +
+                 plot;
+    plan.jobs.push_back(std::move(j));
+  }
+  if (fs::exists(dir / "loading_pass.csv")) {
+    const Table lp = Table::read_csv(dir / "loading_pass.csv");
+    const std::vector<std::string> phase = lp.text("phase");
+    const std::vector<double> d = column_or_throw(lp, "depth_mm"), v = column_or_throw(lp, "vertical_N"),
+                              law = column_or_throw(lp, "law_vertical_N");
+    std::vector<std::vector<double>> down, up;
+    for (std::size_t i = 0; i < lp.rows(); ++i) (phase[i] == "loading" ? down : up).push_back({d[i], v[i], law[i]});
+    PlotJob j;
+    j.name = "forces_loading_pass";
+    j.data = block("dn", down) + block("up", up);
+    j.commands = std::string(kCommon) +
+                 "set title 'The opener taken down and back up: the loading and unloading branches'\n"
+                 "set xlabel 'depth below the mean surface [mm]'\nset ylabel 'opener vertical force [N]'\nset key top left\n"
+                 "plot $dn using 1:2 with lines lw 1.5 lc rgb '#1f4e9c' title 'DEM, going down', "
+                 "$up using 1:2 with lines lw 1.5 lc rgb '#d35400' title 'DEM, coming up', "
+                 "$dn using 1:3 with lines lw 2 dt 2 lc rgb 'black' title 'fitted steady law'\n";
+    plan.jobs.push_back(std::move(j));
+  }
+  plan.notes.push_back(fmt::format("{} tool tests", t.rows()));
+  return plan;
+}
+
+// ---------------------------------------------------------------------------------------------
 // a field record (ntsu field)
 
 struct Peak {
@@ -1104,6 +1201,7 @@ std::string detect_plot_kind(const fs::path& dir) {
   if (fs::exists(dir / "displacement.csv") || fs::exists(dir / "spectrum.csv")) return "field";
   if (fs::exists(dir / "validation.json")) return "validation";
   if (fs::exists(dir / "sensitivity.json")) return "sensitivity";
+  if (fs::exists(dir / "forces.csv") && fs::exists(dir / "force_fit.json")) return "forces";
   return {};
 }
 
@@ -1146,8 +1244,8 @@ PlotReport run_plot(const PlotOptions& options) {
     throw InputError(
         "ntsu plot: nothing to plot in " + dir.string() +
         " (expected results.csv of ntsu doe, timeseries.csv + summary.json of ntsu simulate, cone_index.csv of a "
-        "cone test, displacement.csv / spectrum.csv of ntsu field, validation.json of ntsu validate, or "
-        "sensitivity.json of ntsu sensitivity)");
+        "cone test, displacement.csv / spectrum.csv of ntsu field, validation.json of ntsu validate, "
+        "sensitivity.json of ntsu sensitivity, or forces.csv + force_fit.json of ntsu calibrate --forces)");
   }
 
   // Read everything before anything is written; what DIR holds is input (InputError).
@@ -1158,6 +1256,7 @@ PlotReport run_plot(const PlotOptions& options) {
     else if (report.kind == "cone") plan = plan_cone(dir);
     else if (report.kind == "validation") plan = plan_validation(dir);
     else if (report.kind == "sensitivity") plan = plan_sensitivity(dir);
+    else if (report.kind == "forces") plan = plan_forces(dir);
     else plan = plan_field(dir);
   } catch (const Json::exception& e) {
     throw InputError("ntsu plot: " + dir.string() + ": a JSON file holds an unexpected value (" + e.what() + ")");
