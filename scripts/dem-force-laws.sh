@@ -1,9 +1,10 @@
 #!/usr/bin/env bash
 # Issue 11, item 1: the surrogate's force laws from tool tests in each soil set's bed
-# (`ntsu calibrate --forces`), the report of each set kept in field_data/dem/forces/SET/ and the
-# fitted card in OUT/cards/. Resumable: every bed resumes from its checkpoint and every finished
-# tool test is kept (field_data/dem/forces/SET/tests/*.json), so the same command continues after
-# an interruption or a kill, on this machine or, since the beds are deterministic, on another.
+# (`ntsu calibrate --forces`), the report of each set kept in field_data/dem/forces/SET/ with the
+# fitted card beside it (field_data/dem/forces/SET/loam_ci0NN.toml). Resumable: every bed resumes
+# from its checkpoint and every finished tool test is kept (field_data/dem/forces/SET/tests/*.json),
+# so the same command continues after an interruption or a kill, on this machine or, since the
+# beds are deterministic, on another (the beds go to OUT/beds/).
 #
 #   scripts/dem-force-laws.sh                      # the three sets, OUT=dem-forces, THREADS=2
 #   SETS=calibrated SPEEDS=1.94 scripts/dem-force-laws.sh
@@ -17,10 +18,10 @@ NTSU=${NTSU:-build/studies/ntsu}
 OUT=${OUT:-dem-forces}
 THREADS=${THREADS:-2}
 SETS=${SETS:-calibrated scaled_1 scaled_2}
-DEPTHS=${DEPTHS:-10,25,40,55}
+DEPTHS=${DEPTHS:-10,25,40,55,70}
 SPEEDS=${SPEEDS:-1.39,1.94,2.5}
 export OMP_WAIT_POLICY=${OMP_WAIT_POLICY:-passive}
-mkdir -p "$OUT/beds" "$OUT/cards"
+mkdir -p "$OUT/beds"
 for set in $SETS; do
   case $set in
     scaled_1) card=loam_ci012 ;; calibrated) card=loam_ci018 ;; scaled_2) card=loam_ci025 ;;
@@ -33,5 +34,5 @@ for set in $SETS; do
     "$NTSU" bed --set "$set" --length 0.8 --width 0.4 --height 0.12 --seed 1 --threads "$THREADS" --out "$bed" "${resume[@]}"
   fi
   "$NTSU" calibrate --forces --set "$set" --bed "$bed" --depths "$DEPTHS" --speeds "$SPEEDS" --threads "$THREADS" \
-    --base-card "field_data/soils/$card.toml" --report "field_data/dem/forces/$set" --out "$OUT/cards/$card.toml"
+    --base-card "field_data/soils/$card.toml" --report "field_data/dem/forces/$set" --out "field_data/dem/forces/$set/$card.toml"
 done

@@ -23,6 +23,8 @@ struct Synthetic {
     truth.opener.speed_coefficient_s2_per_m2 = 0.04;
     truth.opener.draft_coefficient = 1.6;
     truth.opener.draft_speed_coefficient_s2_per_m2 = 0.09;
+    truth.opener.depth_exponent = 0.6;
+    truth.opener.draft_depth_exponent = 1.2;
     truth.wheel.bearing_coefficient = 0.35;
     truth.wheel.rolling_resistance_factor = 0.8;
   }
@@ -69,10 +71,12 @@ TEST(LawFit, RecoversASyntheticLawExactly) {
   const ss::LawFit w = ss::fit_law("wheel", pts, base, s.bodies);
   EXPECT_EQ(o.points.size(), 21u);
   EXPECT_EQ(w.points.size(), 8u);
-  EXPECT_NEAR(value(o, "opener.bearing_coefficient"), 2.7, 2.7e-9);
+  EXPECT_NEAR(value(o, "opener.bearing_coefficient"), 2.7, 2.7e-7);
   EXPECT_NEAR(value(o, "opener.speed_coefficient_s2_per_m2"), 0.04, 1e-9);
-  EXPECT_NEAR(value(o, "opener.draft_coefficient"), 1.6, 1.6e-9);
+  EXPECT_NEAR(value(o, "opener.draft_coefficient"), 1.6, 1.6e-7);
   EXPECT_NEAR(value(o, "opener.draft_speed_coefficient_s2_per_m2"), 0.09, 1e-9);
+  EXPECT_NEAR(value(o, "opener.depth_exponent"), 0.6, 1e-7);
+  EXPECT_NEAR(value(o, "opener.draft_depth_exponent"), 1.2, 1e-7);
   EXPECT_NEAR(value(w, "wheel.bearing_coefficient"), 0.35, 0.35e-9);
   EXPECT_NEAR(value(w, "wheel.rolling_resistance_factor"), 0.8, 0.8e-9);
   EXPECT_LT(o.vertical_rms_N, 1e-6);
@@ -92,6 +96,7 @@ TEST(LawFit, RecoversASyntheticLawThroughNoise) {
   const std::vector<std::pair<std::string, double>> truth = {
       {"opener.bearing_coefficient", 2.7}, {"opener.speed_coefficient_s2_per_m2", 0.04},
       {"opener.draft_coefficient", 1.6},   {"opener.draft_speed_coefficient_s2_per_m2", 0.09},
+      {"opener.depth_exponent", 0.6},      {"opener.draft_depth_exponent", 1.2},
       {"wheel.bearing_coefficient", 0.35}, {"wheel.rolling_resistance_factor", 0.8}};
   for (const auto& fit : {o, w})
     for (const auto& c : fit.coefficients) {
@@ -101,23 +106,38 @@ TEST(LawFit, RecoversASyntheticLawThroughNoise) {
           EXPECT_NEAR(c.value, want, 3.0 * c.standard_error) << c.key;
         }
     }
-  // and the fitted law within 1 % of the true one over the tested depths and speeds
+  // and the fitted law close to the true one over the tested depths and speeds: within 1 % at the
+  // middle speed, and within 1.5 % everywhere (+-1 % noise on 21 points of a law of 6 opener
+  // coefficients: the error grows towards the corner of the range, the slowest speed at 10-20 mm)
   const ss::SoilCard fitted = ss::apply_fits(base, {o, w});
   for (const auto& p : s.points(0.0)) {
     const ss::SoilReaction got = ss::steady_law(fitted, s.bodies, p), want = ss::steady_law(s.truth, s.bodies, p);
-    EXPECT_NEAR(got.vertical_N, want.vertical_N, 0.01 * want.vertical_N) << p.depth_m << " " << p.speed_m_per_s;
-    EXPECT_NEAR(got.horizontal_N, want.horizontal_N, 0.01 * want.horizontal_N) << p.depth_m << " " << p.speed_m_per_s;
+    const double tol = p.speed_m_per_s == 1.94 ? 0.01 : 0.015;
+    EXPECT_NEAR(got.vertical_N, want.vertical_N, tol * want.vertical_N) << p.depth_m << " " << p.speed_m_per_s;
+    EXPECT_NEAR(got.horizontal_N, want.horizontal_N, tol * want.horizontal_N) << p.depth_m << " " << p.speed_m_per_s;
   }
   EXPECT_GT(o.vertical_rms_N, 0.0);
 }
 
-TEST(LawFit, ADepthExponentTheLawLacksShowsInTheDiagnostic) {
+TEST(LawFit, ADepthExponentTheBaseLacksIsFoundAndShowsInTheDiagnosticUntilThen) {
   const Synthetic s;
-  auto pts = s.points(0.0);
-  for (auto& p : pts)
-    if (p.part == ss::SoilPart::opener) p.vertical_N *= std::pow(p.depth_m / 0.04, 0.5);
-  const ss::LawFit o = ss::fit_law("opener", pts, s.truth, s.bodies);
-  EXPECT_NEAR(o.vertical_depth_exponent_residual, 0.5, 0.1);
+  const auto pts = s.points(0.0);  // made with p_v = 0.6
+  ss::SoilCard base = s.truth;
+  base.opener.depth_exponent = 0.0;
+  const ss::LawFit o = ss::fit_law("opener", pts, base, s.bodies);
+  EXPECT_NEAR(value(o, "opener.depth_exponent"), 0.6, 1e-7);
+  EXPECT_NEAR(o.vertical_depth_exponent_residual, 0.0, 1e-6);
+  // with two depths only the exponent is kept from the base, and the diagnostic shows what is missing
+  std::vector<ss::ToolPoint> two;
+  for (const auto& p : pts)
+    if (p.part == ss::SoilPart::opener && (p.depth_m == 0.02 || p.depth_m == 0.06)) two.push_back(p);
+  const ss::LawFit k = ss::fit_law("opener", two, base, s.bodies);
+  for (const auto& c : k.coefficients)
+    if (c.key == "opener.depth_exponent") {
+      EXPECT_FALSE(c.fitted);
+      EXPECT_EQ(c.value, 0.0);
+    }
+  EXPECT_NEAR(k.vertical_depth_exponent_residual, 0.6, 0.05);
 }
 
 TEST(LawFit, OneSpeedKeepsTheBaseSpeedCoefficient) {

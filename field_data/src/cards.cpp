@@ -151,6 +151,8 @@ soil_surrogate::SoilCard parse_soil_card(std::string_view text, const std::strin
   c.opener.damping_N_s_per_m = r.number("opener", "damping_N_s_per_m");
   c.opener.draft_coefficient = r.number("opener", "draft_coefficient");
   c.opener.draft_speed_coefficient_s2_per_m2 = r.number("opener", "draft_speed_coefficient_s2_per_m2");
+  c.opener.depth_exponent = r.number("opener", "depth_exponent");
+  c.opener.draft_depth_exponent = r.number("opener", "draft_depth_exponent");
   c.wheel.bearing_coefficient = r.number("wheel", "bearing_coefficient");
   c.wheel.damping_N_s_per_m = r.number("wheel", "damping_N_s_per_m");
   c.wheel.rolling_resistance_factor = r.number("wheel", "rolling_resistance_factor");
@@ -195,6 +197,8 @@ std::string format_soil_card(const soil_surrogate::SoilCard& c, const std::strin
     << "\ndamping_N_s_per_m = " << num(c.opener.damping_N_s_per_m)
     << "\ndraft_coefficient = " << num(c.opener.draft_coefficient)
     << "\ndraft_speed_coefficient_s2_per_m2 = " << num(c.opener.draft_speed_coefficient_s2_per_m2)
+    << "\ndepth_exponent = " << num(c.opener.depth_exponent)
+    << "\ndraft_depth_exponent = " << num(c.opener.draft_depth_exponent)
     << "\n\n[wheel]\nbearing_coefficient = " << num(c.wheel.bearing_coefficient)
     << "\ndamping_N_s_per_m = " << num(c.wheel.damping_N_s_per_m)
     << "\nrolling_resistance_factor = " << num(c.wheel.rolling_resistance_factor) << "\n";

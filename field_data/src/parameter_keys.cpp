@@ -95,6 +95,8 @@ const std::vector<KeyEntry<soil_surrogate::SoilCard>>& soil_table() {
       NTSU_SOIL_KEY("opener.damping_N_s_per_m", opener.damping_N_s_per_m, 1.0),
       NTSU_SOIL_KEY("opener.draft_coefficient", opener.draft_coefficient, 1.0),
       NTSU_SOIL_KEY("opener.draft_speed_coefficient_s2_per_m2", opener.draft_speed_coefficient_s2_per_m2, 1.0),
+      NTSU_SOIL_KEY("opener.depth_exponent", opener.depth_exponent, 1.0),
+      NTSU_SOIL_KEY("opener.draft_depth_exponent", opener.draft_depth_exponent, 1.0),
       NTSU_SOIL_KEY("wheel.bearing_coefficient", wheel.bearing_coefficient, 1.0),
       NTSU_SOIL_KEY("wheel.damping_N_s_per_m", wheel.damping_N_s_per_m, 1.0),
       NTSU_SOIL_KEY("wheel.rolling_resistance_factor", wheel.rolling_resistance_factor, 1.0),

@@ -3,6 +3,7 @@
 #include <Eigen/Dense>
 #include <fmt/format.h>
 
+#include <algorithm>
 #include <cmath>
 #include <limits>
 
@@ -156,6 +157,8 @@ LawFit fit_law(const std::string& law, const std::vector<ToolPoint>& points, con
   unit.opener.speed_coefficient_s2_per_m2 = 0.0;
   unit.opener.draft_coefficient = 1.0;
   unit.opener.draft_speed_coefficient_s2_per_m2 = 0.0;
+  unit.opener.depth_exponent = 0.0;
+  unit.opener.draft_depth_exponent = 0.0;
   unit.wheel.bearing_coefficient = 1.0;
   unit.wheel.rolling_resistance_factor = 1.0;
   Eigen::VectorXd rv(n), rh(n), v2(n), fv(n), fh(n);
@@ -180,10 +183,50 @@ LawFit fit_law(const std::string& law, const std::vector<ToolPoint>& points, con
 
   Eigen::VectorXd law_v, law_h;
   if (law == "opener") {
-    law_v = fit_speed_law(rv, v2, fv, base.opener.speed_coefficient_s2_per_m2, several_speeds, "opener.bearing_coefficient",
-                          "opener.speed_coefficient_s2_per_m2", out.coefficients);
-    law_h = fit_speed_law(rh, v2, fh, base.opener.draft_speed_coefficient_s2_per_m2, several_speeds,
-                          "opener.draft_coefficient", "opener.draft_speed_coefficient_s2_per_m2", out.coefficients);
+    // the depth exponents: a profile search (the rest is linear for a given exponent), when the
+    // points hold three depths or more; otherwise the base card's
+    std::vector<double> depths = depth;
+    std::sort(depths.begin(), depths.end());
+    depths.erase(std::unique(depths.begin(), depths.end()), depths.end());
+    const bool fit_exponent = depths.size() >= 3;
+    const auto fit_with_exponent = [&](const Eigen::VectorXd& r, const Eigen::VectorXd& y, double base_p, double base_beta,
+                                       const std::string& n_key, const std::string& beta_key, const std::string& p_key) {
+      const auto scaled = [&](double p) {
+        Eigen::VectorXd s(n);
+        for (Eigen::Index k = 0; k < n; ++k) s(k) = r(k) * std::pow(depth[static_cast<std::size_t>(k)] / kOpenerReferenceDepth_m, p);
+        return s;
+      };
+      const auto sse = [&](double p) {
+        std::vector<FittedCoefficient> scratch;
+        try {
+          return (y - fit_speed_law(scaled(p), v2, y, base_beta, several_speeds, n_key, beta_key, scratch)).squaredNorm();
+        } catch (const ComputeError&) {  // N <= 0 at this exponent: not a candidate
+          return std::numeric_limits<double>::infinity();
+        }
+      };
+      double p = base_p, se = kNaN;
+      if (fit_exponent) {
+        // golden section on [-1.5, 4]
+        double a = -1.5, b = 4.0;
+        const double g = 0.5 * (std::sqrt(5.0) - 1.0);
+        double c = b - g * (b - a), d = a + g * (b - a), fc = sse(c), fd = sse(d);
+        for (int it = 0; it < 80 && b - a > 1e-10; ++it) {
+          if (fc < fd) { b = d; d = c; fd = fc; c = b - g * (b - a); fc = sse(c); }
+          else { a = c; c = d; fc = fd; d = a + g * (b - a); fd = sse(d); }
+        }
+        p = 0.5 * (a + b);
+        const auto dof = n - (several_speeds ? 3 : 2);
+        const double h = 1e-3, curvature = (sse(p + h) - 2.0 * sse(p) + sse(p - h)) / (h * h);
+        if (dof > 0 && curvature > 0.0) se = std::sqrt(2.0 * sse(p) / static_cast<double>(dof) / curvature);
+      }
+      Eigen::VectorXd fitted = fit_speed_law(scaled(p), v2, y, base_beta, several_speeds, n_key, beta_key, out.coefficients);
+      out.coefficients.push_back({p_key, p, se, fit_exponent});
+      return fitted;
+    };
+    law_v = fit_with_exponent(rv, fv, base.opener.depth_exponent, base.opener.speed_coefficient_s2_per_m2, "opener.bearing_coefficient",
+                              "opener.speed_coefficient_s2_per_m2", "opener.depth_exponent");
+    law_h = fit_with_exponent(rh, fh, base.opener.draft_depth_exponent, base.opener.draft_speed_coefficient_s2_per_m2,
+                              "opener.draft_coefficient", "opener.draft_speed_coefficient_s2_per_m2", "opener.draft_depth_exponent");
   } else {
     Eigen::MatrixXd a(n, 1);
     a.col(0) = rv;
@@ -218,6 +261,8 @@ SoilCard apply_fits(const SoilCard& base, const std::vector<LawFit>& fits) {
       else if (k.key == "opener.speed_coefficient_s2_per_m2") c.opener.speed_coefficient_s2_per_m2 = k.value;
       else if (k.key == "opener.draft_coefficient") c.opener.draft_coefficient = k.value;
       else if (k.key == "opener.draft_speed_coefficient_s2_per_m2") c.opener.draft_speed_coefficient_s2_per_m2 = k.value;
+      else if (k.key == "opener.depth_exponent") c.opener.depth_exponent = k.value;
+      else if (k.key == "opener.draft_depth_exponent") c.opener.draft_depth_exponent = k.value;
       else if (k.key == "wheel.bearing_coefficient") c.wheel.bearing_coefficient = k.value;
       else if (k.key == "wheel.rolling_resistance_factor") c.wheel.rolling_resistance_factor = k.value;
       else throw std::logic_error("apply_fits: unknown key " + k.key);

@@ -101,6 +101,8 @@ std::vector<std::string> SoilCard::validate() const {
   check_range(p, "opener.draft_coefficient", opener.draft_coefficient, 0.0, 1e3);
   check_range(p, "opener.draft_speed_coefficient_s2_per_m2", opener.draft_speed_coefficient_s2_per_m2,
               -0.1, 10.0);
+  check_range(p, "opener.depth_exponent", opener.depth_exponent, -2.0, 5.0);
+  check_range(p, "opener.draft_depth_exponent", opener.draft_depth_exponent, -2.0, 5.0);
   check_range(p, "wheel.bearing_coefficient", wheel.bearing_coefficient, 1e-6, 1e3);
   check_range(p, "wheel.damping_N_s_per_m", wheel.damping_N_s_per_m, 0.0, 1e6);
   check_range(p, "wheel.rolling_resistance_factor", wheel.rolling_resistance_factor, 0.0, 100.0);

@@ -91,11 +91,14 @@ SoilReaction SurrogateSoil::reaction(const SoilContactQuery& q) const {
     const OpenerLawParams& o = card_.opener;
     const double d = q.depth_m;
     const double ci = card_.cone_index.mean_to(d) * H;
-    const double bearing = o.bearing_coefficient * q.width_m * ci * footprint(q.radius_m, d) *
+    const double rd = d / kOpenerReferenceDepth_m;
+    const double pv = o.depth_exponent == 0.0 ? 1.0 : std::pow(rd, o.depth_exponent);
+    const double ph = o.draft_depth_exponent == 0.0 ? 1.0 : std::pow(rd, o.draft_depth_exponent);
+    const double bearing = o.bearing_coefficient * q.width_m * ci * footprint(q.radius_m, d) * pv *
                            (1.0 + o.speed_coefficient_s2_per_m2 * v2);
     out.vertical_N = std::max(0.0, bearing + o.damping_N_s_per_m * q.depth_rate_m_per_s);
     out.horizontal_N = std::max(
-        0.0, o.draft_coefficient * q.width_m * ci * d * (1.0 + o.draft_speed_coefficient_s2_per_m2 * v2));
+        0.0, o.draft_coefficient * q.width_m * ci * d * ph * (1.0 + o.draft_speed_coefficient_s2_per_m2 * v2));
     return out;
   }
 

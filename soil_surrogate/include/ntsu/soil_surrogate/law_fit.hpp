@@ -4,14 +4,18 @@
 ///
 /// Given the card's cone-index profile and a body's geometry, every law is linear in its
 /// coefficients:
-///   opener vertical  F_v = N_v X (1 + beta_v v^2),  X = w_o CIbar(d) l(R_o, d)
-///   opener draft     F_h = N_h Y (1 + beta_h v^2),  Y = w_o CIbar(d) d
+///   opener vertical  F_v = N_v X (1 + beta_v v^2) (d / d_ref)^p_v,  X = w_o CIbar(d) l(R_o, d)
+///   opener draft     F_h = N_h Y (1 + beta_h v^2) (d / d_ref)^p_h,  Y = w_o CIbar(d) d
 ///   wheel vertical   F_v = N_w Z,                   Z = b CIbar(z) l(r, z)   (rigid wheel, sinkage z)
 ///   wheel draft      F_h = c_rr F_v sqrt(z / (2 r - z))
 /// so each is a linear least-squares problem in (N, N beta). Its regressors X, Y, Z are the law
 /// itself, SurrogateSoil::reaction, evaluated with unit coefficients and no heterogeneity: the
-/// fit and the runtime cannot disagree on the law's form. With one speed only, beta cannot be told
-/// from N; it is then kept at the base card's value and only N is fitted (`speed_fitted` false).
+/// fit and the runtime cannot disagree on the law's form. The opener's depth exponents p (d_ref =
+/// kOpenerReferenceDepth_m) make it nonlinear: each is found by a golden-section search of the
+/// least-squares residual over p in [-1.5, 4] (its standard error from that residual's curvature),
+/// with three depths or more; with fewer, the base card's p is kept. With one speed only, beta
+/// cannot be told from N; it is then kept at the base card's value and only N is fitted (`fitted`
+/// false on the kept coefficient).
 
 #include <string>
 #include <vector>
@@ -47,7 +51,8 @@ struct LawFit {
   double vertical_rms_N = 0.0, draft_rms_N = 0.0;   ///< of the residuals (measured - law)
   double vertical_r2 = 0.0, draft_r2 = 0.0;         ///< 1 - SS_res / SS_tot (NaN with < 2 points)
   /// Diagnostic of the law's depth form: the slope of log(measured / law) against log(depth) of the
-  /// vertical force (0: the law's depth dependence is right; p: the data want a further d^p).
+  /// vertical force (0: the law's depth dependence is right; p: the data want a further d^p; about 0
+  /// once the opener's exponent is fitted).
   double vertical_depth_exponent_residual = 0.0;
 };
 

@@ -53,7 +53,13 @@ struct OpenerLawParams {
   double damping_N_s_per_m = 500.0;            ///< c_v
   double draft_coefficient = 1.0;              ///< N_h (-)
   double draft_speed_coefficient_s2_per_m2 = 0.05;  ///< beta_h
+  /// p_v, p_h: the vertical force and the draft times (d / d_ref)^p, d_ref = kOpenerReferenceDepth_m
+  /// (0: the law of MODEL.md section 5; the DEM's tool tests want more, see ntsu calibrate --forces).
+  double depth_exponent = 0.0;
+  double draft_depth_exponent = 0.0;
 };
+/// The reference depth of the opener law's depth exponents (m): the study's working depths.
+inline constexpr double kOpenerReferenceDepth_m = 0.04;
 
 struct WheelLawParams {
   double bearing_coefficient = 0.2;            ///< N_w (-)
