@@ -27,7 +27,7 @@ struct ForceCalibrationOptions {
   std::optional<std::string> set;                  ///< checked against the bed's parameters
   std::optional<std::filesystem::path> unit_card;  ///< default: the built-in reference unit
   std::optional<std::filesystem::path> base_card;  ///< default: the built-in card of the set's level
-  std::vector<double> depths_mm{10, 25, 40, 55};          ///< opener depths below the mean surface
+  std::vector<double> depths_mm{10, 25, 40, 55, 70};      ///< opener depths below the mean surface
   std::vector<double> speeds_m_per_s{1.39, 1.94, 2.5};   ///< the study's three speeds
   std::vector<double> sinkages_mm{5, 10, 20};             ///< wheel sinkages (at the middle speed)
   bool wheels = true;         ///< run the gauge- and press-wheel tests
