@@ -61,7 +61,7 @@ bed_data() { cat "$1/bed.bed"; }
 dem_data() {
   grep -v '^#' "$1/timeseries.csv"
   grep -v '^#' "$1/events.csv"
-  grep -vE '"(wall_time_s|peak_memory_MiB|particle_steps_per_s|particle_steps_this_session|resumed)"' "$1/summary.json"
+  grep -vE '"(wall_time_s|peak_memory_MiB|particle_steps_per_s|moving_particle_steps_per_s|particle_steps_this_session|resumed)"' "$1/summary.json"
 }
 # out_args WHAT DIR: where the command writes (bed: a file in DIR)
 out_args() { if [ "$1" = bed ]; then echo "--out $2/bed.bed"; else echo "--out $2"; fi; }

@@ -771,6 +771,53 @@ TEST(DemPatch, FixedParticlesStayPutAndStillFeelForces) {
   EXPECT_TRUE(moved);
 }
 
+TEST(DemPatch, NothingIsComputedBetweenFixedParticlesAndTheFreeOnesMoveTheSame) {
+  // The same bonded bed twice, its lower half held at rest: fixed in one engine, prescribed at zero
+  // velocity in the other (where the held particles' pairs and bonds among themselves are all
+  // computed). A plate pushed into both: every free particle and the plate's load are
+  // bit-identical, since two held particles cannot move each other; only the first engine leaves
+  // their pairs unlisted.
+  dem::Engine a = settled_bed();
+  ASSERT_GT(a.form_bonds(), 0u);
+  dem::Engine b = a;
+  const double top = local_top(a, 0.0, 0.0, 0.015);
+  std::vector<std::uint8_t> held(a.particle_count(), 0);
+  std::size_t count = 0;
+  for (std::uint32_t i = 0; i < a.particle_count(); ++i) {
+    if (a.positions()[i].z > 0.5 * top) continue;
+    a.set_fixed(i, true);
+    b.set_kinematic(i, {0.0, 0.0, 0.0});
+    held[i] = 1;
+    ++count;
+  }
+  ASSERT_GT(count, 100u);
+  dem::RigidBody plate;
+  plate.parts = {disc_part(0.015, 0.002)};
+  Motion down;
+  down.velocity_m_per_s = {0.0, 0.0, -0.1};
+  for (dem::Engine* e : {&a, &b}) e->add_body(plate, Pose{{0.0, 0.0, top + 0.003}, Rotation{}}, down);
+  for (int k = 0; k < 400; ++k) {
+    a.step();
+    b.step();
+  }
+  for (std::uint32_t i = 0; i < a.particle_count(); ++i) {
+    ASSERT_EQ(a.positions()[i].x, b.positions()[i].x) << i;
+    ASSERT_EQ(a.positions()[i].y, b.positions()[i].y) << i;
+    ASSERT_EQ(a.positions()[i].z, b.positions()[i].z) << i;
+    ASSERT_EQ(a.velocities()[i].z, b.velocities()[i].z) << i;
+  }
+  EXPECT_GT(std::abs(a.body_force(0).force_N.z), 0.0);  // the plate is in the bed
+  EXPECT_EQ(a.body_force(0).force_N.z, b.body_force(0).force_N.z);
+  EXPECT_EQ(a.body_force(0).moment_N_m.x, b.body_force(0).moment_N_m.x);
+  const auto held_pairs = [&](const dem::Engine& e) {
+    std::size_t n = 0;
+    for (const dem::ContactReport& c : e.contacts()) n += held[c.i] && held[c.j] ? 1 : 0;
+    return n;
+  };
+  EXPECT_EQ(held_pairs(a), 0u);
+  EXPECT_GT(held_pairs(b), 0u);
+}
+
 TEST(DemPatch, AddedBondsHoldAtTheBondStiffnessAndArePairedOnce) {
   dem::DemParams p = free_params();
   p.soil_soil = {0.5, 0.268, 0.0};

@@ -46,6 +46,11 @@ Command add_bench(CLI::App& app) {
   bench_cmd->add_option("--bed", bench.run.dem.bed_file, "DEM mode: the bed file")->type_name("FILE");
   bench_cmd->add_option("--patch-length", bench.run.dem.patch_length_m, "DEM mode: patch length (m), 0: the whole bed")
       ->type_name("M");
+  bench_cmd->add_option("--patch-width", bench.run.dem.patch_width_m, "DEM mode: width of the patch's moving core (m)")
+      ->type_name("M");
+  bench_cmd->add_option("--patch-depth", bench.run.dem.patch_depth_m,
+                        "DEM mode: depth of the patch's moving core below the surface (m)")
+      ->type_name("M");
   bench_cmd->add_option("--dem-step", bench.run.dem.dem_step_s, "DEM mode: DEM step (s)")->capture_default_str();
   bench_cmd->add_option("--coupling-interval", bench.run.dem.coupling_interval_s, "DEM mode: coupling interval (s)")
       ->capture_default_str();
@@ -59,7 +64,7 @@ Command add_bench(CLI::App& app) {
       std::cout << studies::run_dem_mode_bench(bench, dem_bench.json);
       return 0;
     }
-    for (const char* dem_opt : {"--bed", "--patch-length", "--dem-step", "--coupling-interval"})
+    for (const char* dem_opt : {"--bed", "--patch-length", "--patch-width", "--patch-depth", "--dem-step", "--coupling-interval"})
       if (bench_cmd->count(dem_opt) > 0)
         throw ntsu::InputError(std::string(dem_opt) + ": a DEM-mode option; add --dem-mode");
     if (bench_dem) {

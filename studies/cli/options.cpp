@@ -117,6 +117,16 @@ void add_dem_mode_options(CLI::App& cmd, ntsu::studies::DemModeOptions& d, bool 
                  "default: the bodies' extent + 0.2 m")
       ->type_name("M")
       ->group(group);
+  cmd.add_option("--patch-width", d.patch_width_m,
+                 "Width of the patch's moving core across the travel (m), centred on the unit; beyond it the soil "
+                 "stays fixed; at least the bodies' width + 0.1 m; default: the bed's whole width")
+      ->type_name("M")
+      ->group(group);
+  cmd.add_option("--patch-depth", d.patch_depth_m,
+                 "Depth of the patch's moving core below the surface (m); below it the soil stays fixed; at least "
+                 "the set depth + 0.05 m; default: the bed's whole height")
+      ->type_name("M")
+      ->group(group);
   cmd.add_option("--coupling-interval", d.coupling_interval_s,
                  "Exchange interval of the serial staggered coupling (s), a whole multiple of --dem-step")
       ->type_name("S")

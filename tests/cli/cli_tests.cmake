@@ -198,6 +198,7 @@ set(NTSU_CLI_DEM_MODE_CASES
     deterministic_resume
     bad_input
     patch_vs_whole
+    core_vs_full
     coupling_halved
     bench_quick
     doe)

@@ -24,7 +24,7 @@ DEM_DEFAULT_STEP=(--soil-model dem --threads 2 --no-progress)
 DEM_SWEEP=(--soil-model dem --dem-step 1e-4 --threads 2)
 
 # summary_core FILE: summary.json without its wall-clock lines (what a resumed run may change)
-summary_core() { grep -vE '"(wall_time_s|peak_memory_MiB|particle_steps_per_s|particle_steps_this_session|resumed)"' "$1"; }
+summary_core() { grep -vE '"(wall_time_s|peak_memory_MiB|particle_steps_per_s|moving_particle_steps_per_s|particle_steps_this_session|resumed)"' "$1"; }
 # json_number FILE KEY: the first number after "KEY":
 json_number() { grep -oE "\"$2\": *-?[0-9.eE+-]+" "$1" | head -n 1 | sed 's/.*: *//'; }
 
@@ -92,6 +92,12 @@ case "$CASE" in
     expect_bad_input 2 c_patch "${DEM[@]}" --bed bed.bed --patch-length 1.5
     c_whole() { has "--patch-length 0" "shorten --duration"; }
     expect_bad_input 2 c_whole "${DEM[@]}" --bed bed.bed --patch-length 0
+    c_narrow() { has "--patch-width" "bodies' width"; }
+    expect_bad_input 2 c_narrow "${DEM[@]}" --bed bed.bed --patch-width 0.2
+    c_shallow() { has "--patch-depth" "set depth"; }
+    expect_bad_input 2 c_shallow "${DEM[@]}" --bed bed.bed --patch-depth 0.08
+    c_core_whole() { has "--patch-width" "whole bed"; }
+    expect_bad_input 2 c_core_whole "${DEM[@]}" --bed bed.bed --patch-length 0 --patch-width 0.5 --duration 0.05 --settle 0.01
     c_zero() { has "--coupling-interval"; }
     expect_bad_input 2 c_zero "${DEM[@]}" --bed bed.bed --coupling-interval 0
     expect_bad_input 2 c_zero "${DEM[@]}" --bed bed.bed --coupling-interval -0.001
@@ -124,6 +130,28 @@ case "$CASE" in
     echo "vertical force: patch $a N, whole bed $b N" >&2
     awk -v a="$a" -v b="$b" 'BEGIN { d = a - b; if (d < 0) d = -d; exit !(b > 300 && d <= 0.10 * b) }' ||
       fail "patch $a N and whole bed $b N differ by more than 10 %"
+    ;;
+
+  core_vs_full)
+    # The patch's moving core (beside the bodies' band and below their reach the soil stays fixed)
+    # against the patch's whole cross-section, on the same 0.35 s run in a bed 0.6 m wide and
+    # 150 mm deep: a 0.4 m band (0.1 m of fixed soil a side) and a 0.11 m layer (the bottom 40 mm
+    # fixed). Tolerance: the mean vertical soil force over the last 0.15 s agrees within 10 %, as
+    # the patch against the whole bed: the fixed soil stands where the whole bed's soil would
+    # barely move, four 24 mm particles from the wheels and two below the opener.
+    run make_bed bed --params "$COARSE" --length 1.1 --width 0.6 --height 0.15 --seed 3 --threads 2 \
+      --no-progress --out bed.bed
+    expect_rc 0
+    run core simulate "${DEM[@]}" --bed bed.bed --duration 0.35 --settle 0.2 --patch-width 0.4 --patch-depth 0.11 --out c
+    expect_rc 0
+    run full simulate "${DEM[@]}" --bed bed.bed --duration 0.35 --settle 0.2 --patch-width 0.6 --patch-depth 0.15 --out f
+    expect_rc 0
+    grep -q '"patch_width_m": 0.4' c/summary.json || fail "the summary does not record the core's width"
+    a=$(json_number c/summary.json vertical_force_N)
+    b=$(json_number f/summary.json vertical_force_N)
+    echo "vertical force: core $a N, full cross-section $b N" >&2
+    awk -v a="$a" -v b="$b" 'BEGIN { d = a - b; if (d < 0) d = -d; exit !(b > 300 && d <= 0.10 * b) }' ||
+      fail "core $a N and full cross-section $b N differ by more than 10 %"
     ;;
 
   coupling_halved)

@@ -30,7 +30,7 @@ using detail::write_pod;
 using detail::write_vec;
 
 constexpr std::uint64_t kSoilMagic = 0x6e7473752d736f6cULL;  // "ntsu-sol"
-constexpr std::uint32_t kSoilVersion = 1;
+constexpr std::uint32_t kSoilVersion = 2;  // 2: the moving-particle counters
 constexpr double kDeg = std::numbers::pi / 180.0;
 constexpr std::uint32_t kGone = std::numeric_limits<std::uint32_t>::max();
 
@@ -51,6 +51,17 @@ struct Extent {
   double front = -std::numeric_limits<double>::infinity();
   double rear = std::numeric_limits<double>::infinity();
 };
+
+/// How far the bodies reach across the travel from the unit's mid-plane (m): the gauge wheels'
+/// outer faces, or the press wheel's or the opener's if wider.
+double bodies_half_span_m(const model::UnitParams& unit) {
+  const double gauge = unit.dem.gauge_wheel_lateral_offset_m + 0.25 * unit.gauge_wheel.width_m;
+  const double press = unit.press_wheel.enabled ? 0.5 * unit.press_wheel.width_m : 0.0;
+  const double opener = unit.frame.opener_disc_radius_m *
+                        std::sin(0.5 * unit.dem.opener_included_angle_deg * std::numbers::pi / 180.0) +
+                        unit.dem.opener_disc_thickness_m;
+  return std::max({gauge, press, opener});
+}
 
 }  // namespace
 
@@ -111,8 +122,29 @@ std::vector<std::string> validate(const DemSoilSettings& s, const Bed& bed, cons
     out.push_back("--bed: the bed (" + num(bed_length) + " m) is shorter than the default patch (" +
                   num(extent + 0.2) + " m)");
   }
+  // the moving core: at least the bodies' band plus 0.05 m a side, and 0.05 m below the set depth
+  const bool whole = s.patch_length_m && *s.patch_length_m == 0.0;
+  const double span = 2.0 * bodies_half_span_m(unit);
+  if (s.patch_width_m) {
+    const double w = *s.patch_width_m;
+    if (whole)
+      out.push_back("--patch-width: not with --patch-length 0, which moves the whole bed");
+    else if (!(std::isfinite(w) && w >= span + 0.1))
+      out.push_back("--patch-width: must be at least the bodies' width plus 0.05 m a side, " + num(span + 0.1) +
+                    " m (got " + num(w) + ")");
+  }
+  if (s.patch_depth_m) {
+    const double d = *s.patch_depth_m;
+    const double least = unit.handle.set_depth_m + 0.05;
+    if (whole)
+      out.push_back("--patch-depth: not with --patch-length 0, which moves the whole bed");
+    else if (!(std::isfinite(d) && d >= least))
+      out.push_back("--patch-depth: must be at least the set depth plus 0.05 m, " + num(least) + " m (got " + num(d) +
+                    ")");
+  }
   return out;
 }
+
 
 DemSoil::DemSoil(const Bed& bed, const model::UnitParams& unit, const DemSoilSettings& settings)
     : bed_(bed), settings_(settings), unit_(unit) {
@@ -155,6 +187,11 @@ void DemSoil::start(const model::BodyStates& at_start) {
   box.z_min_m = 0.0;
   box.z_max_m = std::max(bed.setup.height_m, surface_m_) + 0.45;
   box.walls = true;
+  // the moving core: the bed's whole cross-section unless asked for less
+  half_width_m_ = 0.5 * bed.setup.width_m;
+  core_floor_m_ = -std::numeric_limits<double>::infinity();
+  if (settings.patch_width_m) half_width_m_ = std::min(half_width_m_, 0.5 * *settings.patch_width_m);
+  if (settings.patch_depth_m) core_floor_m_ = surface_m_ - *settings.patch_depth_m;
   if (whole_bed_) {
     patch_length_m_ = 0.0;
     x_offset_m_ = -rear + 0.05;
@@ -394,20 +431,24 @@ void DemSoil::update_patch(const model::BodyStates& states) {
   const double rear_edge = body_rear_m(states) - behind_m_;
   // undisturbed soil ahead, a slab at a time, fixed until the window reaches it
   if (placed_to_m_ < front_edge + buffer_m_) place_until(front_edge + buffer_m_ + slab_m_);
+  // (soil outside the moving core, beside the bodies' band or below their reach, stays fixed
+  // while the window passes: fixed, it does not move and its own pairs and bonds cost nothing)
   const auto& x = engine_->positions();
   for (std::size_t i = 0; i < x.size(); ++i) {
     const auto u = static_cast<std::uint32_t>(i);
-    if (zone_[i] == 0 && x[i].x < front_edge) {
+    if (zone_[i] == 0 && x[i].x < front_edge && x[i].x >= rear_edge && std::abs(x[i].y) < half_width_m_ &&
+        x[i].z >= core_floor_m_) {
       zone_[i] = 1;
       engine_->set_fixed(u, false);
     }
-    if (zone_[i] == 1 && x[i].x < rear_edge) {
+    if (zone_[i] != 2 && x[i].x < rear_edge) {
+      if (zone_[i] == 1) engine_->set_fixed(u, true);
       zone_[i] = 2;
-      engine_->set_fixed(u, true);
     }
   }
   // soil behind the rear buffer leaves the patch, a slab at a time
   if (rear_edge - buffer_m_ > retired_to_m_ + slab_m_) retire_behind(rear_edge - buffer_m_);
+  moving_ = static_cast<std::uint64_t>(std::count(zone_.begin(), zone_.end(), std::uint8_t{1}));
 }
 
 // ---- coupling --------------------------------------------------------------------------------------
@@ -417,6 +458,8 @@ model::BodyLoads DemSoil::advance(double /*t0*/, double /*t1*/, std::span<const 
     throw ComputeError("DEM soil: expected " + std::to_string(steps_per_interval_) + " path points, got " +
                        std::to_string(path.size()));
   update_patch(path.back());
+  const std::uint64_t moving = whole_bed_ ? engine_->particle_count() : moving_;
+  counters_.max_moving_particles = std::max(counters_.max_moving_particles, moving);
   std::array<Vec3, model::kSoilBodies> force{}, moment{};
   const double dt = engine_->params().time_step_s;
   const std::uint64_t broken0 = engine_->counters().bonds_broken;
@@ -425,6 +468,7 @@ model::BodyLoads DemSoil::advance(double /*t0*/, double /*t1*/, std::span<const 
     engine_->step(1);
     ++counters_.dem_steps;
     counters_.particle_steps += engine_->particle_count();
+    counters_.moving_particle_steps += moving;
     for (std::size_t k = 0; k < slots_.size(); ++k) {
       const BodyForce& f = engine_->body_force(slots_[k].engine_body);
       const std::size_t b = index(slots_[k].seam_body);

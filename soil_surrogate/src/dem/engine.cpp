@@ -242,7 +242,11 @@ std::uint32_t Engine::add_particle(const Vec3& position_m, double radius_m) {
 }
 
 void Engine::set_kinematic(std::uint32_t i, const Vec3& velocity) {
-  kinematic_.at(i) = kPrescribed;
+  if (kinematic_.at(i) == kFixed) {  // no longer fixed: its pairs and bonds count again
+    lists_valid_ = false;
+    moving_bonds_valid_ = false;
+  }
+  kinematic_[i] = kPrescribed;
   v_[i] = velocity;
   w_[i] = Vec3{};  // kinematic particles keep their mass for the contact laws
 }
@@ -257,9 +261,20 @@ void Engine::set_angular_velocity(std::uint32_t i, const Vec3& omega) {
 
 void Engine::set_fixed(std::uint32_t i, bool fixed) {
   // at rest either way: a fixed particle has zero velocity and spin, and is freed from rest
-  kinematic_.at(i) = fixed ? kFixed : kFree;
+  const bool was_fixed = kinematic_.at(i) == kFixed;
+  kinematic_[i] = fixed ? kFixed : kFree;
   v_[i] = Vec3{};
   w_[i] = Vec3{};
+  if (was_fixed == fixed) return;
+  // two fixed particles are not listed as a pair, nor their bond as moving: the lists change
+  lists_valid_ = false;
+  moving_bonds_valid_ = false;
+  if (!fixed) {
+    // its last force lacked the pairs with fixed neighbours; freed at rest in a bed at rest, its
+    // first half kick is unforced (the next evaluation has every pair)
+    f_[i] = Vec3{};
+    t_[i] = Vec3{};
+  }
 }
 
 // ---- rigid bodies --------------------------------------------------------------------------
@@ -492,6 +507,7 @@ void Engine::rebuild_neighbours() {
   // candidate partners j > i within r_i + r_j (or the contact radii, for bonding) + h_i + h_j
   const auto for_partners = [&](std::size_t i, auto&& visit) {
     const Vec3 p = x_[i];
+    const bool fixed_i = kinematic_[i] == kFixed;  // two fixed particles cannot move each other
     const int c = cell[i];
     const int cx = c % nx_, cy = (c / nx_) % ny_, cz = c / (nx_ * ny_);
     for (int dz = -1; dz <= 1; ++dz) {
@@ -506,7 +522,7 @@ void Engine::rebuild_neighbours() {
           const int cc = (z * ny_ + y) * nx_ + x;
           for (std::uint32_t k = cell_begin_[cc]; k < cell_begin_[cc + 1]; ++k) {
             const std::uint32_t j = cell_items_[k];
-            if (j <= i) continue;
+            if (j <= i || (fixed_i && kinematic_[j] == kFixed)) continue;
             const Vec3 d = p - x_[j];
             const double reach = radius_[i] + radius_[j] + half_skin_[i] + half_skin_[j];
             if (dot(d, d) < reach * reach) visit(j);
@@ -600,6 +616,7 @@ void Engine::index_bonds() {
     bond_slot_[2 * k + 1] = fill[bonds_[k].j]++;
   }
   bond_out_.assign(2 * bonds_.size(), SideOut{});
+  moving_bonds_valid_ = false;
 }
 
 std::size_t Engine::form_bonds() {
@@ -827,10 +844,21 @@ void Engine::bond_forces() {
   const double sig_c = s * params_.bond.critical_normal_stress_Pa;
   const double tau_c = s * params_.bond.critical_shear_stress_Pa;
   const int nt = threads_;
-  const std::size_t nb = bonds_.size();
+  if (!moving_bonds_valid_) {
+    // a bond between two fixed particles neither changes nor moves anything: it keeps its state
+    // and its output, and is not visited (a moving patch holds many such bonds)
+    moving_bonds_.clear();
+    for (std::uint32_t k = 0; k < bonds_.size(); ++k) {
+      const Bond& b = bonds_[k];
+      if (!b.broken && !(kinematic_[b.i] == kFixed && kinematic_[b.j] == kFixed)) moving_bonds_.push_back(k);
+    }
+    moving_bonds_valid_ = true;
+  }
+  const std::size_t nb = moving_bonds_.size();
   std::uint64_t broken_now = 0;
 #pragma omp parallel for num_threads(nt) schedule(static) reduction(+ : broken_now)
-  for (std::size_t k = 0; k < nb; ++k) {
+  for (std::size_t q = 0; q < nb; ++q) {
+    const std::uint32_t k = moving_bonds_[q];
     Bond& b = bonds_[k];
     if (b.broken) continue;
     const Vec3 d = x_[b.i] - x_[b.j];
@@ -905,27 +933,31 @@ void Engine::particle_forces_and_kick() {
 
 #pragma omp parallel for num_threads(nt) schedule(static)
   for (std::size_t i = 0; i < n; ++i) {
-    // gather the pair and bond forces in a fixed order
+    // gather the pair and bond forces in a fixed order (a fixed particle's are not needed: it
+    // does not move, and its pairs with other fixed ones are not listed)
     Vec3 f{}, t{};
-    for (std::uint32_t k = pair_begin_[i]; k < pair_begin_[i + 1]; ++k) {
-      f += pair_out_[k].f;
-      t += pair_out_[k].t;
-    }
-    for (std::uint32_t q = rev_begin_[i]; q < rev_begin_[i + 1]; ++q) {
-      f += rev_out_[q].f;
-      t += rev_out_[q].t;
-    }
-    if (bonded) {
-      for (std::uint32_t q = bond_begin_[i]; q < bond_begin_[i + 1]; ++q) {
-        f += bond_out_[q].f;
-        t += bond_out_[q].t;
+    const bool fixed = kinematic_[i] == kFixed;
+    if (!fixed) {
+      for (std::uint32_t k = pair_begin_[i]; k < pair_begin_[i + 1]; ++k) {
+        f += pair_out_[k].f;
+        t += pair_out_[k].t;
+      }
+      for (std::uint32_t q = rev_begin_[i]; q < rev_begin_[i + 1]; ++q) {
+        f += rev_out_[q].f;
+        t += rev_out_[q].t;
+      }
+      if (bonded) {
+        for (std::uint32_t q = bond_begin_[i]; q < bond_begin_[i + 1]; ++q) {
+          f += bond_out_[q].f;
+          t += bond_out_[q].t;
+        }
       }
     }
     const Vec3 xi = x_[i], vi = v_[i], wi = w_[i];
     const double ri = radius_[i], mi = mass_[i];
 
-    // planar walls
-    if (walls) {
+    // planar walls (a fixed particle at rest keeps its wall histories)
+    if (walls && !fixed) {
       for (int k = first_wall; k < kWalls; ++k) {
         const double gap = dot(xi - wall_point[k], wall_normal[k]);
         Vec3& slip = wall_slip_[kWalls * i + k];

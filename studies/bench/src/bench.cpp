@@ -205,6 +205,8 @@ std::string run_dem_mode_bench(const BenchOptions& b, const std::optional<std::f
   j["dem_mode"] = {{"wall_time_s", dem_wall},
                    {"simulated_s", in.settings.duration_s},
                    {"particles_max", particles},
+                   {"particles_moving_max", dem.dem["particles_moving_max"]},
+                   {"moving_particle_steps_per_s", dem.dem["performance"]["moving_particle_steps_per_s"]},
                    {"dem_steps", dem.dem["dem_steps"]},
                    {"particle_steps_per_s", pss},
                    {"peak_memory_MiB", peak_MiB},
@@ -222,12 +224,14 @@ std::string run_dem_mode_bench(const BenchOptions& b, const std::optional<std::f
   }
   return fmt::format(
       "ntsu bench --dem-mode: {} s at {:.3g} m/s on {} ({} patch), {} threads\n"
-      "  DEM mode       {:10.1f} s wall, up to {} particles, {:.3e} particle-steps/s, peak memory {:.0f} MiB\n"
+      "  DEM mode       {:10.1f} s wall, up to {} particles ({} moving), {:.3e} particle-steps/s ({:.3e} of moving "
+      "ones), peak memory {:.0f} MiB\n"
       "  bare engine    {:.3e} particle-steps/s on the same particles (ratio {:.2f})\n"
       "  surrogate      {:10.4f} s wall (best of 5); DEM mode / surrogate = {:.3g}\n",
       in.settings.duration_s, in.settings.velocity_m_per_s, o.dem.bed_file ? o.dem.bed_file->string() : "?",
       dem.dem["moving_patch"].get<bool>() ? fmt::format("{:.2f} m", dem.dem["patch_length_m"].get<double>()) : "whole-bed",
-      dem.dem["threads"].get<int>(), dem_wall, particles, pss, peak_MiB, bare, bare > 0.0 ? pss / bare : 0.0, sur_wall,
+      dem.dem["threads"].get<int>(), dem_wall, particles, dem.dem["particles_moving_max"].get<std::uint64_t>(), pss,
+      dem.dem["performance"]["moving_particle_steps_per_s"].get<double>(), peak_MiB, bare, bare > 0.0 ? pss / bare : 0.0, sur_wall,
       sur_wall > 0.0 ? dem_wall / sur_wall : 0.0);
 }
 

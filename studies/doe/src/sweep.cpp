@@ -315,6 +315,8 @@ Base load_base(const DoeOptions& o) {
     b.dem_json = {{"bed_file", s.dem.bed_file->string()}, {"bed_sha256", bed.sha256},
                   {"coupling_interval_s", s.dem.coupling_interval_s}, {"dem_step_s", s.dem.dem_step_s},
                   {"patch_length_m", s.dem.patch_length_m ? Json(*s.dem.patch_length_m) : Json("default")},
+                  {"patch_width_m", s.dem.patch_width_m ? Json(*s.dem.patch_width_m) : Json("default")},
+                  {"patch_depth_m", s.dem.patch_depth_m ? Json(*s.dem.patch_depth_m) : Json("default")},
                   {"threads", resolve_jobs(s.dem.threads)}};
   }
   Json j;

@@ -56,6 +56,8 @@ Prepared prepare(const RunBase& in, const DemModeOptions& o, const field_data::B
   ds.coupling_interval_s = o.coupling_interval_s;
   ds.dem_step_s = o.dem_step_s;
   ds.patch_length_m = o.patch_length_m;
+  ds.patch_width_m = o.patch_width_m;
+  ds.patch_depth_m = o.patch_depth_m;
   ds.threads = threads;
   ds.velocity_m_per_s = st.velocity_m_per_s;
   ds.duration_s = st.duration_s;
@@ -92,7 +94,7 @@ double bare_engine_particle_steps_per_s(const RunBase& in, const DemModeOptions&
 }
 
 const std::vector<std::string>& dem_mode_option_names() {
-  static const std::vector<std::string> names{"--bed", "--set", "--patch-length", "--coupling-interval",
+  static const std::vector<std::string> names{"--bed", "--set", "--patch-length", "--patch-width", "--patch-depth", "--coupling-interval",
                                               "--dem-step", "--threads", "--vtk-every", "--resume"};
   return names;
 }
@@ -124,6 +126,8 @@ DemRunReport run_dem(const RunBase& in, const DemModeOptions& o, const fs::path&
   inputs["coupling_interval_s"] = o.coupling_interval_s;
   inputs["dem_step_s"] = o.dem_step_s;
   inputs["patch_length_m"] = o.patch_length_m ? Json(*o.patch_length_m) : Json("default");
+  inputs["patch_width_m"] = o.patch_width_m ? Json(*o.patch_width_m) : Json("default");
+  inputs["patch_depth_m"] = o.patch_depth_m ? Json(*o.patch_depth_m) : Json("default");
   inputs["threads"] = threads;
   // the cone index and the surrogate's fields do not apply: the bed is the soil
   for (const char* key : {"soil_card", "soil_name", "soil_status", "cone_index_MPa", "roughness", "heterogeneity"})
@@ -160,6 +164,7 @@ DemRunReport run_dem(const RunBase& in, const DemModeOptions& o, const fs::path&
   const auto t0 = Clock::now();
   auto last_checkpoint = t0;
   const std::uint64_t particle_steps0 = soil.counters().particle_steps;
+  const std::uint64_t moving_steps0 = soil.counters().moving_particle_steps;
   long intervals = 0;
   bool interrupted = false;
   double next_vtk = o.vtk_every_s;
@@ -214,8 +219,11 @@ DemRunReport run_dem(const RunBase& in, const DemModeOptions& o, const fs::path&
              {"dem_steps", c.dem_steps},
              {"moving_patch", !soil.whole_bed()},
              {"patch_length_m", soil.whole_bed() ? bed.bed.setup.length_m : soil.patch_length_m()},
+             {"patch_width_m", soil.patch_width_m()},
+             {"patch_depth_m", std::min(soil.patch_depth_m(), bed.bed.surface_m)},
              {"particles_now", soil.engine().particle_count()},
              {"particles_max", c.max_particles},
+             {"particles_moving_max", c.max_moving_particles},
              {"particles_placed", c.particles_placed},
              {"particles_retired", c.particles_retired},
              {"bed_tiles_used", soil.bed_tiles_used()},
@@ -228,6 +236,10 @@ DemRunReport run_dem(const RunBase& in, const DemModeOptions& o, const fs::path&
                             {"peak_memory_MiB", static_cast<double>(usage.ru_maxrss) / 1024.0},
                             {"particle_steps_this_session", c.particle_steps - particle_steps0},
                             {"particle_steps_per_s", pss},
+                            {"moving_particle_steps_per_s",
+                             rep.wall_time_s > 0.0
+                                 ? static_cast<double>(c.moving_particle_steps - moving_steps0) / rep.wall_time_s
+                                 : 0.0},
                             {"resumed", o.resume}};
   if (interrupted) {
     rep.interrupted = true;
@@ -242,11 +254,14 @@ DemRunReport run_dem(const RunBase& in, const DemModeOptions& o, const fs::path&
     remove_checkpoint(cp);
   }
   rep.text = fmt::format(
-      "  DEM mode: bed {} ({} particles, set {}), {} patch, up to {} particles in the engine;\n"
+      "  DEM mode: bed {} ({} particles, set {}), {} patch, up to {} particles in the engine ({} moving);\n"
       "  {} DEM steps of {} s, coupling every {} s; {:.0f} s wall, {:.3g} particle-steps/s on {} threads\n",
       o.bed_file->string(), bed.bed.positions.size(), bed.bed.set,
-      soil.whole_bed() ? std::string("whole-bed") : fmt::format("{:.2f} m", soil.patch_length_m()), c.max_particles,
-      c.dem_steps, o.dem_step_s, o.coupling_interval_s, rep.wall_time_s, pss, threads);
+      soil.whole_bed() ? std::string("whole-bed")
+                       : fmt::format("{:.2f} m x {:.2f} m x {:.3f} m", soil.patch_length_m(), soil.patch_width_m(),
+                                     std::min(soil.patch_depth_m(), bed.bed.surface_m)),
+      c.max_particles, c.max_moving_particles, c.dem_steps, o.dem_step_s, o.coupling_interval_s, rep.wall_time_s,
+      pss, threads);
   return rep;
 }
 

@@ -43,6 +43,13 @@ struct DemSoilSettings {
   /// Window length along x (m); unset: the bodies' extent plus 0.10 m ahead and 0.10 m behind;
   /// 0: the whole bed.
   std::optional<double> patch_length_m;
+  /// The window's moving core across the travel and in depth (opt-in): within it the particles
+  /// move, beyond it they stay fixed (far soil that the bodies barely move). Width (m) of the moving
+  /// band, centred on the unit's mid-plane, and depth (m) of the moving layer below the bed's
+  /// surface; unset, or the bed's width or height (or more): all of it (the default, since a
+  /// narrower core changes the loads measurably; see the README). Not with patch_length_m == 0.
+  std::optional<double> patch_width_m;
+  std::optional<double> patch_depth_m;
   int threads = 1;
   double velocity_m_per_s = 1.94;  ///< of the run (sizes the grid and checks that a whole-bed run fits)
   double duration_s = 2.5;
@@ -70,6 +77,8 @@ struct DemSoilCounters {
   std::uint64_t particles_placed = 0;   ///< from the bed, over the run
   std::uint64_t particles_retired = 0;
   std::uint64_t max_particles = 0;      ///< most in the engine at once
+  std::uint64_t moving_particle_steps = 0;  ///< the same sum over the free (moving) particles only
+  std::uint64_t max_moving_particles = 0;   ///< most free at once
   std::uint64_t bonds_broken = 0;
 };
 
@@ -94,6 +103,9 @@ class DemSoil final : public model::StatefulSoil {
   [[nodiscard]] const DemSoilCounters& counters() const { return counters_; }
   [[nodiscard]] bool whole_bed() const { return whole_bed_; }
   [[nodiscard]] double patch_length_m() const { return patch_length_m_; }
+  /// The moving core's width and depth below the surface (m; the bed's, for a whole bed).
+  [[nodiscard]] double patch_width_m() const { return 2.0 * half_width_m_; }
+  [[nodiscard]] double patch_depth_m() const { return surface_m_ - core_floor_m_; }
   [[nodiscard]] const DemSoilSettings& settings() const { return settings_; }
   /// How many copies of the bed the run has drawn soil from (1: the bed itself).
   [[nodiscard]] std::uint64_t bed_tiles_used() const { return next_tile_ + (next_index_ > 0 ? 1 : 0); }
@@ -135,6 +147,9 @@ class DemSoil final : public model::StatefulSoil {
   bool whole_bed_ = false;
   bool driven_ = false;
   double patch_length_m_ = 0.0;
+  double half_width_m_ = 0.0;     ///< the moving band's half width (engine y)
+  double core_floor_m_ = 0.0;     ///< engine z below which particles stay fixed
+  std::uint64_t moving_ = 0;      ///< free particles now (zone 1)
   double ahead_m_ = 0.10, behind_m_ = 0.10, buffer_m_ = 0.0, slab_m_ = 0.05;
   double x_offset_m_ = 0.0;    ///< engine x = model x + x_offset
   double surface_m_ = 0.0;     ///< engine z of the model's y = 0
@@ -146,7 +161,7 @@ class DemSoil final : public model::StatefulSoil {
 
   // patch state
   std::vector<std::uint64_t> identity_;   ///< per engine particle: tile * bed size + bed index
-  std::vector<std::uint8_t> zone_;        ///< per engine particle: 0 fixed ahead, 1 moving, 2 fixed behind
+  std::vector<std::uint8_t> zone_;        ///< per engine particle: 0 fixed ahead (or beside or below the core), 1 moving, 2 fixed behind
   std::uint64_t next_tile_ = 0, next_index_ = 0;  ///< the next bed particle to place
   double placed_to_m_ = 0.0;              ///< engine x up to which soil has been placed
   std::vector<std::uint32_t> bonds_below_begin_, bonds_below_;  ///< CSR: bed partners i < j of each j

@@ -154,7 +154,11 @@ class Engine {
 
   // ---- moving-patch primitives
   /// Fixes particle i at rest (kinematic, zero velocity and spin) or frees it again (at rest). A
-  /// fixed particle does not move but exerts and receives forces (pairs, bonds, walls, bodies).
+  /// fixed particle does not move but exerts forces on the free ones (pairs, bonds) and feels the
+  /// bodies'. Nothing is computed between two fixed particles (they cannot move each other: such
+  /// pairs are not listed, such bonds keep their state), nor between a fixed particle and the
+  /// walls. Freed, a particle's first half kick is unforced (it is freed at rest, as from a bed at
+  /// rest); a change of state rebuilds the neighbour lists at the next step.
   void set_fixed(std::uint32_t i, bool fixed);
   [[nodiscard]] bool is_fixed(std::uint32_t i) const { return kinematic_.at(i) == kFixed; }
   /// Removes every particle with keep[i] == 0 (keep.size() == particle_count()), with its bonds and
@@ -319,6 +323,10 @@ class Engine {
   std::vector<Bond> bonds_;
   std::vector<std::uint32_t> bond_begin_, bond_slot_;  ///< CSR per particle; slot of 2 * bond + side
   std::vector<SideOut> bond_out_;                      ///< by slot
+  /// The intact bonds with a free end, in bond order (the others cannot change); rebuilt when the
+  /// bonds or the fixed particles change.
+  std::vector<std::uint32_t> moving_bonds_;
+  bool moving_bonds_valid_ = false;
 
   // cell grid
   double cell_m_ = 0.0;

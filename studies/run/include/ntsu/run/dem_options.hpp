@@ -16,6 +16,8 @@ struct DemModeOptions {
   double coupling_interval_s = 1e-3;
   double dem_step_s = 5e-5;
   std::optional<double> patch_length_m;    ///< 0: the whole bed
+  std::optional<double> patch_width_m;     ///< the moving core's width (default: the bed's)
+  std::optional<double> patch_depth_m;     ///< the moving core's depth below the surface
   int threads = 0;                         ///< 0: every core
   double vtk_every_s = 0.0;                ///< simulated time between snapshots (0: none)
   bool resume = false;
