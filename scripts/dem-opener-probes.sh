@@ -1,0 +1,64 @@
+#!/usr/bin/env bash
+# ---------------------------------------------------------------------------
+# dem-opener-probes.sh: issue 11's physics review, first probes. ntsu's bonded DEM soils match the
+# study's cone index, yet their rolling opener carries about a quarter of the force that the
+# study's runs imply. This script tests three candidates with the opener's tool test (`ntsu
+# calibrate --forces`, 25 and 40 mm at 1.94 m/s, no wheels) in the tool-test bed of the calibrated
+# set (0.8 x 0.4 x 0.12 m, seed 1, as scripts/dem-force-laws.sh makes it):
+#   base      the reference unit, the calibrated set;
+#   thick8    discs 8 mm thick instead of 4 (unit card opener_disc_thickness_m);
+#   angle20   discs 20 deg apart instead of 11 (opener_included_angle_deg);
+#   weakbond  bonds that break: critical stresses 3e3 Pa instead of 3e5 (a bed and a cone test of
+#             its own, since the cone index changes with them).
+# The variant files are made from the shipped ones with sed, into OUT. Each tool test is a record
+# that a rerun reuses. About 15 min on 2 cores.
+#
+#   scripts/dem-opener-probes.sh [OUT]     (default OUT: dem-opener-probes)
+#   NTSU=path/to/ntsu THREADS=N
+# ---------------------------------------------------------------------------
+set -euo pipefail
+ROOT=$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)
+NTSU=${NTSU:-$ROOT/build/studies/ntsu}
+OUT=${1:-dem-opener-probes}
+THREADS=${THREADS:-2}
+export OMP_WAIT_POLICY=${OMP_WAIT_POLICY:-passive}
+mkdir -p "$OUT"
+UNIT=$ROOT/field_data/units/reference_unit.toml
+PARAMS=$ROOT/field_data/dem/study_calibrated.toml
+
+# variant FILE FROM SED_EXPRESSION EXPECTED: FROM edited by sed into FILE, which must then hold EXPECTED
+variant() {
+  sed "$3" "$2" > "$1"
+  grep -q "$4" "$1" || { echo "dem-opener-probes.sh: $2 no longer has the line the probe edits ($4)" >&2; exit 1; }
+}
+variant "$OUT/thick8.toml" "$UNIT" 's/^opener_disc_thickness_m = 0.004/opener_disc_thickness_m = 0.008/' \
+  '^opener_disc_thickness_m = 0.008'
+variant "$OUT/angle20.toml" "$UNIT" 's/^opener_included_angle_deg = 11.0/opener_included_angle_deg = 20.0/' \
+  '^opener_included_angle_deg = 20.0'
+variant "$OUT/weakbond.toml" "$PARAMS" \
+  's/^critical_normal_stress_Pa = 3e5/critical_normal_stress_Pa = 3e3/; s/^critical_shear_stress_Pa = 3e5/critical_shear_stress_Pa = 3e3/' \
+  '^critical_shear_stress_Pa = 3e3'
+
+BED=(--length 0.8 --width 0.4 --height 0.12 --seed 1 --threads "$THREADS" --no-progress)
+TESTS=(--depths 25,40 --speeds 1.94 --no-wheels --no-loading-pass --threads "$THREADS")
+[ -s "$OUT/calibrated.bed" ] || "$NTSU" bed --set calibrated "${BED[@]}" --out "$OUT/calibrated.bed"
+[ -s "$OUT/weak.bed" ] || "$NTSU" bed --params "$OUT/weakbond.toml" "${BED[@]}" --out "$OUT/weak.bed"
+
+"$NTSU" calibrate --forces --set calibrated --bed "$OUT/calibrated.bed" "${TESTS[@]}" \
+  --report "$OUT/base" --out "$OUT/base/card.toml" > "$OUT/base.txt"
+for v in thick8 angle20; do
+  "$NTSU" calibrate --forces --set calibrated --bed "$OUT/calibrated.bed" --unit "$OUT/$v.toml" "${TESTS[@]}" \
+    --report "$OUT/$v" --out "$OUT/$v/card.toml" > "$OUT/$v.txt"
+done
+"$NTSU" calibrate --forces --bed "$OUT/weak.bed" --base-card "$ROOT/field_data/soils/loam_ci018.toml" "${TESTS[@]}" \
+  --report "$OUT/weakbond" --out "$OUT/weakbond/card.toml" > "$OUT/weakbond.txt"
+[ -s "$OUT/cone_weak/summary.json" ] ||
+  "$NTSU" cone --params "$OUT/weakbond.toml" --threads "$THREADS" --no-progress --out "$OUT/cone_weak" > "$OUT/cone_weak.txt"
+
+echo "opener at 1.94 m/s (vertical +- sd / draft, N); the calibrated set's cone index is in field_data/dem/runs/scale_calibrated"
+for v in base thick8 angle20 weakbond; do
+  printf '%-9s' "$v"
+  grep -E '^  opener_d(25|40)_' "$OUT/$v.txt" | awk '{printf "  %s %s +- %s / %s", $1, $2, $4, $5}'
+  echo
+done
+grep -E 'mean 0-100 mm' "$OUT/cone_weak.txt" "$OUT/cone_weak/summary.json" 2>/dev/null | head -n 1 || true
