@@ -1,7 +1,9 @@
 // The runtime reduced soil law (MODEL.md section 5).
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <cmath>
+#include <vector>
 
 #include "ntsu/field_data/cards.hpp"
 #include "ntsu/soil_surrogate/surrogate_soil.hpp"
@@ -22,6 +24,39 @@ TEST(ConeIndexProfile, PointValuesAndDepthMeansOfALinearProfile) {
   EXPECT_TRUE(p.validate().empty());
   EXPECT_FALSE(ConeIndexProfile({0.0, 0.05}, {0.1e6, 0.1e6}).validate().empty());  // < 100 mm
   EXPECT_FALSE(ConeIndexProfile({0.0, 0.1}, {0.0, 0.1e6}).validate().empty());    // CI <= 0
+}
+
+TEST(ConeIndexProfile, OneSearchGivesTheSameValuesAsTheTwoCalls) {
+  // at_and_mean_to (the wheels' Newton solve) against at() and mean_to(), and at() against a plain
+  // binary-search interpolation, bit for bit: on evenly spaced depths (the cards', mm / 1000, whose
+  // index is guessed from the spacing), on uneven ones and on two points, at nodes, between them,
+  // at 0, above and below the profile.
+  std::vector<double> card_depths, card_values;
+  for (int i = 0; i <= 10; ++i) {
+    card_depths.push_back(10.0 * i / 1000.0);
+    card_values.push_back(0.06e6 + 0.02e6 * i + (i % 3) * 0.011e6);
+  }
+  const std::vector<ConeIndexProfile> profiles{ConeIndexProfile(card_depths, card_values),
+                                               ConeIndexProfile({0.0, 0.003, 0.02, 0.021, 0.1}, {0.05e6, 0.3e6, 0.6e6, 0.2e6, 0.4e6}),
+                                               ConeIndexProfile({0.0, 0.1}, {0.1e6, 0.3e6})};
+  for (const ConeIndexProfile& p : profiles) {
+    const auto& d = p.depths_m();
+    const auto& v = p.values_Pa();
+    std::vector<double> zs{-0.01, 0.0, 0.1, 0.15, 1e-12};
+    for (double x : d) zs.insert(zs.end(), {x, std::nextafter(x, -1.0), std::nextafter(x, 1.0)});
+    for (int i = 1; i < 1000; ++i) zs.push_back(0.11 * i / 1000.0);
+    for (double z : zs) {
+      double ci = 0.0, mean = 0.0;
+      p.at_and_mean_to(z, ci, mean);
+      EXPECT_EQ(ci, p.at(z)) << "z = " << z;
+      EXPECT_EQ(mean, p.mean_to(z)) << "z = " << z;
+      if (z > d.front() && z < d.back()) {
+        const std::size_t i = static_cast<std::size_t>(std::upper_bound(d.begin(), d.end(), z) - d.begin());
+        const double s = (z - d[i - 1]) / (d[i] - d[i - 1]);
+        EXPECT_EQ(p.at(z), v[i - 1] + s * (v[i] - v[i - 1])) << "z = " << z;
+      }
+    }
+  }
 }
 
 namespace {

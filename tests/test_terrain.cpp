@@ -66,6 +66,31 @@ TEST(PeriodicProfile, InterpolatesThroughTheSamplesWithAConsistentSlope) {
   }
 }
 
+TEST(PeriodicProfile, OnePlaceServesEveryProfileOnTheGrid) {
+  // The soil looks its roughness and its Gaussian up once for both: the values by place are the
+  // values by x, bit for bit, here and a period away on either side.
+  std::vector<double> a(64), b(64);
+  for (std::size_t i = 0; i < a.size(); ++i) {
+    a[i] = std::sin(0.3 * static_cast<double>(i));
+    b[i] = std::cos(0.7 * static_cast<double>(i)) + 0.2 * static_cast<double>(i % 3);
+  }
+  const PeriodicProfile p(-1.0, 0.05, a), q(-1.0, 0.05, b), other(-1.0, 0.04, b);
+  EXPECT_TRUE(p.same_grid(q));
+  EXPECT_FALSE(p.same_grid(other));
+  for (double x : {-4.2, -1.0, -0.973, 0.0, 0.5, 1.2345, 2.2, 5.0}) {
+    const PeriodicProfile::Place at = p.place(x);
+    for (const PeriodicProfile* f : {&p, &q}) {
+      double v1, s1, v2, s2;
+      f->evaluate(x, v1, s1);
+      f->evaluate(at, v2, s2);
+      EXPECT_EQ(v1, v2) << x;
+      EXPECT_EQ(s1, s2) << x;
+      EXPECT_EQ(f->value(at), v1) << x;
+      EXPECT_EQ(f->value(x), v1) << x;
+    }
+  }
+}
+
 TEST(PeriodicProfile, CurvatureIsContinuousAcrossNodes) {
   // C2: the one-sided second derivatives at a node agree (a C1 cubic would jump there).
   std::vector<double> v(32);

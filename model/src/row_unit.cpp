@@ -29,11 +29,11 @@ class Kinematics {
     for (std::size_t i = 0; i < kCoordinates; ++i) {
       q_[i] = y[i];
       qd_[i] = y[kCoordinates + i];
-      cos_[i] = std::cos(q_[i]);
-      sin_[i] = std::sin(q_[i]);
+      ::sincos(q_[i], &sin_[i], &cos_[i]);  // glibc: bit for bit std::sin and std::cos
     }
     toolbar_ = Vec2(m.toolbar_x0_m + m.forward_speed_m_per_s * t,
                     m.params.linkage.toolbar_pivot_height_m);
+    rear_pivot_ = link_point(m.params.linkage.link_length_m);
   }
 
   [[nodiscard]] const Vec2& toolbar() const { return toolbar_; }
@@ -46,7 +46,7 @@ class Kinematics {
 
   /// Point rigid with the (translating) frame, offset u from the rear link pivot P.
   [[nodiscard]] PointKin frame_point(const Point2& u) const {
-    PointKin p = link_point(m_.params.linkage.link_length_m);
+    PointKin p = rear_pivot_;
     p.r += Vec2(u.x_m, u.y_m);
     return p;
   }
@@ -80,6 +80,7 @@ class Kinematics {
   std::array<double, kCoordinates> cos_{};
   std::array<double, kCoordinates> sin_{};
   Vec2 toolbar_;
+  PointKin rear_pivot_;  ///< the rear link pivot P, which every frame point is offset from
 };
 
 struct Body {
@@ -161,6 +162,14 @@ std::array<PointKin, kSoilBodies> soil_body_points(const RowUnit& m, const Kinem
           p.press_wheel.enabled
               ? k.arm_point(p.frame.press_pivot_from_link_pivot, p.press_wheel.arm_length_m, kPressArm)
               : k.frame_point(p.frame.press_pivot_from_link_pivot)};
+}
+
+/// The same points where the bodies are known: the wheels' axles are their centroids.
+std::array<PointKin, kSoilBodies> soil_body_points(const RowUnit& m, const Kinematics& k,
+                                                   const std::array<Body, 5>& b) {
+  const UnitParams& p = m.params;
+  return {k.frame_point(p.frame.opener_bottom_from_link_pivot), b[3].centroid,
+          p.press_wheel.enabled ? b[4].centroid : k.frame_point(p.frame.press_pivot_from_link_pivot)};
 }
 
 BodyStates body_states(const RowUnit& m, const Kinematics& k,
@@ -253,7 +262,7 @@ Observation evaluate(const RowUnit& m, const SoilEnvironment& soil, const Contac
   // Soil loads through the seam: each body's state out, its load back, the force mapped through
   // the Jacobian of the body's reference point. The moments need no mapping: the frame translates
   // (the linkage takes the opener's moment) and the wheels spin freely on their axles.
-  const auto points = soil_body_points(m, k);
+  const auto points = soil_body_points(m, k, b);
   const BodyStates states = body_states(m, k, points);
   const BodyLoads loads = m.switches.soil ? soil.loads(t, states) : BodyLoads{};
   for (std::size_t i = 0; i < kSoilBodies; ++i) {
@@ -326,10 +335,14 @@ std::string_view soil_body_name(SoilBody body) {
 }
 
 Penetration penetration(const Terrain& terrain, const BodyState& st, const SoilBodyGeometry& g) {
-  Penetration p;
-  p.x_m = st.x_m;
   double h = 0.0, dh = 0.0;
   terrain.surface(st.x_m, h, dh);
+  return penetration(h, dh, st, g);
+}
+
+Penetration penetration(double h, double dh, const BodyState& st, const SoilBodyGeometry& g) {
+  Penetration p;
+  p.x_m = st.x_m;
   p.depth_m = h - (st.y_m - g.reference_above_bottom_m);
   p.depth_rate_m_per_s = dh * st.vx_m_per_s - st.vy_m_per_s;
   return p;

@@ -22,6 +22,26 @@ ConeIndexProfile::ConeIndexProfile(std::vector<double> depth_m, std::vector<doub
     cumulative_[i] = cumulative_[i - 1] + 0.5 * (ci_[i] + ci_[i - 1]) * (depth_[i] - depth_[i - 1]);
   }
   uniform_ = std::all_of(ci_.begin(), ci_.end(), [&](double v) { return v == ci_.front(); });
+  const std::size_t n = depth_.size();
+  if (n >= 2 && depth_.back() > depth_.front()) {
+    const double step = (depth_.back() - depth_.front()) / static_cast<double>(n - 1);
+    even_ = true;
+    for (std::size_t i = 1; i < n; ++i) even_ = even_ && std::abs(depth_[i] - depth_[i - 1] - step) <= 0.1 * step;
+    per_step_ = 1.0 / step;
+  }
+}
+
+std::size_t ConeIndexProfile::upper(double z) const {
+  const std::size_t n = depth_.size();
+  if (!(z > depth_.front())) return n - 1;  // NaN: in range (the callers' other z are inside)
+  if (!even_) {
+    return static_cast<std::size_t>(std::upper_bound(depth_.begin(), depth_.end(), z) - depth_.begin());
+  }
+  // each depth within a tenth of a step of its even place: the guess is off by a step at most
+  auto i = std::min(static_cast<std::size_t>((z - depth_.front()) * per_step_) + 1, n - 1);
+  while (i + 1 < n && depth_[i] <= z) ++i;
+  while (i > 1 && depth_[i - 1] > z) --i;
+  return i;
 }
 
 ConeIndexProfile ConeIndexProfile::uniform(double cone_index_Pa) {
@@ -32,8 +52,7 @@ double ConeIndexProfile::at(double z) const {
   if (uniform_) return ci_.front();
   if (z <= depth_.front()) return ci_.front();
   if (z >= depth_.back()) return ci_.back();
-  const auto it = std::upper_bound(depth_.begin(), depth_.end(), z);
-  const std::size_t i = static_cast<std::size_t>(it - depth_.begin());
+  const std::size_t i = upper(z);
   const double s = (z - depth_[i - 1]) / (depth_[i] - depth_[i - 1]);
   return ci_[i - 1] + s * (ci_[i] - ci_[i - 1]);
 }
@@ -47,11 +66,23 @@ double ConeIndexProfile::mean_to(double d) const {
   } else if (d >= depth_.back()) {
     integral = cumulative_.back() + ci_.back() * (d - depth_.back());
   } else {
-    const auto it = std::upper_bound(depth_.begin(), depth_.end(), d);
-    const std::size_t i = static_cast<std::size_t>(it - depth_.begin());
+    const std::size_t i = upper(d);
     integral = cumulative_[i - 1] + 0.5 * (ci_[i - 1] + at(d)) * (d - depth_[i - 1]);
   }
   return integral / d;
+}
+
+void ConeIndexProfile::at_and_mean_to(double z, double& ci, double& mean) const {
+  if (uniform_ || z <= 0.0 || z <= depth_.front() || z >= depth_.back()) {
+    ci = at(z);
+    mean = mean_to(z);
+    return;
+  }
+  // mean_to's and at()'s arithmetic, their one search shared
+  const std::size_t i = upper(z);
+  const double s = (z - depth_[i - 1]) / (depth_[i] - depth_[i - 1]);
+  ci = ci_[i - 1] + s * (ci_[i] - ci_[i - 1]);
+  mean = (cumulative_[i - 1] + 0.5 * (ci_[i - 1] + ci) * (z - depth_[i - 1])) / z;
 }
 
 ConeIndexProfile ConeIndexProfile::scaled(double factor) const {

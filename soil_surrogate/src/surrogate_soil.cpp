@@ -36,6 +36,7 @@ SurrogateSoil::SurrogateSoil(const SoilCard& card, const TerrainSettings& fields
                                            fields.max_wavenumber_cycles_per_m, grid,
                                            derive_seed(fields.seed, kHeterogeneityStream));
   }
+  one_grid_ = roughness_.empty() || log_field_.empty() || roughness_.same_grid(log_field_);
 }
 
 double SurrogateSoil::highest_surface_m() const { return highest_surface_m_; }
@@ -47,7 +48,16 @@ model::BodyLoads SurrogateSoil::loads(double /*t*/, const model::BodyStates& sta
   for (std::size_t b = 0; b < model::kSoilBodies; ++b) {
     const model::SoilBodyGeometry& g = bodies_[b];
     if (!g.present) continue;
-    const model::Penetration p = model::penetration(*this, states[b], g);
+    const model::BodyState& st = states[b];
+    double h = 0.0, dh = 0.0;
+    PeriodicProfile::Place place;
+    if (one_grid_) {
+      place = (roughness_.empty() ? log_field_ : roughness_).place(st.x_m);
+      roughness_.evaluate(place, h, dh);
+    } else {
+      surface(st.x_m, h, dh);
+    }
+    const model::Penetration p = model::penetration(h, dh, st, g);
     SoilReaction r{};
     if (p.depth_m > 0.0) {
       SoilContactQuery q;
@@ -59,7 +69,10 @@ model::BodyLoads SurrogateSoil::loads(double /*t*/, const model::BodyStates& sta
       q.radius_m = g.radius_m;
       q.width_m = g.width_m;
       q.tyre_stiffness_N_per_m = g.tyre_stiffness_N_per_m;
-      r = reaction(q);
+      const double H = log_field_.empty() ? 1.0
+                       : one_grid_          ? multiplier(log_field_.value(place))
+                                            : heterogeneity(q.x_m);
+      r = reaction(q, H);
     }
     out[b] = {-r.horizontal_N, r.vertical_N, -g.reference_above_bottom_m * r.horizontal_N};
   }
@@ -72,8 +85,10 @@ void SurrogateSoil::surface(double x, double& h, double& dh) const { roughness_.
 
 double SurrogateSoil::heterogeneity(double x) const {
   if (log_field_.empty()) return 1.0;
-  return std::exp(sigma_ * log_field_.value(x) - 0.5 * sigma_ * sigma_);
+  return multiplier(log_field_.value(x));
 }
+
+double SurrogateSoil::multiplier(double g) const { return std::exp(sigma_ * g - 0.5 * sigma_ * sigma_); }
 
 double SurrogateSoil::wheel_bearing_force(double z, double r, double b, double multiplier) const {
   if (z <= 0.0) return 0.0;
@@ -82,9 +97,13 @@ double SurrogateSoil::wheel_bearing_force(double z, double r, double b, double m
 }
 
 SoilReaction SurrogateSoil::reaction(const SoilContactQuery& q) const {
+  if (q.depth_m <= 0.0) return {};
+  return reaction(q, heterogeneity(q.x_m));
+}
+
+SoilReaction SurrogateSoil::reaction(const SoilContactQuery& q, double H) const {
   SoilReaction out;
   if (q.depth_m <= 0.0) return out;
-  const double H = heterogeneity(q.x_m);
   const double v2 = q.forward_speed_m_per_s * q.forward_speed_m_per_s;
 
   if (q.part == SoilPart::opener) {
@@ -111,7 +130,7 @@ SoilReaction SurrogateSoil::reaction(const SoilContactQuery& q) const {
   const double r = q.radius_m;
   const double c0 = card_.wheel.bearing_coefficient * q.width_m * H;
   double zs = z;
-  double f_el = wheel_bearing_force(z, r, q.width_m, H);
+  double f_el = 0.0;
   if (kt > 0.0 && card_.cone_index.is_uniform() && z <= r) {
     // Uniform CI: c sqrt(2 r w - w^2) = k_t (z - w), w = z_s, c = c0 CI, squares to
     // (k_t^2 + c^2) w^2 - 2 (r c^2 + z k_t^2) w + k_t^2 z^2 = 0; the smaller root, in the
@@ -128,13 +147,14 @@ SoilReaction SurrogateSoil::reaction(const SoilContactQuery& q) const {
     double lo = 0.0, hi = std::sqrt(std::min(z, r));
     for (int it = 0; it < 30; ++it) {
       const double zu = u * u;
-      const double mean = card_.cone_index.mean_to(zu);
+      double ci_zu, mean;
+      card_.cone_index.at_and_mean_to(zu, ci_zu, mean);
       const double root = std::sqrt(std::max(2.0 * r - zu, 1e-300));
       const double chord = u * root;  // sqrt(2 r z_s - z_s^2)
       const double phi = c0 * mean * chord - kt * (z - zu);
       if (phi > 0.0) hi = u; else lo = u;
       // d/du: mean'(z_s) 2u chord + mean dchord/du, mean' = (CI(z_s) - mean) / z_s
-      const double dmean = zu > 0.0 ? (card_.cone_index.at(zu) - mean) / zu : 0.0;
+      const double dmean = zu > 0.0 ? (ci_zu - mean) / zu : 0.0;
       const double dchord = root - zu / root;
       const double dphi = c0 * (dmean * 2.0 * u * chord + mean * dchord) + 2.0 * kt * u;
       double next = dphi > 0.0 ? u - phi / dphi : 0.5 * (lo + hi);
@@ -145,6 +165,8 @@ SoilReaction SurrogateSoil::reaction(const SoilContactQuery& q) const {
     }
     zs = u * u;
     f_el = kt * (z - zs);
+  } else {
+    f_el = wheel_bearing_force(z, r, q.width_m, H);  // a rigid wheel (no tyre)
   }
   const WheelLawParams& w = card_.wheel;
   out.vertical_N = std::max(0.0, f_el + w.damping_N_s_per_m * q.depth_rate_m_per_s);

@@ -63,14 +63,19 @@ void PeriodicProfile::locate(double x, std::size_t& i, double& s) const {
   i = static_cast<std::size_t>(j);
 }
 
-void PeriodicProfile::evaluate(double x, double& value, double& slope) const {
+PeriodicProfile::Place PeriodicProfile::place(double x) const {
+  Place at;
+  if (!v_.empty()) locate(x, at.i, at.s);
+  return at;
+}
+
+void PeriodicProfile::evaluate(const Place& at, double& value, double& slope) const {
   if (v_.empty()) {
     value = slope = 0.0;
     return;
   }
-  std::size_t i;
-  double s;
-  locate(x, i, s);
+  const std::size_t i = at.i;
+  const double s = at.s;
   const std::size_t k = i + 1 == v_.size() ? 0 : i + 1;
   const double h = spacing_, a = 1.0 - s;
   const double m0 = m_[i], m1 = m_[k];
@@ -78,11 +83,18 @@ void PeriodicProfile::evaluate(double x, double& value, double& slope) const {
   slope = (v_[k] - v_[i]) / h + h / 6.0 * ((1.0 - 3.0 * a * a) * m0 + (3.0 * s * s - 1.0) * m1);
 }
 
-double PeriodicProfile::value(double x) const {
-  double v, d;
-  evaluate(x, v, d);
-  return v;
+double PeriodicProfile::value(const Place& at) const {
+  if (v_.empty()) return 0.0;
+  const std::size_t i = at.i;
+  const double s = at.s;
+  const std::size_t k = i + 1 == v_.size() ? 0 : i + 1;
+  const double h = spacing_, a = 1.0 - s;
+  return a * v_[i] + s * v_[k] + h * h / 6.0 * ((a * a * a - a) * m_[i] + (s * s * s - s) * m_[k]);
 }
+
+void PeriodicProfile::evaluate(double x, double& value, double& slope) const { evaluate(place(x), value, slope); }
+
+double PeriodicProfile::value(double x) const { return value(place(x)); }
 
 double PeriodicProfile::slope(double x) const {
   double v, d;

@@ -84,6 +84,9 @@ struct Penetration {
 };
 [[nodiscard]] Penetration penetration(const Terrain& terrain, const BodyState& state,
                                       const SoilBodyGeometry& geometry);
+/// The same from the surface's height and slope at the body's x, where the caller has them.
+[[nodiscard]] Penetration penetration(double surface_height_m, double surface_slope, const BodyState& state,
+                                      const SoilBodyGeometry& geometry);
 
 /// What the equations of motion see: the terrain, and a load on every body at (t, states).
 class SoilEnvironment : public Terrain {

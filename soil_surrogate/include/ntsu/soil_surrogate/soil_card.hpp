@@ -24,6 +24,8 @@ class ConeIndexProfile {
   [[nodiscard]] double at(double depth_m) const;
   /// Mean over 0..depth (Pa); at depth 0 the surface value.
   [[nodiscard]] double mean_to(double depth_m) const;
+  /// at(depth) and mean_to(depth) from one search of the depths; the same values, bit for bit.
+  void at_and_mean_to(double depth_m, double& cone_index_Pa, double& mean_Pa) const;
   /// Mean over 0..0.1 m, the usual single figure.
   [[nodiscard]] double mean_0_100mm() const { return mean_to(0.1); }
   [[nodiscard]] const std::vector<double>& depths_m() const { return depth_; }
@@ -38,8 +40,15 @@ class ConeIndexProfile {
  private:
   std::vector<double> depth_;
   std::vector<double> ci_;
+  /// The first depth_[i] > z (std::upper_bound's index), for depth_.front() < z < depth_.back().
+  [[nodiscard]] std::size_t upper(double z) const;
+
   std::vector<double> cumulative_;  ///< integral of CI from 0 to depth_[i] (Pa m)
   bool uniform_ = false;            ///< every value equal: CI and its means are constant
+  /// Depths about evenly spaced (within a tenth of a step): upper() guesses the index from the
+  /// spacing and corrects it by a step or two instead of a binary search.
+  bool even_ = false;
+  double per_step_ = 0.0;  ///< (points - 1) / (last depth - first depth)
 };
 
 struct HeterogeneityParams {

@@ -69,6 +69,11 @@ class SurrogateSoil final : public model::SoilEnvironment {
                                            double multiplier) const;
 
  private:
+  /// reaction() with the heterogeneity at q.x_m given.
+  [[nodiscard]] SoilReaction reaction(const SoilContactQuery& q, double heterogeneity) const;
+  /// H(x) from the Gaussian's value there.
+  [[nodiscard]] double multiplier(double g) const;
+
   SoilCard card_;
   model::SoilBodies bodies_;
   double working_velocity_m_per_s_ = 0.0;
@@ -76,6 +81,7 @@ class SurrogateSoil final : public model::SoilEnvironment {
   PeriodicProfile roughness_;
   PeriodicProfile log_field_;  ///< the Gaussian g(x)
   double sigma_ = 0.0;
+  bool one_grid_ = false;  ///< roughness and Gaussian sampled alike: one lookup serves both
 };
 
 }  // namespace ntsu::soil_surrogate

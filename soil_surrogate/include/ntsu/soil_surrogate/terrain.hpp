@@ -28,6 +28,18 @@ class PeriodicProfile {
   [[nodiscard]] double slope(double x_m) const;
   /// Value and slope in one lookup.
   void evaluate(double x_m, double& value, double& slope) const;
+  /// Where x falls on the grid: cell i and the fraction s of it. Profiles on one grid (same_grid)
+  /// share one place: the same values as the calls by x, from one lookup.
+  struct Place {
+    std::size_t i = 0;
+    double s = 0.0;
+  };
+  [[nodiscard]] Place place(double x_m) const;
+  void evaluate(const Place& at, double& value, double& slope) const;
+  [[nodiscard]] double value(const Place& at) const;
+  [[nodiscard]] bool same_grid(const PeriodicProfile& other) const {
+    return x0_ == other.x0_ && spacing_ == other.spacing_ && v_.size() == other.v_.size();
+  }
   [[nodiscard]] double length_m() const { return spacing_ * static_cast<double>(v_.size()); }
   [[nodiscard]] double spacing_m() const { return spacing_; }
   [[nodiscard]] const std::vector<double>& samples() const { return v_; }
