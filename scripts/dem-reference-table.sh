@@ -6,6 +6,10 @@
 #
 #   scripts/dem-reference-table.sh                  # TESTS="1 16 17 19", OUT=dem-table, THREADS=2
 #   TESTS="1" OUT=/data/dem scripts/dem-reference-table.sh
+#   KEEP=field_data/reference/dem_mode_results.csv TESTS="19 17" scripts/dem-reference-table.sh
+#
+# KEEP: an earlier table whose rows are kept for the tests not run here (dem_mode_table.py --keep),
+# so that the shipped table grows by the new runs.
 #
 # TESTS are test numbers of field_data/reference/doe_design_paper.csv. The bed of a run's cone-index
 # level is its soil set's (0.12 scaled_1, 0.18 calibrated, 0.25 scaled_2): OUT/beds/SET.bed, made
@@ -44,5 +48,7 @@ for t in $TESTS; do
       --threads "$THREADS" --out "$run" "${resume[@]}"
   fi
   finished+=("$t=$run")
-  python3 scripts/dem_mode_table.py --out "$OUT/dem_mode_results.csv" "${finished[@]}"
+  keep=()
+  [ -n "${KEEP:-}" ] && keep=(--keep "$KEEP")
+  python3 scripts/dem_mode_table.py "${keep[@]}" --out "$OUT/dem_mode_results.csv" "${finished[@]}"
 done

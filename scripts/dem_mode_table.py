@@ -1,7 +1,7 @@
 #!/usr/bin/env python3
 """The DEM-mode reference table: one row per finished `ntsu simulate --soil-model dem` run.
 
-    python3 scripts/dem_mode_table.py --out dem_mode_results.csv TEST=RUN_DIR [TEST=RUN_DIR ...]
+    python3 scripts/dem_mode_table.py [--keep OLD_TABLE] --out dem_mode_results.csv TEST=RUN_DIR [TEST=RUN_DIR ...]
 
 Each RUN_DIR holds the summary.json of a finished DEM-mode run; TEST is its test number in the
 study's design (field_data/reference/doe_design_paper.csv). The table is the layout that
@@ -34,9 +34,44 @@ def cell(v):
     return str(v)
 
 
+def read_table(path):
+    """An earlier table: its columns, its rows (cells as written, test as an int) and its "# test N:"
+    notes by test."""
+    cols, rows, notes = None, [], {}
+    try:
+        lines = open(path).read().splitlines()
+    except OSError as e:
+        sys.exit(f"dem_mode_table.py: --keep {path}: {e}")
+    for n, line in enumerate(lines, 1):
+        if line.startswith("# test "):
+            head = line[len("# test "):].split(":", 1)[0]
+            if head.isdigit():
+                notes.setdefault(int(head), []).append(line)
+            continue
+        if line.startswith("#") or not line.strip():
+            continue
+        cells = line.split(",")
+        if cols is None:
+            cols = cells
+            continue
+        if len(cells) != len(cols) or not cells[0].isdigit():
+            sys.exit(f"dem_mode_table.py: --keep {path}:{n}: {len(cells)} cells, the header has {len(cols)} "
+                     f"(or the test is not a number)")
+        row = dict(zip(cols, cells))
+        row["test"] = int(cells[0])
+        rows.append(row)
+    if cols is None:
+        sys.exit(f"dem_mode_table.py: --keep {path}: no header line")
+    return cols, rows, notes
+
+
 def main():
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("--out", required=True, help="the table to write (CSV)")
+    ap.add_argument("--keep", metavar="TABLE",
+                    help="an earlier table of this layout: its rows (and their notes) are kept for the tests "
+                         "that no TEST=RUN_DIR gives, so that a table grows run by run after the run "
+                         "directories of its first rows are gone")
     ap.add_argument("runs", nargs="+", metavar="TEST=RUN_DIR")
     a = ap.parse_args()
     rows, notes = [], []
@@ -71,10 +106,21 @@ def main():
     tests = [r["test"] for r in rows]
     if len(set(tests)) != len(tests):
         sys.exit("dem_mode_table.py: a test number appears twice")
-    rows.sort(key=lambda r: r["test"])
     cols = list(rows[0].keys())
+    if a.keep:
+        kept_cols, kept_rows, kept_notes = read_table(a.keep)
+        if kept_cols != cols:
+            sys.exit(f"dem_mode_table.py: --keep {a.keep}: its columns differ from the new runs' "
+                     f"(a table of another ntsu version?); rebuild it from its run directories")
+        for r in kept_rows:
+            if r["test"] not in tests:
+                rows.append(r)
+                notes += kept_notes.get(r["test"], [])
+    rows.sort(key=lambda r: r["test"])
+    notes.sort(key=lambda n: int(n.split(":", 1)[0].split()[-1]))
     text = ["# The full DEM mode's runs (ntsu simulate --soil-model dem), one row per finished run; made by",
-            "# scripts/dem_mode_table.py " + " ".join(a.runs[:1]) + (" ..." if len(a.runs) > 1 else ""),
+            "# scripts/dem_mode_table.py " + (f"--keep {a.keep} " if a.keep else "") + " ".join(a.runs[:1]) +
+            (" ..." if len(a.runs) > 1 else ""),
             "# cone_index_MPa: the level the bed's soil set stands for (scaled_1 0.12, calibrated 0.18, scaled_2 0.25)"]
     text += notes
     text.append(",".join(cols))

@@ -115,6 +115,7 @@ set(NTSU_CLI_STUDY_CASES
     fit_missing_column
     compare_self
     validate_dem_fixture
+    dem_table_keep
     sensitivity_small
     sensitivity_morris_small
     optimize_inverted_bounds

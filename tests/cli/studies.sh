@@ -72,6 +72,47 @@ PY
       [ -s "$W/val/plots/main_effects_seeding_intensity_mm.svg" ] || fail "no main-effect plot"
     fi
     ;;
+  dem_table_keep)
+    # scripts/dem_mode_table.py: a table grows run by run (--keep an earlier one, whose run
+    # directories may be gone); validate --against dem reads what it wrote
+    python3 - "$SRC/field_data/reference/dem_mode_results.csv" "$W" <<'PY' || fail "could not make the run summaries"
+import json, sys
+lines = open(sys.argv[1]).read().splitlines()
+note = [l for l in lines if l.startswith("# test 1:")][0]
+rows = [l.split(",") for l in lines if not l.startswith("#")]
+head, vals = rows[0], rows[1]
+for test, v, ssc in ((19, 1.39, 6.0), (17, 2.5, 2.0)):
+    inp = json.loads(note.split("inputs ", 1)[1])
+    inp.update(velocity_m_per_s=v, ssc_N_per_mm=ssc)
+    s = {"soil_model": "dem", "ntsu_version": "0.1.0", "inputs": inp}
+    for m in head[head.index("settle_s") + 1:head.index("bed_set")]:
+        x = vals[head.index(m)]
+        s[m] = float(x) * (1.0 + 0.01 * test) if "." in x or "e" in x else int(x)
+    s["events"] = []
+    s["dem"] = {"particles_max": 1000, "dem_steps": 50000}
+    import os
+    os.makedirs(f"{sys.argv[2]}/test-{test}", exist_ok=True)
+    json.dump(s, open(f"{sys.argv[2]}/test-{test}/summary.json", "w"))
+PY
+    TABLE=$SRC/scripts/dem_mode_table.py
+    python3 "$TABLE" --out "$W/a.csv" 19="$W/test-19" >/dev/null || fail "one run: no table"
+    python3 "$TABLE" --keep "$W/a.csv" --out "$W/b.csv" 17="$W/test-17" >/dev/null || fail "--keep: no table"
+    [ "$(grep -c '^[0-9]' "$W/b.csv")" -eq 2 ] || fail "--keep: expected the kept row and the new one"
+    [ "$(grep '^19,' "$W/b.csv")" = "$(grep '^19,' "$W/a.csv")" ] || fail "--keep changed the kept row"
+    grep -q '^# test 19: ' "$W/b.csv" || fail "--keep lost the kept row's note"
+    [ "$(grep '^[0-9]' "$W/b.csv" | cut -d, -f1 | tr '\n' ' ')" = "17 19 " ] || fail "rows not in test order"
+    # a run given again replaces its kept row
+    python3 "$TABLE" --keep "$W/b.csv" --out "$W/c.csv" 17="$W/test-19" >/dev/null || fail "--keep and a rerun"
+    [ "$(grep -c '^17,1.39,' "$W/c.csv")" -eq 1 ] || fail "the rerun did not replace test 17's row"
+    # a table of another layout is refused, and nothing is written
+    sed '/^test,/s/,status$/,state/' "$W/b.csv" >"$W/other.csv"
+    if python3 "$TABLE" --keep "$W/other.csv" --out "$W/d.csv" 19="$W/test-19" 2>"$W/err"; then fail "another layout was kept"; fi
+    grep -q "columns differ" "$W/err" || fail "the refusal does not say why"
+    [ ! -e "$W/d.csv" ] || fail "a refused table was written"
+    run val validate --against dem --results "$W/b.csv" --out "$W/val"
+    expect_rc 0
+    grep -q "^2 runs matched by test number" "$OUT_FILE" || fail "validate did not read both rows"
+    ;;
   sensitivity_small)
     # Sobol indices of every metric over the study's three factors; the same files on 1 and 2 threads
     run sen1 sensitivity --samples 32 --bootstrap 20 --duration 1.2 --settle 0.4 --jobs 1 --out "$W/s1"

@@ -220,7 +220,7 @@ DemRunReport run_dem(const RunBase& in, const DemModeOptions& o, const fs::path&
              {"moving_patch", !soil.whole_bed()},
              {"patch_length_m", soil.whole_bed() ? bed.bed.setup.length_m : soil.patch_length_m()},
              {"patch_width_m", soil.patch_width_m()},
-             {"patch_depth_m", std::min(soil.patch_depth_m(), bed.bed.surface_m)},
+             {"patch_depth_m", soil.patch_depth_m()},
              {"particles_now", soil.engine().particle_count()},
              {"particles_max", c.max_particles},
              {"particles_moving_max", c.max_moving_particles},
@@ -259,7 +259,7 @@ DemRunReport run_dem(const RunBase& in, const DemModeOptions& o, const fs::path&
       o.bed_file->string(), bed.bed.positions.size(), bed.bed.set,
       soil.whole_bed() ? std::string("whole-bed")
                        : fmt::format("{:.2f} m x {:.2f} m x {:.3f} m", soil.patch_length_m(), soil.patch_width_m(),
-                                     std::min(soil.patch_depth_m(), bed.bed.surface_m)),
+                                     soil.patch_depth_m()),
       c.max_particles, c.max_moving_particles, c.dem_steps, o.dem_step_s, o.coupling_interval_s, rep.wall_time_s,
       pss, threads);
   return rep;

@@ -21,6 +21,7 @@
 /// placed particles and their fixed neighbours. `patch_length_m == 0` runs the whole bed instead
 /// (the run must then fit in it; the bin's end walls stand).
 
+#include <algorithm>
 #include <cstdint>
 #include <iosfwd>
 #include <optional>
@@ -105,7 +106,7 @@ class DemSoil final : public model::StatefulSoil {
   [[nodiscard]] double patch_length_m() const { return patch_length_m_; }
   /// The moving core's width and depth below the surface (m; the bed's, for a whole bed).
   [[nodiscard]] double patch_width_m() const { return 2.0 * half_width_m_; }
-  [[nodiscard]] double patch_depth_m() const { return surface_m_ - core_floor_m_; }
+  [[nodiscard]] double patch_depth_m() const { return std::min(surface_m_ - core_floor_m_, surface_m_); }
   [[nodiscard]] const DemSoilSettings& settings() const { return settings_; }
   /// How many copies of the bed the run has drawn soil from (1: the bed itself).
   [[nodiscard]] std::uint64_t bed_tiles_used() const { return next_tile_ + (next_index_ > 0 ? 1 : 0); }
