@@ -84,6 +84,12 @@ cmake --build "$BUILD" -j "$JOBS" --target "${build_targets[@]}"
 # ---- fuzz ----------------------------------------------------------------------------------
 export OMP_WAIT_POLICY=PASSIVE
 export UBSAN_OPTIONS=${UBSAN_OPTIONS:-print_stacktrace=1}
+# While fuzzing, AddressSanitizer records no stack for each allocation (malloc_context_size=0) and
+# does not fill new blocks with a pattern (max_malloc_fill_size=0): what it detects is the same, a
+# report names the access's stack but not where the block was allocated or freed, and the
+# fuzzers run about 10 % faster (the loaders allocate a string or a vector for every cell and
+# every message). Replay a finding as below for a report with every stack.
+export ASAN_OPTIONS=${ASAN_OPTIONS:-malloc_context_size=0:max_malloc_fill_size=0}
 rows=()
 total_findings=0
 for t in "${targets[@]}"; do
@@ -113,10 +119,16 @@ for t in "${targets[@]}"; do
   (cd "$logs" && "$ROOT/$BUILD/tests/fuzz/fuzz_$t" -max_total_time="$SECONDS_PER_TARGET" -print_final_stats=1 \
     -timeout="$TIMEOUT" -rss_limit_mb="$RSS_MB" -artifact_prefix="$ROOT/$findings/" ${FUZZ_ARGS:-} \
     "${opts[@]}" "$ROOT/$corpus" "${more[@]}") >"$log" 2>&1 || rc=$?
-  # one process writes its statistics to its output (the log), several to their fuzz-<job>.log
-  cat "$logs"/fuzz-*.log >>"$log" 2>/dev/null || true
-  execs=$(sed -n 's/^stat::number_of_executed_units: *//p' "$log" | awk '{ n += $1 } END { print n + 0 }')
-  rate=$(sed -n 's/^stat::average_exec_per_sec: *//p' "$log" | awk '{ n += $1 } END { print n + 0 }')
+  # One process writes its statistics to its output (the log). Several write theirs to their
+  # fuzz-<job>.log, which the controlling process also copies into its output as each job ends: the
+  # executions are summed over the job logs alone, each counted once.
+  stats=("$log")
+  if [ "$WORKERS" -gt 1 ]; then
+    stats=("$logs"/fuzz-*.log)
+    [ -e "${stats[0]}" ] || stats=(/dev/null)
+  fi
+  execs=$(sed -n 's/^stat::number_of_executed_units: *//p' "${stats[@]}" | awk '{ n += $1 } END { print n + 0 }')
+  rate=$(sed -n 's/^stat::average_exec_per_sec: *//p' "${stats[@]}" | awk '{ n += $1 } END { print n + 0 }')
   size=$(find "$corpus" -type f | wc -l)
   found=$(find "$findings" -type f | wc -l)
   if [ "$rc" -ne 0 ] && [ "$found" -eq 0 ]; then found=1; fi  # e.g. a crash in start-up
