@@ -7,7 +7,7 @@
 #                   tests through it (-runs=0 runs each input once)
 set(NTSU_FUZZ_TARGETS
     unit_card soil_card dem_params factors
-    design_csv reference_tables accelerometer cone_target
+    design_csv doe_levels published_runs field_test reference_manifest accelerometer cone_target
     run_record checkpoint_record dem_checkpoint bed_file
     CACHE INTERNAL "The fuzz targets (tests/fuzz/fuzz_<name>.cpp)")
 
