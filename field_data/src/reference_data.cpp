@@ -205,7 +205,14 @@ FieldTest load_field_test(const ReferenceManifest& m) {
   }
   FieldTest f;
   f.sample_rate_Hz = t["record"]["sample_rate_Hz"].value_or(0.0);
-  f.channels = t["record"]["channels"].value_or(0);
+  // a whole number: toml++ converts a float to int unchecked (3.3e87 was undefined behaviour)
+  if (const toml::node* ch = t["record"]["channels"].node()) {
+    const auto* n = ch->as_integer();
+    if (!n || n->get() < 1 || n->get() > 1000) {
+      throw ReferenceDataError(e.name + ": record.channels: must be a whole number in [1, 1000]");
+    }
+    f.channels = static_cast<int>(n->get());
+  }
   f.lowpass_Hz = t["record"]["lowpass_Hz"].value_or(0.0);
   f.band_low_Hz = t["record"]["frequency_band_Hz"][0].value_or(0.0);
   f.band_high_Hz = t["record"]["frequency_band_Hz"][1].value_or(0.0);
