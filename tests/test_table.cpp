@@ -4,6 +4,7 @@
 
 #include <filesystem>
 #include <fstream>
+#include <stdexcept>
 #include <string>
 #include <vector>
 
@@ -66,6 +67,14 @@ TEST(Table, ParsesCommentsQuotesAndCrlf) {
   EXPECT_EQ(t.line_of(0), 5u);
   EXPECT_EQ(t.line_of(1), 7u);
   EXPECT_EQ(t.line_of(2), 9u);
+
+  // One cell by its column's index: what text() gives, without the column's copy.
+  const std::size_t c = t.column_index("name, with comma");
+  EXPECT_EQ(c, 1u);
+  for (std::size_t r = 0; r < t.rows(); ++r) EXPECT_EQ(t.cell(r, c), names[r]);
+  EXPECT_EQ(t.cell(1, t.column_index("value")), "-2e-3");
+  EXPECT_CONTAINS(error_of([&] { (void)t.column_index("valu"); }), "no column 'valu'");
+  EXPECT_THROW((void)t.cell(3, 0), std::out_of_range);
 }
 
 TEST(Table, TrailingCommaIsAnEmptyLastCell) {

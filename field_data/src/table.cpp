@@ -172,7 +172,7 @@ std::string Table::column_list() const {
   return out;
 }
 
-std::size_t Table::index_of(std::string_view column) const {
+std::size_t Table::column_index(std::string_view column) const {
   for (std::size_t c = 0; c < columns_.size(); ++c) {
     if (columns_[c] == column) return c;
   }
@@ -184,7 +184,7 @@ std::vector<double> Table::numeric(std::string_view column) const { return numbe
 std::vector<double> Table::numeric_or_empty(std::string_view column) const { return numbers(column, true); }
 
 std::vector<double> Table::numbers(std::string_view column, bool empty_is_nan) const {
-  const std::size_t c = index_of(column);
+  const std::size_t c = column_index(column);
   std::vector<double> values(cells_.size());
   for (std::size_t r = 0; r < cells_.size(); ++r) {
     const std::string& cell = cells_[r][c];
@@ -207,7 +207,7 @@ std::vector<double> Table::numbers(std::string_view column, bool empty_is_nan) c
 }
 
 std::vector<std::string> Table::text(std::string_view column) const {
-  const std::size_t c = index_of(column);
+  const std::size_t c = column_index(column);
   std::vector<std::string> values;
   values.reserve(cells_.size());
   for (const auto& row : cells_) values.push_back(row[c]);

@@ -211,10 +211,10 @@ const std::string& allowed_factor_keys() {
   return keys;
 }
 
-std::string check_level(const Factor& f, const Level& level) {
-  const auto r = resolve_factor_key(f.key);
-  if (!r) return "";
-  const FactorTarget target = r->first;
+namespace {
+
+/// check_level() for a factor whose key resolves to `target`.
+std::string check_target_level(FactorTarget target, const Level& level) {
   if (target == FactorTarget::roughness_class) {
     const auto* s = std::get_if<std::string>(&level);
     if (!s || !(*s == "none" || soil_surrogate::iso8608_class_psd(*s))) {
@@ -238,6 +238,13 @@ std::string check_level(const Factor& f, const Level& level) {
     return fmt::format("a seed must be an integer in [0, 2^53] (got {})", *v);
   }
   return "";
+}
+
+}  // namespace
+
+std::string check_level(const Factor& f, const Level& level) {
+  const auto r = resolve_factor_key(f.key);
+  return r ? check_target_level(r->first, level) : "";
 }
 
 std::vector<std::string> Factor::validate() const {
@@ -750,10 +757,17 @@ Design design_from_table(const Table& t, const std::vector<Factor>& factors, boo
   };
   if (!p.empty()) throw_problems();
 
-  const std::vector<std::string> tests = test_col ? t.text(*test_col) : std::vector<std::string>(t.rows());
-  std::vector<std::vector<std::string>> cells;
-  for (const std::string& c : columns) cells.push_back(t.text(c));
+  // Each column's place in the table and its factor's target, found once for all rows.
+  const std::size_t test_index = test_col ? t.column_index(*test_col) : 0;
+  std::vector<std::size_t> column_index;
+  std::vector<std::optional<FactorTarget>> targets;
+  for (std::size_t j = 0; j < used.size(); ++j) {
+    column_index.push_back(t.column_index(columns[j]));
+    const auto r = resolve_factor_key(used[j].key);
+    targets.push_back(r ? std::optional(r->first) : std::nullopt);
+  }
   Design d;
+  d.rows.reserve(t.rows());
   d.name = source;
   std::set<int> seen_tests;
   for (std::size_t i = 0; i < t.rows(); ++i) {
@@ -762,9 +776,10 @@ Design design_from_table(const Table& t, const std::vector<Factor>& factors, boo
     DesignRow r;
     r.test = static_cast<int>(i + 1);
     if (test_col) {
-      const auto n = parse_number(tests[i]);
+      const std::string& test = t.cell(i, test_index);
+      const auto n = parse_number(test);
       if (!n || *n < 1 || *n > 1e9 || std::floor(*n) != *n) {
-        p.emplace_back(line, at() + ": column 'test': must be a positive integer (got '" + tests[i] + "')");
+        p.emplace_back(line, at() + ": column 'test': must be a positive integer (got '" + test + "')");
         continue;
       }
       r.test = static_cast<int>(*n);
@@ -772,8 +787,9 @@ Design design_from_table(const Table& t, const std::vector<Factor>& factors, boo
     if (!seen_tests.insert(r.test).second) {
       p.emplace_back(line, fmt::format("{}: column 'test': test {} appears twice", at(), r.test));
     }
+    r.values.reserve(used.size());
     for (std::size_t j = 0; j < used.size(); ++j) {
-      const std::string& cell = cells[j][i];
+      const std::string& cell = t.cell(i, column_index[j]);
       Level v;
       if (used[j].text_levels()) {
         v = cell;
@@ -784,7 +800,7 @@ Design design_from_table(const Table& t, const std::vector<Factor>& factors, boo
                                  cell + "')");
         continue;
       }
-      if (const std::string m = check_level(used[j], v); !m.empty()) {
+      if (const std::string m = targets[j] ? check_target_level(*targets[j], v) : ""; !m.empty()) {
         p.emplace_back(line, at() + ": column '" + used[j].name + "' (" + used[j].key + "): " + m);
         continue;
       }
@@ -794,7 +810,7 @@ Design design_from_table(const Table& t, const std::vector<Factor>& factors, boo
       }
     }
     r.source = "user design";
-    d.rows.push_back(r);
+    d.rows.push_back(std::move(r));
   }
   if (d.rows.size() > kMaxRuns) p.emplace_back(header_line, fmt::format("{}: more than {} runs", source, kMaxRuns));
   if (!p.empty() || !t.ragged_rows().empty()) throw_problems();

@@ -76,12 +76,15 @@ class Table {
   [[nodiscard]] std::vector<double> numeric_or_empty(std::string_view column) const;
   /// Every cell of a column as written (quotes removed).
   [[nodiscard]] std::vector<std::string> text(std::string_view column) const;
+  /// The 0-based index of a column; throws TableError naming the source and the columns.
+  [[nodiscard]] std::size_t column_index(std::string_view column) const;
+  /// One cell as written (quotes removed): data row `row` (0-based), column `column` (column_index).
+  [[nodiscard]] const std::string& cell(std::size_t row, std::size_t column) const { return cells_.at(row).at(column); }
 
   /// "a, b, c": the column names for messages.
   [[nodiscard]] std::string column_list() const;
 
  private:
-  [[nodiscard]] std::size_t index_of(std::string_view column) const;
   [[nodiscard]] std::vector<double> numbers(std::string_view column, bool empty_is_nan) const;
 
   std::string source_;
