@@ -167,6 +167,41 @@ TEST(SoilLaw, WheelSeriesSolveOnAGradedProfile) {
   }
 }
 
+TEST(SoilLaw, WheelSeriesSolveMeetsItsTolerance) {
+  // The Newton solve's z_s against a bisection of the series condition to the last bit, on a
+  // graded profile and on the shipped cards (whose profiles have kinks between their points):
+  // within the 2e-9 relative that the solve promises, over the wheels' range of depths.
+  std::vector<ConeIndexProfile> profiles{ConeIndexProfile({0.0, 0.02, 0.1}, {0.05e6, 0.3e6, 0.6e6})};
+  for (double ci : {0.12, 0.18, 0.25}) profiles.push_back(field_data::builtin_soil_for_cone_index(ci).cone_index);
+  auto card = field_data::builtin_soil_for_cone_index(0.18);
+  int checked = 0;
+  for (const auto& profile : profiles) {
+    card.cone_index = profile;
+    if (profile.is_uniform()) continue;  // the closed form
+    const auto soil = flat(card);
+    for (double kt : {5e4, 2e5, 1e6}) {
+      soil_surrogate::SoilContactQuery q;
+      q.part = soil_surrogate::SoilPart::press_wheel;
+      q.radius_m = 0.165;
+      q.width_m = 0.05;
+      q.tyre_stiffness_N_per_m = kt;
+      for (double z = 2e-5; z < 0.06; z *= 1.07) {
+        q.depth_m = z;
+        const double f = soil.reaction(q).vertical_N;
+        double lo = 0.0, hi = std::min(z, q.radius_m);
+        for (int i = 0; i < 200 && std::nextafter(lo, hi) < hi; ++i) {
+          const double mid = 0.5 * (lo + hi);
+          (soil.wheel_bearing_force(mid, q.radius_m, q.width_m, 1.0) > kt * (z - mid) ? hi : lo) = mid;
+        }
+        const double zs = z - f / kt;
+        EXPECT_NEAR(zs, lo, 4e-9 * lo + 1e-18) << "z " << z << " kt " << kt;
+        ++checked;
+      }
+    }
+  }
+  EXPECT_GT(checked, 300);
+}
+
 TEST(SoilLaw, HeterogeneityMultiplierHasTheCardStatistics) {
   auto card = field_data::builtin_soil_for_cone_index(0.18);
   card.heterogeneity.coefficient_of_variation = 0.2;
