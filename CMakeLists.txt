@@ -11,6 +11,22 @@ if(NOT CMAKE_BUILD_TYPE AND NOT CMAKE_CONFIGURATION_TYPES)
 endif()
 
 option(NTSU_BUILD_TESTS "Build the test suite" ON)
+# Issue 12, the surrogate's speed; every output bit-identical (scripts/check-identical.sh).
+# -fno-semantic-interposition: the code is position-independent (above), and without this GCC keeps
+# an exported function of a file from being inlined into another of the same file.
+# NTSU_LTO: the ntsu executable is linked with link-time optimization (GCC, Release), so that the
+# soil law, the profiles and the model inline across their libraries; the objects carry both GCC's
+# IR and their code (fat objects), so the tests and the Python module link them as before.
+option(NTSU_LTO "Link-time optimization of the ntsu executable (GCC Release builds)" ON)
+if(CMAKE_CXX_COMPILER_ID MATCHES "GNU|Clang")
+  add_compile_options(-fno-semantic-interposition)
+endif()
+set(NTSU_LTO_ACTIVE OFF)
+if(NTSU_LTO AND CMAKE_BUILD_TYPE STREQUAL "Release" AND CMAKE_CXX_COMPILER_ID STREQUAL "GNU")
+  set(NTSU_LTO_ACTIVE ON)
+  add_compile_options(-flto=auto -ffat-lto-objects)
+  add_link_options(-fno-lto)  # GCC would optimize every link that sees the IR; only ntsu's does
+endif()
 # Issue 15. NTSU_SANITIZE: a comma list for -fsanitize= (e.g. "address,undefined") applied to the
 # whole project and suite; build it in its own folder (.ci/run uses build-sanitize/).
 # NTSU_FUZZ: libFuzzer targets (tests/fuzz/), clang only; every library is then built with

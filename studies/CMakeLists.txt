@@ -72,6 +72,9 @@ add_executable(ntsu cli/main.cpp cli/exit_codes.cpp cli/options.cpp
 target_link_libraries(ntsu PRIVATE ntsu::studies CLI11::CLI11 GSL::gsl ntsu_warnings)
 target_compile_definitions(ntsu PRIVATE NTSU_VERSION="${PROJECT_VERSION}")
 set_target_properties(ntsu PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${CMAKE_CURRENT_BINARY_DIR})
+if(NTSU_LTO_ACTIVE)
+  target_link_options(ntsu PRIVATE -flto=auto)  # the fat objects' IR (top-level CMakeLists.txt)
+endif()
 
 # The Python module `ntsu` (issue 14): pybind11 and numpy from Debian, for Debian's python3. The build
 # leaves the package importable with PYTHONPATH=build/python; `cmake --install` puts it into
