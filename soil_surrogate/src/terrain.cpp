@@ -69,28 +69,27 @@ PeriodicProfile::Place PeriodicProfile::place(double x) const {
   return at;
 }
 
-void PeriodicProfile::evaluate(const Place& at, double& value, double& slope) const {
-  if (v_.empty()) {
-    value = slope = 0.0;
-    return;
-  }
+/// The spline on cell i at fraction s: its value, and its slope when asked for (one formula for both
+/// of the public lookups).
+inline double PeriodicProfile::spline(const Place& at, double* slope) const {
   const std::size_t i = at.i;
   const double s = at.s;
   const std::size_t k = i + 1 == v_.size() ? 0 : i + 1;
   const double h = spacing_, a = 1.0 - s;
   const double m0 = m_[i], m1 = m_[k];
-  value = a * v_[i] + s * v_[k] + h * h / 6.0 * ((a * a * a - a) * m0 + (s * s * s - s) * m1);
-  slope = (v_[k] - v_[i]) / h + h / 6.0 * ((1.0 - 3.0 * a * a) * m0 + (3.0 * s * s - 1.0) * m1);
+  if (slope) *slope = (v_[k] - v_[i]) / h + h / 6.0 * ((1.0 - 3.0 * a * a) * m0 + (3.0 * s * s - 1.0) * m1);
+  return a * v_[i] + s * v_[k] + h * h / 6.0 * ((a * a * a - a) * m0 + (s * s * s - s) * m1);
 }
 
-double PeriodicProfile::value(const Place& at) const {
-  if (v_.empty()) return 0.0;
-  const std::size_t i = at.i;
-  const double s = at.s;
-  const std::size_t k = i + 1 == v_.size() ? 0 : i + 1;
-  const double h = spacing_, a = 1.0 - s;
-  return a * v_[i] + s * v_[k] + h * h / 6.0 * ((a * a * a - a) * m_[i] + (s * s * s - s) * m_[k]);
+void PeriodicProfile::evaluate(const Place& at, double& value, double& slope) const {
+  if (v_.empty()) {
+    value = slope = 0.0;
+    return;
+  }
+  value = spline(at, &slope);
 }
+
+double PeriodicProfile::value(const Place& at) const { return v_.empty() ? 0.0 : spline(at, nullptr); }
 
 void PeriodicProfile::evaluate(double x, double& value, double& slope) const { evaluate(place(x), value, slope); }
 

@@ -47,6 +47,7 @@ class PeriodicProfile {
 
  private:
   void locate(double x, std::size_t& i, double& s) const;
+  [[nodiscard]] double spline(const Place& at, double* slope) const;
   double x0_ = 0.0;
   double spacing_ = 1.0;
   std::vector<double> v_;
