@@ -126,12 +126,25 @@ void validate_factor_list(const std::vector<Factor>& factors) {
   if (!p.empty()) throw DesignError(p);
 }
 
+std::string check_target_level(FactorTarget target, const Level& level);  // below, beside check_level
+
+/// Each factor's target (none for a key that resolves to nothing), for checking many levels.
+std::vector<std::optional<FactorTarget>> factor_targets(const std::vector<Factor>& factors) {
+  std::vector<std::optional<FactorTarget>> targets;
+  for (const Factor& f : factors) {
+    const auto r = resolve_factor_key(f.key);
+    targets.push_back(r ? std::optional(r->first) : std::nullopt);
+  }
+  return targets;
+}
+
 /// Every value of every row a valid level of its factor; throws DesignError.
 void check_rows(const Design& d) {
   std::vector<std::string> p;
+  const auto targets = factor_targets(d.factors);
   for (const DesignRow& r : d.rows) {
     for (std::size_t j = 0; j < d.factors.size(); ++j) {
-      const std::string m = check_level(d.factors[j], r.values[j]);
+      const std::string m = targets[j] ? check_target_level(*targets[j], r.values[j]) : "";
       if (!m.empty()) {
         p.push_back(fmt::format("design {}: test {}: factor '{}' ({}): {}", d.name, r.test,
                                 d.factors[j].name, d.factors[j].key, m));
@@ -760,12 +773,8 @@ Design design_from_table(const Table& t, const std::vector<Factor>& factors, boo
   // Each column's place in the table and its factor's target, found once for all rows.
   const std::size_t test_index = test_col ? t.column_index(*test_col) : 0;
   std::vector<std::size_t> column_index;
-  std::vector<std::optional<FactorTarget>> targets;
-  for (std::size_t j = 0; j < used.size(); ++j) {
-    column_index.push_back(t.column_index(columns[j]));
-    const auto r = resolve_factor_key(used[j].key);
-    targets.push_back(r ? std::optional(r->first) : std::nullopt);
-  }
+  for (const std::string& c : columns) column_index.push_back(t.column_index(c));
+  const auto targets = factor_targets(used);
   Design d;
   d.rows.reserve(t.rows());
   d.name = source;
