@@ -163,6 +163,36 @@ TEST(AtomicWriter, ClearsTheTemporariesOfAKilledWriterButNotOfALiveOne) {
   EXPECT_EQ(names_in(d), (std::set<std::string>{"a.csv", live, other}));
 }
 
+TEST(AtomicWriter, ClearsATemporaryOnceItsWriterHasDied) {
+  // The directory is listed at its first write; a temporary whose writer still ran then is kept
+  // and cleared by a later write of its file once the writer has died.
+  int hold[2];
+  ASSERT_EQ(::pipe(hold), 0);
+  const pid_t child = ::fork();
+  ASSERT_GE(child, 0);
+  if (child == 0) {
+    ::close(hold[1]);
+    char c;
+    (void)::read(hold[0], &c, 1);  // runs until the parent closes the pipe
+    ::_exit(0);
+  }
+  ::close(hold[0]);
+  const fs::path d = fresh_dir("stale_later");
+  const std::string tmp = ".r.json.tmp-" + std::to_string(child) + "-0";
+  put(d / tmp, "being written");
+  write_file_atomically(d / "r.json", "1\n");
+  write_file_atomically(d / "other.json", "x\n");
+  EXPECT_EQ(names_in(d), (std::set<std::string>{"r.json", "other.json", tmp}));
+  ::close(hold[1]);
+  int status = 0;
+  ASSERT_EQ(::waitpid(child, &status, 0), child);
+  write_file_atomically(d / "other.json", "y\n");  // another file's write leaves it
+  EXPECT_EQ(names_in(d), (std::set<std::string>{"r.json", "other.json", tmp}));
+  write_file_atomically(d / "r.json", "2\n");
+  EXPECT_EQ(slurp(d / "r.json"), "2\n");
+  EXPECT_EQ(names_in(d), (std::set<std::string>{"r.json", "other.json"}));
+}
+
 // ---- the reader -----------------------------------------------------------------------------
 
 TEST(ReadTextFile, ReadsEveryByteAndNamesTheFileOnFailure) {

@@ -8,7 +8,12 @@
 #include <atomic>
 #include <cerrno>
 #include <cstring>
+#include <map>
+#include <mutex>
 #include <set>
+#include <string_view>
+#include <utility>
+#include <vector>
 #include <system_error>
 
 namespace ntsu::field_data {
@@ -65,27 +70,61 @@ fs::path temp_name(const fs::path& final_name) {
                                      std::to_string(counter.fetch_add(1)));
 }
 
+/// The writer pid of a temporary's name rest "<pid>-<n>" (0 when it is not one).
+long temporary_pid(std::string_view rest) {
+  const std::size_t dash = rest.find('-');
+  if (dash == 0 || dash == std::string_view::npos || dash > 18) return 0;
+  long pid = 0;
+  for (char c : rest.substr(0, dash)) {
+    if (c < '0' || c > '9') return 0;
+    pid = pid * 10 + (c - '0');
+  }
+  return pid;
+}
+
+/// Other processes' temporaries of each file of one directory (".<name>.tmp-<pid>-<n>"), listed
+/// once: a directory of a sweep's thousands of run records would otherwise be listed again for
+/// every record written.
+struct DirectoryTemporaries {
+  dev_t device = 0;
+  ino_t inode = 0;
+  std::map<std::string, std::vector<std::pair<std::string, long>>> by_file;  ///< name -> (temporary, pid)
+};
+
 /// Removes the temporaries of `final_name` that a killed writer left behind (".<name>.tmp-<pid>-<n>"
 /// whose process no longer runs): a SIGKILL or a power cut between open() and rename() leaves one, and
-/// the next write of the same file clears it. A live writer's (its pid exists) is left alone.
+/// the next write of the same file clears it. A live writer's (its pid exists) is left alone. Each
+/// directory is listed once per process (again when it has been replaced), so a temporary left by
+/// another process killed after that listing is cleared by the next process that writes the file.
 void remove_stale_temporaries(const fs::path& final_name) {
-  const std::string prefix = "." + final_name.filename().string() + ".tmp-";
-  std::error_code ec;
-  for (fs::directory_iterator it(final_name.parent_path(), ec), end; !ec && it != end; it.increment(ec)) {
-    const std::string name = it->path().filename().string();
-    if (name.rfind(prefix, 0) != 0) continue;
-    const std::string rest = name.substr(prefix.size());
-    const std::size_t dash = rest.find('-');
-    if (dash == 0 || dash == std::string::npos) continue;
-    long pid = 0;
-    try {
-      pid = std::stol(rest.substr(0, dash));
-    } catch (const std::exception&) {
-      continue;
+  static std::mutex mutex;
+  static std::map<std::string, DirectoryTemporaries> listed;  // by directory
+  const fs::path dir = final_name.parent_path().empty() ? fs::path(".") : final_name.parent_path();
+  struct stat st {};
+  if (::stat(dir.c_str(), &st) != 0) return;
+  const std::lock_guard<std::mutex> lock(mutex);
+  DirectoryTemporaries& d = listed[dir.string()];
+  if (d.device != st.st_dev || d.inode != st.st_ino) {
+    d = DirectoryTemporaries{st.st_dev, st.st_ino, {}};
+    std::error_code ec;
+    for (fs::directory_iterator it(dir, ec), end; !ec && it != end; it.increment(ec)) {
+      const std::string name = it->path().filename().string();
+      const std::size_t tmp = name.rfind(".tmp-");
+      if (name.size() < 2 || name[0] != '.' || tmp == std::string::npos || tmp < 2) continue;
+      const long pid = temporary_pid(std::string_view(name).substr(tmp + 5));
+      if (pid <= 0 || pid == static_cast<long>(::getpid())) continue;
+      d.by_file[name.substr(1, tmp - 1)].emplace_back(name, pid);
     }
-    if (pid <= 0 || pid == static_cast<long>(::getpid())) continue;
-    if (::kill(static_cast<pid_t>(pid), 0) != 0 && errno == ESRCH) ::unlink(it->path().c_str());
   }
+  const auto it = d.by_file.find(final_name.filename().string());
+  if (it == d.by_file.end()) return;
+  auto& temporaries = it->second;
+  std::erase_if(temporaries, [&](const std::pair<std::string, long>& t) {
+    if (::kill(static_cast<pid_t>(t.second), 0) == 0 || errno != ESRCH) return false;  // its writer runs
+    ::unlink((dir / t.first).c_str());
+    return true;
+  });
+  if (temporaries.empty()) d.by_file.erase(it);
 }
 
 /// fsync of a directory, so that the renames in it survive a crash. File systems that cannot sync
