@@ -245,7 +245,7 @@ TEST(ValidateAgainstDem, RecoversKnownOffsetsFromATableTheSurrogateMade) {
   o.base = base;
   o.out_dir = dir / "out";
   o.jobs = 2;
-  const std::string txt = studies::run_validate_against_dem(o);
+  const std::string txt = studies::run_validate_against_dem(o).text;
   std::ifstream in(dir / "out" / "validation_dem.json");
   const auto j = nlohmann::json::parse(in);
   const std::pair<const char*, double> expected[] = {

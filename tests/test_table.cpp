@@ -77,6 +77,19 @@ TEST(Table, ParsesCommentsQuotesAndCrlf) {
   EXPECT_THROW((void)t.cell(3, 0), std::out_of_range);
 }
 
+TEST(Table, CsvCellReadsBackAsItsText) {
+  using ntsu::field_data::csv_cell;
+  const std::vector<std::string> texts{"plain", "", "a,b", "say \"hi\"", " leading", "trailing ", "x\"", "1e-05"};
+  std::string csv = "n,text\n";
+  for (std::size_t i = 0; i < texts.size(); ++i) csv += std::to_string(i) + "," + csv_cell(texts[i]) + "\n";
+  const Table t = Table::parse_csv(csv, "cells.csv");
+  ASSERT_EQ(t.rows(), texts.size());
+  for (std::size_t i = 0; i < texts.size(); ++i) EXPECT_EQ(t.text("text")[i], texts[i]) << i;
+  EXPECT_EQ(csv_cell("plain"), "plain");  // quoted only where it must be
+  // a line break cannot stay in a row: it becomes "; " (quoted here, for the trailing blank)
+  EXPECT_EQ(csv_cell("line 1\nline 2\r\n"), "\"line 1; line 2; \"");
+}
+
 TEST(Table, TrailingCommaIsAnEmptyLastCell) {
   const Table t = Table::parse_csv("a,b,c\n1,2,\n", "t.csv");
   EXPECT_EQ(t.text("c")[0], "");

@@ -78,6 +78,23 @@ std::vector<std::string> split_cells(std::string_view line, const std::function<
 
 }  // namespace
 
+std::string csv_cell(std::string_view s) {
+  std::string t;
+  for (char c : s) {
+    if (c == '\n') {
+      t += "; ";
+    } else if (c != '\r') {
+      t += c;
+    }
+  }
+  if (t.find_first_of(",\"") == std::string::npos && (t.empty() || (t.front() != ' ' && t.back() != ' '))) {
+    return t;
+  }
+  std::string q = "\"";
+  for (char c : t) q += c == '"' ? std::string("\"\"") : std::string(1, c);
+  return q + "\"";
+}
+
 std::optional<double> parse_number(std::string_view s) {
   if (!s.empty() && s.front() == '+') s.remove_prefix(1);
   if (s.empty()) return std::nullopt;

@@ -41,8 +41,9 @@ Command add_sensitivity(CLI::App& app);
 void add_run_options(CLI::App& cmd, studies::SimulateOptions& o);
 /// The run options the user gave on `cmd`, for the commands to refuse those they cannot honour.
 void record_given(const CLI::App& cmd, studies::SimulateOptions& o);
-/// The full DEM mode's options (single_run: also snapshots, resume, checkpoints, progress).
-void add_dem_mode_options(CLI::App& cmd, studies::DemModeOptions& d, bool single_run);
+/// The full DEM mode's options (single_run: also snapshots, resume, checkpoints, progress; bed:
+/// also --bed and --set, which validate --against dem gives per cone-index level instead).
+void add_dem_mode_options(CLI::App& cmd, studies::DemModeOptions& d, bool single_run, bool bed = true);
 /// The DEM inputs of cone and calibrate.
 void add_dem_inputs(CLI::App& cmd, studies::DemInputOptions& d);
 /// Unsigned options: "-1" would wrap around; refused naming what was given.

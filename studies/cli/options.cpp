@@ -104,14 +104,16 @@ void add_run_options(CLI::App& cmd, ntsu::studies::SimulateOptions& o) {
       ->capture_default_str();
 }
 
-void add_dem_mode_options(CLI::App& cmd, ntsu::studies::DemModeOptions& d, bool single_run) {
+void add_dem_mode_options(CLI::App& cmd, ntsu::studies::DemModeOptions& d, bool single_run, bool bed) {
   const std::string group = "Full DEM mode (--soil-model dem)";
-  cmd.add_option("--bed", d.bed_file, "Bed file made by `ntsu bed` (the DEM mode's soil)")
-      ->type_name("FILE")
-      ->group(group);
-  cmd.add_option("--set", d.set, "Require the bed to be of this parameter set: calibrated, scaled_1, scaled_2")
-      ->type_name("NAME")
-      ->group(group);
+  if (bed) {
+    cmd.add_option("--bed", d.bed_file, "Bed file made by `ntsu bed` (the DEM mode's soil)")
+        ->type_name("FILE")
+        ->group(group);
+    cmd.add_option("--set", d.set, "Require the bed to be of this parameter set: calibrated, scaled_1, scaled_2")
+        ->type_name("NAME")
+        ->group(group);
+  }
   cmd.add_option("--patch-length", d.patch_length_m,
                  "Moving patch length (m): at least the bodies' extent + 0.1 m, at most the bed; 0: the whole bed; "
                  "default: the bodies' extent + 0.2 m")

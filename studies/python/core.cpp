@@ -314,7 +314,7 @@ std::string validate(const std::string& against, const std::optional<std::string
     o.jobs = jobs;
     o.out_dir = out_dir;
     py::gil_scoped_release free;
-    return studies::run_validate_against_dem(o);
+    return studies::run_validate_against_dem(o).text;
   }
   if (against != "field") throw InputError("against: '" + against + "'; allowed: field, dem");
   if (results) throw InputError("results: is for against='dem'");

@@ -202,7 +202,8 @@ set(NTSU_CLI_DEM_MODE_CASES
     core_vs_full
     coupling_halved
     bench_quick
-    doe)
+    doe
+    validate_design)
 foreach(case IN LISTS NTSU_CLI_DEM_MODE_CASES)
   add_test(NAME cli.dem.mode.${case}
            COMMAND ${NTSU_BASH} ${CMAKE_CURRENT_LIST_DIR}/dem_mode.sh $<TARGET_FILE:ntsu> ${case})

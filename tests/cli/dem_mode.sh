@@ -25,6 +25,8 @@ DEM_SWEEP=(--soil-model dem --dem-step 1e-4 --threads 2)
 
 # summary_core FILE: summary.json without its wall-clock lines (what a resumed run may change)
 summary_core() { grep -vE '"(wall_time_s|peak_memory_MiB|particle_steps_per_s|moving_particle_steps_per_s|particle_steps_this_session|resumed)"' "$1"; }
+# sha256_of_bed FILE: the payload checksum a bed file's header records
+sha256_of_bed() { head -n 1 "$1" | grep -oE '"payload_sha256":"[0-9a-f]+"' | sed 's/.*:"//; s/"//'; }
 # json_number FILE KEY: the first number after "KEY":
 json_number() { grep -oE "\"$2\": *-?[0-9.eE+-]+" "$1" | head -n 1 | sed 's/.*: *//'; }
 
@@ -207,6 +209,67 @@ EOF
     [ "$(grep -c ',ok,' o/results.csv)" -eq 2 ] || fail "results.csv does not hold two ok runs"
     run jobs doe "${DEM_SWEEP[@]}" --bed bed.bed --duration 0.2 --settle 0.1 --design design.csv --factors factors.toml --jobs 2 --out o2
     expect_rc 2; err_has "--jobs"
+    ;;
+
+  validate_design)
+    # ntsu validate --against dem --design: the DEM mode run on a design's runs (each on the bed of
+    # its cone index), their table, the surrogate beside it; bad input refused before any run (exit 2,
+    # nothing written); a rerun reuses the finished runs; an interrupted one resumes to the same table.
+    coarse_bed bed.bed 1.1
+    cat >design.csv <<'EOF2'
+test,working_velocity_m_per_s,spring_stiffness_N_per_mm,cone_index_MPa
+1,1.94,6,0.18
+2,1.5,6,0.18
+EOF2
+    VAL0=(validate --against dem --design design.csv --duration 0.2 --settle 0.1 --threads 2 --no-progress)
+    VAL=("${VAL0[@]}" --dem-step 1e-4)
+    before=$(snapshot)
+    run nobed "${VAL[@]}" --out v
+    expect_rc 2; err_has "--bed"
+    run nolevel "${VAL[@]}" --bed bed.bed --out v
+    expect_rc 2; err_has "--bed bed.bed" "LEVEL="
+    run otherlevel "${VAL[@]}" --bed 0.25=bed.bed --out v
+    expect_rc 2; err_has "test 1" "0.18 MPa" "ntsu bed --set calibrated" "no run of the design is at its level 0.25 MPa"
+    run twice "${VAL[@]}" --bed 0.18=bed.bed --bed 0.18=bed.bed --out v
+    expect_rc 2; err_has "one bed per level"
+    run step "${VAL0[@]}" --bed 0.18=bed.bed --dem-step 0.01 --out v
+    expect_rc 2; err_has "--dem-step" "stability limit"
+    run results_and_bed validate --against dem --results design.csv --bed 0.18=bed.bed --out v
+    expect_rc 2; err_has "--bed"
+    run results_and_patch validate --against dem --results design.csv --patch-length 0.5 --out v
+    expect_rc 2; err_has "--patch-length"
+    [ "$before" = "$(snapshot)" ] || fail "a refused validate --design wrote into the work tree"
+
+    run val "${VAL[@]}" --bed 0.18=bed.bed --out v
+    expect_rc 0
+    [ -s v/dem/dem_results.csv ] && [ -s v/validation_dem.json ] && [ -s v/surrogate/results.csv ] ||
+      fail "validate --design did not write the DEM table, the validation and the surrogate's sweep"
+    [ "$(grep -v '^#' v/dem/dem_results.csv | grep -c ',ok$')" -eq 2 ] || fail "the DEM table does not hold two ok runs"
+    grep -q "$(sha256_of_bed bed.bed)" v/dem/dem_results.csv || fail "the DEM table does not record the bed's checksum"
+    grep -q '"n": 2' v/validation_dem.json || fail "the validation did not compare the two runs"
+    # the DEM runs are the DEM mode's own: the table's metrics are those of ntsu simulate --soil-model dem
+    run one simulate "${DEM_SWEEP[@]}" --no-progress --bed bed.bed --duration 0.2 --settle 0.1 --velocity 1.5 --out s2
+    expect_rc 0
+    v=$(json_number s2/summary.json vertical_force_N)
+    grep -v '^#' v/dem/dem_results.csv | awk -F, -v v="$v" '$1 == 2 { found = 1; if ($8 != v) exit 1 } END { exit !found }' ||
+      fail "test 2's vertical force in the DEM table is not that of the same simulate run ($v)"
+    run again "${VAL[@]}" --bed 0.18=bed.bed --out v
+    expect_rc 0
+    grep -q "0 computed now, 2 reused" "$OUT_FILE" || fail "a rerun did not reuse the finished DEM runs"
+    # interrupted inside test 2 (SIGINT), then resumed by the same command: the same table
+    ( "$NTSU" "${VAL[@]}" --bed 0.18=bed.bed --out w >"$L/w.out" 2>"$L/w.err" & pid=$!
+      for _ in $(seq 1 600); do [ -e w/dem/ci_0.18/runs/run_1.json ] && break; sleep 0.05; done
+      kill -INT "$pid"; wait "$pid"; echo $? >"$L/w.rc" )
+    rc=$(cat "$L/w.rc")
+    if [ "$rc" -eq 130 ]; then
+      [ ! -e w/validation_dem.json ] || fail "an interrupted validate wrote its validation"
+      run resumed "${VAL[@]}" --bed 0.18=bed.bed --out w
+      expect_rc 0
+    else
+      [ "$rc" -eq 0 ] || fail "the interrupted validate exited $rc (expected 130, or 0 if it finished first)"
+    fi
+    diff <(grep -v '^#' v/dem/dem_results.csv) <(grep -v '^#' w/dem/dem_results.csv) >&2 ||
+      fail "the resumed DEM table differs from the uninterrupted one"
     ;;
 
   *)

@@ -20,6 +20,7 @@
 #include "ntsu/field_data/cards.hpp"
 #include "ntsu/field_data/files.hpp"
 #include "ntsu/field_data/parameter_keys.hpp"
+#include "ntsu/field_data/table.hpp"
 
 namespace ntsu::studies {
 namespace fs = std::filesystem;
@@ -158,27 +159,10 @@ std::optional<std::string> read_record(const fs::path& file) {
   }
 }
 
-std::string csv_cell(const std::string& s) {
-  std::string t;
-  for (char c : s) {
-    if (c == '\n') {
-      t += "; ";
-    } else if (c != '\r') {
-      t += c;
-    }
-  }
-  if (t.find_first_of(",\"") == std::string::npos && (t.empty() || (t.front() != ' ' && t.back() != ' '))) {
-    return t;
-  }
-  std::string q = "\"";
-  for (char c : t) q += c == '"' ? std::string("\"\"") : std::string(1, c);
-  return q + "\"";
-}
-
 /// A table cell: shortest round-trip numbers ("6", "0.12", "1e-05"), quoted text where needed.
 std::string json_cell(const Json& v) {
   if (v.is_null()) return "";
-  if (v.is_string()) return csv_cell(v.get<std::string>());
+  if (v.is_string()) return field_data::csv_cell(v.get<std::string>());
   if (v.is_number_float()) return fmt::format("{}", v.get<double>());
   return v.dump();
 }
@@ -230,7 +214,7 @@ std::string results_csv_text(const Design& d, const Base& b, const std::vector<D
       out += ",";
       if (r.metrics.is_object() && r.metrics.contains(m)) out += json_cell(r.metrics[m]);
     }
-    out += fmt::format(",{},{},{},{}", r.seed, r.status, csv_cell(r.error), csv_cell(r.source));
+    out += fmt::format(",{},{},{},{}", r.seed, r.status, field_data::csv_cell(r.error), field_data::csv_cell(r.source));
     if (b.replicates > 1) {
       out += fmt::format(",{}", r.replicates_ok);
       for (const auto& m : metric_names()) {
@@ -615,14 +599,18 @@ DoeReport run_doe(const DoeOptions& o) {
   std::string agreed;
   try {
     base = load_base(o);
-    const bool factors_given = o.factors_file.has_value();
-    const std::vector<Factor> factors = factors_given ? load_factors(*o.factors_file) : default_factors();
-    DesignSpec spec;
-    spec.design = o.design;
-    spec.samples = o.samples;
-    spec.centre_points = o.centre_points;
-    spec.seed = o.design_seed.value_or(base.settings.seed);
-    rep.design = make_design(spec, factors, factors_given);
+    if (o.given_design) {
+      rep.design = *o.given_design;
+    } else {
+      const bool factors_given = o.factors_file.has_value();
+      const std::vector<Factor> factors = factors_given ? load_factors(*o.factors_file) : default_factors();
+      DesignSpec spec;
+      spec.design = o.design;
+      spec.samples = o.samples;
+      spec.centre_points = o.centre_points;
+      spec.seed = o.design_seed.value_or(base.settings.seed);
+      rep.design = make_design(spec, factors, factors_given);
+    }
     refuse_factor_options(o, rep.design);
     if (base.settings.soil_model == "dem") {
       for (const Factor& f : rep.design.factors)

@@ -5,11 +5,15 @@
 #include <algorithm>
 #include <cmath>
 #include <map>
+#include <optional>
 #include <system_error>
 
 #include "ntsu/doe/design.hpp"
 #include "ntsu/doe/sweep.hpp"
 #include "ntsu/errors.hpp"
+#include "ntsu/field_data/bed_file.hpp"
+#include "ntsu/field_data/dem_params.hpp"
+#include "ntsu/run/dem_run.hpp"
 #include "ntsu/fit/fit.hpp"
 #include "ntsu/plot/plot.hpp"
 
@@ -32,11 +36,245 @@ constexpr const char* kFactorColumns[] = {"working_velocity_m_per_s", "spring_st
 
 std::string number_cell(double x) { return std::isfinite(x) ? fmt::format("{}", x) : std::string(); }
 
+/// The DEM-mode options a user may give validate (--design runs the DEM mode with them).
+const std::vector<std::string>& dem_side_option_names() {
+  static const std::vector<std::string> names{"--bed", "--patch-length", "--patch-width", "--patch-depth",
+                                              "--coupling-interval", "--dem-step", "--threads"};
+  return names;
+}
+
+/// `given` without `names`.
+std::vector<std::string> without(const std::vector<std::string>& given, const std::vector<std::string>& names) {
+  std::vector<std::string> out;
+  for (const std::string& g : given)
+    if (std::find(names.begin(), names.end(), g) == names.end()) out.push_back(g);
+  return out;
+}
+
+/// One --bed: the bed file and the cone-index level it stands for.
+struct LevelBed {
+  double level_MPa = 0.0;
+  fs::path file;
+  std::string set, sha256;
+};
+
+constexpr const char* kStudySets[] = {"scaled_1", "calibrated", "scaled_2"};
+
+/// The study's set whose bed stands for `level_MPa`, or "".
+std::string set_of_level(double level_MPa) {
+  for (const char* set : kStudySets)
+    if (std::abs(field_data::set_bond_scale(set).target_MPa - level_MPa) <= 1e-9) return set;
+  return {};
+}
+
+/// Each --bed [LEVEL=]FILE read (a missing, damaged or foreign file throws, naming it) with its level.
+std::vector<LevelBed> resolve_beds(const std::vector<std::string>& specs) {
+  std::vector<LevelBed> beds;
+  std::vector<std::string> problems;
+  for (const std::string& spec : specs) {
+    std::optional<double> level;
+    std::string file = spec;
+    if (const auto eq = spec.find('='); eq != std::string::npos) {
+      if (const auto v = field_data::parse_number(spec.substr(0, eq))) {
+        level = *v;
+        file = spec.substr(eq + 1);
+      }
+    }
+    if (file.empty()) {
+      problems.push_back(fmt::format("--bed {}: no bed file after the level", spec));
+      continue;
+    }
+    if (level) {
+      if (const std::string p = cone_index_problem(*level, "bed " + spec + ": level"); !p.empty()) {
+        problems.push_back("--" + p);
+        continue;
+      }
+    }
+    const field_data::BedFile bed = field_data::read_bed_file(file);
+    LevelBed b{0.0, file, bed.bed.set, bed.sha256};
+    const bool study_set = std::find_if(std::begin(kStudySets), std::end(kStudySets),
+                                        [&](const char* x) { return b.set == x; }) != std::end(kStudySets);
+    if (study_set) {
+      b.level_MPa = field_data::set_bond_scale(b.set).target_MPa;
+      if (level && std::abs(*level - b.level_MPa) > 1e-9)
+        problems.push_back(fmt::format("--bed {}: a bed of set {} stands for {} MPa, not {} MPa", spec, b.set,
+                                       b.level_MPa, *level));
+    } else if (level) {
+      b.level_MPa = *level;
+    } else {
+      problems.push_back(fmt::format("--bed {}: a bed of {} stands for no level of the study's sets; give the "
+                                     "cone index it stands for as --bed LEVEL={} (MPa)",
+                                     spec, b.set, spec));
+      continue;
+    }
+    for (const LevelBed& other : beds)
+      if (std::abs(other.level_MPa - b.level_MPa) <= 1e-9)
+        problems.push_back(fmt::format("--bed {}: {} already stands for {} MPa: one bed per level", spec,
+                                       other.file.string(), b.level_MPa));
+    beds.push_back(std::move(b));
+  }
+  if (!problems.empty()) throw InputError(fmt::format("{}", fmt::join(problems, "\n")));
+  return beds;
+}
+
+/// The DEM side of validate --design, checked: each bed's share of the design (the runs at its
+/// level, the cone index dropped: a bed is one soil) and the options of its DEM sweep.
+struct DemSide {
+  Design design;                         ///< the whole design (the surrogate side's runs)
+  std::vector<LevelBed> beds;            ///< in the order of their first run in the design
+  std::vector<DoeOptions> sweeps;        ///< one per bed
+  std::size_t velocity = 0, ssc = 0, cone_index = 0;  ///< factor indices in design
+};
+
+DemSide prepare_dem_side(const DemValidationOptions& o) {
+  DemSide side;
+  const std::string& name = *o.design;
+  const bool csv = name.size() > 4 && name.compare(name.size() - 4, 4, ".csv") == 0;
+  if (name != "paper" && !csv)
+    throw InputError(fmt::format("--design {}: validate --against dem runs paper or a CSV of runs (FILE.csv)", name));
+  if (o.beds.empty())
+    throw InputError("--bed: --design runs the DEM mode on each run's bed: give one --bed [LEVEL=]FILE per cone-index "
+                     "level of the design (make them with `ntsu bed --set NAME --out FILE`)");
+  DesignSpec spec;
+  spec.design = name;
+  side.design = make_design(spec, default_factors(), false);
+  const Design& d = side.design;
+  auto factor_index = [&](FactorTarget t) {
+    for (std::size_t k = 0; k < d.factors.size(); ++k)
+      if (d.factors[k].target == t) return k;
+    throw InputError(fmt::format("--design {}: has no {} factor", name,
+                                 t == FactorTarget::velocity ? "velocity" : t == FactorTarget::ssc ? "SSC" : "cone-index"));
+  };
+  side.velocity = factor_index(FactorTarget::velocity);
+  side.ssc = factor_index(FactorTarget::ssc);
+  side.cone_index = factor_index(FactorTarget::cone_index);
+  for (const Factor& f : d.factors)
+    if (f.target != FactorTarget::velocity && f.target != FactorTarget::ssc && f.target != FactorTarget::cone_index)
+      throw InputError(fmt::format("--design {}: factor '{}': validate --against dem runs the study's three factors only",
+                                   name, f.name));
+
+  const std::vector<LevelBed> given = resolve_beds(o.beds);
+  // each run on the bed of its level
+  std::vector<std::string> problems;
+  std::vector<std::vector<std::size_t>> runs_of(given.size());
+  std::vector<std::size_t> order;  // beds by first use
+  for (std::size_t r = 0; r < d.rows.size(); ++r) {
+    const double ci = std::get<double>(d.rows[r].values[side.cone_index]);
+    std::size_t b = 0;
+    while (b < given.size() && std::abs(given[b].level_MPa - ci) > 1e-9) ++b;
+    if (b == given.size()) {
+      const std::string set = set_of_level(ci);
+      problems.push_back(fmt::format("--design {}: test {}: no --bed stands for its cone index {} MPa{}", name,
+                                     d.rows[r].test, ci,
+                                     set.empty() ? std::string()
+                                                 : fmt::format(" (make one with `ntsu bed --set {} --out FILE`)", set)));
+      continue;
+    }
+    if (runs_of[b].empty()) order.push_back(b);
+    runs_of[b].push_back(r);
+  }
+  for (std::size_t b = 0; b < given.size(); ++b)
+    if (runs_of[b].empty())
+      problems.push_back(fmt::format("--bed {}: no run of the design is at its level {} MPa", given[b].file.string(),
+                                     given[b].level_MPa));
+  if (!problems.empty()) throw InputError(fmt::format("{}", fmt::join(problems, "\n")));
+
+  // the DEM side's base: the surrogate's settings in the DEM mode (its soil options are the surrogate's)
+  SimulateOptions dem_base = o.base;
+  dem_base.settings.soil_model = "dem";
+  dem_base.dem_mode_allowed = true;
+  dem_base.given = without(o.base.given, {"--soil", "--cone-index", "--roughness", "--heterogeneity", "--jobs", "--bed"});
+  const RunBase base = resolve_run_base(dem_base);
+  for (std::size_t b : order) {
+    Design part;
+    part.name = fmt::format("{} (its runs at {} MPa)", d.name, given[b].level_MPa);
+    for (std::size_t k = 0; k < d.factors.size(); ++k)
+      if (k != side.cone_index) part.factors.push_back(d.factors[k]);
+    std::vector<RunBase> runs;
+    for (std::size_t r : runs_of[b]) {
+      DesignRow row = d.rows[r];
+      row.values.erase(row.values.begin() + static_cast<std::ptrdiff_t>(side.cone_index));
+      const RunInputs in = apply_factors(base, base.settings, part.factors, row.values);
+      runs.push_back(RunBase{in.unit, std::nullopt, in.soil, in.settings, base.json});
+      part.rows.push_back(std::move(row));
+    }
+    DoeOptions sweep;
+    sweep.given_design = std::move(part);
+    sweep.base = dem_base;
+    sweep.base.dem.bed_file = given[b].file;
+    sweep.base.dem.set.reset();
+    sweep.jobs = 1;
+    sweep.out_dir = o.out_dir / "dem" / fmt::format("ci_{}", given[b].level_MPa);
+    sweep.progress = o.progress;
+    sweep.handle_signals = o.handle_signals;
+    check_dem_runs(runs, sweep.base.dem);  // every run's DEM inputs on its bed, before any runs
+    side.beds.push_back(given[b]);
+    side.sweeps.push_back(std::move(sweep));
+  }
+  return side;
+}
+
+/// Runs the DEM side's sweeps (resuming what an earlier command finished) and writes their table,
+/// DIR/dem/dem_results.csv, in the layout --results reads. nullopt when interrupted.
+std::optional<fs::path> run_dem_side(const DemValidationOptions& o, const DemSide& side, const RunBase& base,
+                                     std::string& text) {
+  const Design& d = side.design;
+  std::map<int, std::pair<std::size_t, const DoeRow*>> by_test;  // bed, row
+  std::vector<DoeReport> reports;
+  reports.reserve(side.sweeps.size());
+  std::size_t runs = 0, done = 0;
+  for (std::size_t b = 0; b < side.sweeps.size(); ++b) {
+    reports.push_back(run_doe(side.sweeps[b]));
+    const DoeReport& r = reports.back();
+    text += fmt::format("DEM mode, {} run(s) on {} ({} MPa): {} computed now, {} reused, {} failed{} ({})\n",
+                        r.rows.size(), side.beds[b].file.string(), side.beds[b].level_MPa, r.computed, r.reused,
+                        r.failed, r.interrupted ? fmt::format(", {} not run", r.not_run) : std::string(),
+                        r.results_csv.string());
+    runs += r.rows.size();
+    done += r.rows.size() - r.not_run;
+    if (r.interrupted) {
+      text += fmt::format("interrupted: {} of {} DEM runs of the design are finished; the same command resumes "
+                          "them (each run from its checkpoint)\n",
+                          done, d.rows.size());
+      return std::nullopt;
+    }
+    for (const DoeRow& row : r.rows) by_test[row.test] = {b, &row};
+  }
+
+  std::string csv = fmt::format("# ntsu {} validate --against dem: the DEM mode's runs of design {}\n", ntsu_version(),
+                                d.name);
+  for (std::size_t b = 0; b < side.beds.size(); ++b)
+    csv += fmt::format("# {} MPa: bed {} (set {}, SHA-256 {}); runs, errors and provenance in {}\n",
+                       side.beds[b].level_MPa, side.beds[b].file.string(), side.beds[b].set, side.beds[b].sha256,
+                       reports[b].results_csv.string());
+  csv += "test";
+  for (const char* c : kFactorColumns) csv += std::string(",") + c;
+  csv += ",duration_s,settle_s";
+  for (const std::string& m : metric_names()) csv += "," + m;
+  csv += ",bed_set,bed_sha256,status\n";
+  for (const DesignRow& dr : d.rows) {
+    const auto& [b, row] = by_test.at(dr.test);
+    csv += fmt::format("{},{},{},{},{},{}", dr.test, number_cell(std::get<double>(dr.values[side.velocity])),
+                       number_cell(std::get<double>(dr.values[side.ssc])),
+                       number_cell(std::get<double>(dr.values[side.cone_index])), number_cell(base.settings.duration_s),
+                       number_cell(base.settings.settle_s));
+    for (const std::string& m : metric_names()) {
+      csv += ",";
+      if (row->metrics.is_object() && row->metrics.contains(m) && row->metrics[m].is_number())
+        csv += number_cell(row->metrics[m].get<double>());
+    }
+    csv += fmt::format(",{},{},{}\n", field_data::csv_cell(side.beds[b].set), side.beds[b].sha256,
+                       field_data::csv_cell(row->status));
+  }
+  write_files_atomically(o.out_dir / "dem", {{"dem_results.csv", csv}});
+  return o.out_dir / "dem" / "dem_results.csv";
+}
+
 }  // namespace
 
-std::string run_validate_against_dem(const DemValidationOptions& o) {
+DemValidationReport run_validate_against_dem(const DemValidationOptions& o) {
   // Every input checked before anything is written.
-  const std::string from_table = "validate --against dem takes each run's {} from the DEM table (--results)";
+  const std::string from_table = "validate --against dem takes each run's {} from the DEM table (--results) or the design (--design)";
   refuse_options(o.base, {{"--velocity", fmt::format(fmt::runtime(from_table), "velocity")},
                           {"--velocity-kmh", fmt::format(fmt::runtime(from_table), "velocity")},
                           {"--ssc", fmt::format(fmt::runtime(from_table), "SSC")},
@@ -46,20 +284,46 @@ std::string run_validate_against_dem(const DemValidationOptions& o) {
     throw InputError("--soil-model: validate --against dem runs the surrogate beside the DEM table's runs; "
                      "the DEM side is --results (allowed: surrogate)");
   if (o.jobs < 0 || o.jobs > 4096) throw InputError(fmt::format("--jobs: must be in [0, 4096], 0 = all cores (got {})", o.jobs));
-  const RunBase base = resolve_run_base(o.base);
-  const Table dem = Table::read_csv(o.results);
+  if (o.design && !o.results.empty())
+    throw InputError("--design: give either --results (a table of DEM-mode runs) or --design (runs of the DEM mode), "
+                     "not both");
+  if (!o.design && o.results.empty())
+    throw InputError("--results: required with --against dem: a table of DEM-mode runs (or --design to run them)");
+  if (!o.design) {
+    std::vector<std::pair<std::string, std::string>> dem_only;
+    for (const std::string& n : dem_side_option_names())
+      dem_only.emplace_back(n, "it sets up DEM-mode runs: --results holds runs already made (--design runs them)");
+    refuse_options(o.base, dem_only);
+  }
+  SimulateOptions surrogate = o.base;  // the surrogate side: the DEM side's options are not its own
+  surrogate.given = without(without(o.base.given, dem_side_option_names()), {"--no-progress"});
+  const RunBase base = resolve_run_base(surrogate);
+  DemValidationReport report;
+  std::optional<DemSide> side;
+  if (o.design) side = prepare_dem_side(o);  // every DEM run checked on its bed before any runs
+  fs::path results = o.results;
+  if (side) {
+    check_output_directory(o.out_dir);
+    const std::optional<fs::path> table = run_dem_side(o, *side, base, report.text);
+    if (!table) {
+      report.interrupted = true;
+      return report;
+    }
+    results = *table;
+  }
+  const Table dem = Table::read_csv(results);
   for (const char* c : {"test", kFactorColumns[0], kFactorColumns[1], kFactorColumns[2]}) {
     if (!dem.has_column(c))
       throw InputError(fmt::format("{}: no column '{}' (a DEM table needs test, {}, {}, {} and metric columns; "
                                    "columns: {})",
-                                   o.results.string(), c, kFactorColumns[0], kFactorColumns[1], kFactorColumns[2],
+                                   results.string(), c, kFactorColumns[0], kFactorColumns[1], kFactorColumns[2],
                                    dem.column_list()));
   }
   std::vector<std::string> metrics;
   for (const std::string& m : metric_names())
     if (dem.has_column(m)) metrics.push_back(m);
   if (metrics.empty())
-    throw InputError(fmt::format("{}: no metric column (such as seeding_intensity_mm); columns: {}", o.results.string(),
+    throw InputError(fmt::format("{}: no metric column (such as seeding_intensity_mm); columns: {}", results.string(),
                                  dem.column_list()));
   for (const std::string& m : metrics) (void)dem.numeric_or_empty(m);  // a bad cell is named now
   const std::vector<double> test = dem.numeric("test");
@@ -78,7 +342,7 @@ std::string run_validate_against_dem(const DemValidationOptions& o) {
   std::map<long, std::size_t> seen;
   std::vector<std::size_t> used;
   for (std::size_t i = 0; i < dem.rows(); ++i) {
-    const std::string at = fmt::format("{}:{}", o.results.string(), dem.line_of(i));
+    const std::string at = fmt::format("{}:{}", results.string(), dem.line_of(i));
     if (!(test[i] >= 1 && test[i] <= 1e9 && std::floor(test[i]) == test[i])) {
       problems.push_back(fmt::format("{}: column 'test': must be a positive integer (got {})", at, test[i]));
       continue;
@@ -104,12 +368,12 @@ std::string run_validate_against_dem(const DemValidationOptions& o) {
     if (status[i] == "ok") used.push_back(i);
   }
   if (!problems.empty()) throw InputError(fmt::format("{}", fmt::join(problems, "\n")));
-  if (used.empty()) throw InputError(o.results.string() + ": no run with status ok");
+  if (used.empty()) throw InputError(results.string() + ": no run with status ok");
   check_output_directory(o.out_dir);
 
   // The DEM runs used (ok rows; test, factors, metrics) and the surrogate's design of the same runs.
   std::string dem_csv = fmt::format("# ntsu {} validate --against dem: the ok runs of {}\ntest", ntsu_version(),
-                                    o.results.string());
+                                    results.string());
   std::string design_csv = "test";
   for (const char* c : kFactorColumns) {
     dem_csv += std::string(",") + c;
@@ -138,7 +402,7 @@ std::string run_validate_against_dem(const DemValidationOptions& o) {
     write_files_atomically(o.out_dir, {{"dem_runs.csv", dem_csv}, {"design.csv", design_csv}});
     DoeOptions d;
     d.design = design_file.string();
-    d.base = o.base;
+    d.base = surrogate;
     d.out_dir = o.out_dir / "surrogate";
     d.jobs = o.jobs;
     d.progress = false;
@@ -146,7 +410,7 @@ std::string run_validate_against_dem(const DemValidationOptions& o) {
     sweep = run_doe(d);
   } catch (...) {
     // nothing is left of a validation that could not run its surrogate side
-    if (!existed) fs::remove_all(o.out_dir, ec);
+    if (!existed && !side) fs::remove_all(o.out_dir, ec);  // (the DEM runs are kept)
     throw;
   }
 
@@ -156,7 +420,7 @@ std::string run_validate_against_dem(const DemValidationOptions& o) {
   const TableComparison c = compare_tables(dem_runs, sur, ComparisonSides{"dem", "surrogate", 1});
 
   std::string txt = fmt::format("ntsu {} validate --against dem: the surrogate beside the DEM mode's runs of {}\n",
-                                ntsu_version(), o.results.string());
+                                ntsu_version(), results.string());
   if (used.size() < dem.rows())
     txt += fmt::format("{} of {} DEM runs have status ok and are compared\n", used.size(), dem.rows());
   if (sweep.failed > 0) txt += fmt::format("{} surrogate runs failed (see {})\n", sweep.failed, sweep.results_csv.string());
@@ -165,14 +429,14 @@ std::string run_validate_against_dem(const DemValidationOptions& o) {
   j["ntsu_version"] = ntsu_version();
   j["command"] = "validate";
   j["against"] = "dem";
-  j["dem_results"] = o.results.string();
+  j["dem_results"] = results.string();
   j["inputs"] = base.json;
   j["seed"] = base.settings.seed;
   for (const auto& [k, v] : c.json.items()) j[k] = v;
 
   // per run and metric: both values, their difference, the goal
   std::string long_csv = fmt::format("# ntsu {} validate --against dem; DEM table {}; surrogate {}; seed {}\n",
-                                     ntsu_version(), o.results.string(), sweep.results_csv.string(),
+                                     ntsu_version(), results.string(), sweep.results_csv.string(),
                                      base.settings.seed);
   long_csv += "test,metric,dem,surrogate,difference,goal,within_goal\n";
   txt += "\ngoals (issue 11, per run: |surrogate - DEM| within the tolerance; every main effect's sign agrees):\n";
@@ -221,7 +485,8 @@ std::string run_validate_against_dem(const DemValidationOptions& o) {
     txt += fmt::format("no plots: {}; draw them later with `ntsu plot {} --reference {}`\n", e.what(),
                        p.dir.string(), dem_file.string());
   }
-  return txt;
+  report.text += txt;
+  return report;
 }
 
 }  // namespace ntsu::studies

@@ -99,19 +99,35 @@ const std::vector<std::string>& dem_mode_option_names() {
   return names;
 }
 
-DemRunReport run_dem(const RunBase& in, const DemModeOptions& o, const fs::path& out_dir, bool write_files) {
-  const RunSettings& st = in.settings;
-  // ---- everything checked before any work or write
+namespace {
+
+/// The bed of `o`, read and checked with the options that do not depend on a run.
+field_data::BedFile checked_bed(const DemModeOptions& o) {
   if (!o.bed_file)
     throw InputError("--bed: the DEM mode needs a prepared bed; make one with `ntsu bed --set " +
                      o.set.value_or("calibrated") + " --out FILE` and pass --bed FILE");
-  const field_data::BedFile bed = field_data::read_bed_file(*o.bed_file);
+  field_data::BedFile bed = field_data::read_bed_file(*o.bed_file);
   if (o.set) field_data::check_bed_params(bed, field_data::soil_set_params(*o.set), *o.set, *o.bed_file);
   if (!(std::isfinite(o.vtk_every_s) && o.vtk_every_s >= 0.0))
     throw InputError(fmt::format("--vtk-every: must be >= 0 s (got {})", o.vtk_every_s));
   if (!(std::isfinite(o.checkpoint_every_s) && o.checkpoint_every_s > 0.0))
     throw InputError(fmt::format("--checkpoint-every: must be > 0 s (got {})", o.checkpoint_every_s));
   if (o.threads < 0) throw InputError(fmt::format("--threads: must be >= 0 (0: every core) (got {})", o.threads));
+  return bed;
+}
+
+}  // namespace
+
+void check_dem_runs(const std::vector<RunBase>& runs, const DemModeOptions& o) {
+  const field_data::BedFile bed = checked_bed(o);
+  const int threads = resolve_jobs(o.threads);
+  for (const RunBase& in : runs) (void)prepare(in, o, bed, threads);
+}
+
+DemRunReport run_dem(const RunBase& in, const DemModeOptions& o, const fs::path& out_dir, bool write_files) {
+  const RunSettings& st = in.settings;
+  // ---- everything checked before any work or write
+  const field_data::BedFile bed = checked_bed(o);
   const int threads = resolve_jobs(o.threads);
 
   Prepared pr = prepare(in, o, bed, threads);

@@ -34,6 +34,11 @@ class TableError : public InputError {
 /// "", "nan" or "inf"); nullopt otherwise.
 [[nodiscard]] std::optional<double> parse_number(std::string_view cell);
 
+/// `text` as one cell of a CSV that Table reads back as that text: line breaks become "; ", and
+/// a cell holding a comma or a quote, or starting or ending with a blank, is quoted. The one way
+/// every table ntsu writes quotes its text cells.
+[[nodiscard]] std::string csv_cell(std::string_view text);
+
 /// What parsing does with a data row whose cell count differs from the header's.
 enum class RaggedRows {
   refuse,   ///< throw TableError naming the line

@@ -66,6 +66,9 @@ struct DoeOptions {
   int samples = 20;        ///< lhs: number of runs, >= 1
   int centre_points = 3;   ///< box-behnken: centre runs after the edges, >= 0
   std::optional<std::uint64_t> design_seed;  ///< lhs sampling seed; default base.settings.seed
+  /// A design already made (its factors and rows), run instead of design / factors_file /
+  /// samples / centre_points: validate --against dem runs each bed's share of a design this way.
+  std::optional<Design> given_design;
   int jobs = 0;            ///< threads; 0: the cores this process may run on (resolve_jobs)
   bool seed_per_run = false;  ///< run seed = base seed + test - 1 (replicates then differ)
   int replicates = 1;  ///< seeds per design row, in [1, 100000]; > 1 only with the surrogate

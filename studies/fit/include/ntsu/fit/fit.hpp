@@ -12,6 +12,7 @@
 
 #include <array>
 #include <filesystem>
+#include <optional>
 #include <string>
 #include <vector>
 
@@ -166,21 +167,39 @@ struct TableComparison {
                                              const ComparisonSides& sides = {});
 
 struct DemValidationOptions {
-  /// The DEM mode's runs: a CSV with test, working_velocity_m_per_s, spring_stiffness_N_per_mm,
-  /// cone_index_MPa (the level the bed's soil set stands for) and metric columns (the names of
-  /// summary.json); optional status (rows not "ok" are left out), duration_s and settle_s (which
-  /// must equal the surrogate's).
+  /// The DEM mode's runs, read (--results): a CSV with test, working_velocity_m_per_s,
+  /// spring_stiffness_N_per_mm, cone_index_MPa (the level the bed's soil set stands for) and metric
+  /// columns (the names of summary.json); optional status (rows not "ok" are left out), duration_s
+  /// and settle_s (which must equal the surrogate's). Exclusive with `design`.
   std::filesystem::path results;
-  SimulateOptions base{};  ///< the surrogate side's cards and settings
+  /// The DEM mode's runs, run (--design): paper, or a CSV of runs with the study's three factors.
+  /// Each run goes on the bed of its cone index (`beds`), one sweep per bed in DIR/dem/ci_<MPa>
+  /// (ntsu doe --soil-model dem: resumable per run and inside a run), and their table is
+  /// DIR/dem/dem_results.csv, read as `results` is.
+  std::optional<std::string> design;
+  /// --bed [LEVEL=]FILE, one per cone-index level of the design: a bed of the study's sets stands
+  /// for its set's level (scaled_1 0.12, calibrated 0.18, scaled_2 0.25 MPa; LEVEL, when given, must
+  /// be it); a bed made with --params needs its LEVEL (MPa).
+  std::vector<std::string> beds;
+  /// The surrogate side's cards and settings; the DEM side's runs take the same settings, and
+  /// its DEM-mode options from base.dem (its bed_file and set are not used: see `beds`).
+  SimulateOptions base{};
   std::filesystem::path out_dir = "ntsu-validate";
   int jobs = 0;            ///< threads of the surrogate runs (0: all cores)
+  bool progress = true;        ///< the DEM runs' progress bar (on a terminal)
+  bool handle_signals = true;  ///< Ctrl-C / SIGTERM stop the DEM runs at a checkpoint
+};
+struct DemValidationReport {
+  std::string text;          ///< what the command prints
+  bool interrupted = false;  ///< the DEM runs were stopped: the same command resumes them
 };
 /// ntsu validate --against dem: runs the surrogate on the DEM table's runs (a sweep in DIR/surrogate),
 /// compares them metric by metric with compare_tables (the DEM as the reference), checks issue 11's
 /// goals, writes DIR/validation_dem.{txt,json,csv}, DIR/dem_runs.csv, DIR/design.csv and, when
-/// gnuplot is installed, the 1:1 and main-effect plots in DIR/plots. Bad input throws before
-/// anything is written.
-[[nodiscard]] std::string run_validate_against_dem(const DemValidationOptions& options);
+/// gnuplot is installed, the 1:1 and main-effect plots in DIR/plots. With `design` it first runs
+/// the DEM mode on the design's runs (see `design`). Bad input throws before anything is written
+/// or run: with `design`, every DEM run is checked on its bed first.
+[[nodiscard]] DemValidationReport run_validate_against_dem(const DemValidationOptions& options);
 
 struct OptimizeOptions {
   double cone_index_MPa = 0.18;

@@ -12,6 +12,7 @@
 #include <filesystem>
 #include <optional>
 #include <string>
+#include <vector>
 
 #include "ntsu/run/dem_options.hpp"
 #include "ntsu/run/outputs.hpp"
@@ -35,6 +36,10 @@ struct DemRunReport {
 /// run's engine, its bodies lifted clear of the bed, every particle free), over `steps` steps.
 [[nodiscard]] double bare_engine_particle_steps_per_s(const RunBase& in, const DemModeOptions& o,
                                                       std::uint64_t steps);
+
+/// The checks run_dem makes before any work, for each of `runs` on the one bed of `o` (read
+/// once): a sweep's runs checked before the first starts. Throws InputError.
+void check_dem_runs(const std::vector<RunBase>& runs, const DemModeOptions& o);
 
 [[nodiscard]] DemRunReport run_dem(const RunBase& in, const DemModeOptions& o, const std::filesystem::path& out_dir,
                                    bool write_files);
