@@ -44,8 +44,8 @@ class Fd {
   int fd_;
 };
 
-/// Writes every byte of text to fd, then fsync()s it; 0 or the errno of the failure.
-int write_all_and_sync(int fd, std::string_view text) {
+/// Writes every byte of text to fd, then fsync()s it if `sync`; 0 or the errno of the failure.
+int write_all(int fd, std::string_view text, bool sync) {
   std::size_t done = 0;
   while (done < text.size()) {
     const ssize_t n = ::write(fd, text.data() + done, text.size() - done);
@@ -56,7 +56,7 @@ int write_all_and_sync(int fd, std::string_view text) {
     if (n == 0) return EIO;
     done += static_cast<std::size_t>(n);
   }
-  while (::fsync(fd) != 0) {
+  while (sync && ::fsync(fd) != 0) {
     if (errno != EINTR) return errno;
   }
   return 0;
@@ -170,14 +170,16 @@ std::string read_text_file(const fs::path& file, std::string_view what) {
   return text;
 }
 
-void write_file_atomically(const fs::path& file, std::string_view text) {
+void write_file_atomically(const fs::path& file, std::string_view text, Durability durability) {
   if (file.filename().empty()) throw OutputError("cannot write '" + file.string() + "': not a file name");
   const fs::path dir = file.parent_path().empty() ? fs::path(".") : file.parent_path();
-  write_files_atomically(dir, {{file.filename().string(), std::string(text)}});
+  write_files_atomically(dir, {{file.filename().string(), std::string(text)}}, durability);
 }
 
 void write_files_atomically(const fs::path& dir,
-                            const std::vector<std::pair<std::string, std::string>>& files) {
+                            const std::vector<std::pair<std::string, std::string>>& files,
+                            Durability durability) {
+  const bool sync = durability == Durability::power_loss;
   std::error_code ec;
   fs::create_directories(dir, ec);
   if (ec) throw OutputError("output directory " + dir.string() + ": " + ec.message());
@@ -200,7 +202,7 @@ void write_files_atomically(const fs::path& dir,
     temps.push_back(tmp);
     finals.push_back(final_name);
     Fd guard(fd);
-    int err = write_all_and_sync(fd, text);
+    int err = write_all(fd, text, sync);
     const int close_err = guard.close();
     if (!err) err = close_err;
     if (err) fail("cannot write " + final_name.string() + ": " + error_text(err));
@@ -222,6 +224,7 @@ void write_files_atomically(const fs::path& dir,
   }
   temps.clear();
 
+  if (!sync) return;
   std::set<fs::path> dirs;
   for (const fs::path& f : finals) dirs.insert(f.parent_path());
   for (const fs::path& d : dirs) {

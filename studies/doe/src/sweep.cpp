@@ -589,8 +589,8 @@ std::vector<std::string> results_columns(const Design& d, int replicates) {
 }
 
 DoeReport run_doe(const DoeOptions& o) {
+  const mpi::World world = mpi::world();  // under mpirun, MPI's start-up (not the sweep's time)
   const auto t0 = Clock::now();
-  const mpi::World world = mpi::world();
   // Validate everything before anything is written. Under mpirun every rank validates its own
   // inputs and the handshake compares them (and the ntsu versions) before any rank goes on.
   Base base;
@@ -686,8 +686,14 @@ DoeReport run_doe(const DoeOptions& o) {
     if (!may_compute()) return std::nullopt;
     return compute_record(base, d, row_of(i), i % reps, record_file(i), world.rank);
   };
+  // A surrogate run's record is cheaper to recompute than to fsync: it survives a killed process
+  // (written atomically), and a power cut may cost it (an empty or missing record is rerun). A DEM
+  // run's record stands for minutes of work: synced.
+  const field_data::Durability record_durability = base.settings.soil_model == "dem"
+                                                        ? field_data::Durability::power_loss
+                                                        : field_data::Durability::process_death;
   hooks.accept = [&](std::size_t i, int /*rank: in the record*/, const std::string& text) {
-    write_file_atomically(record_file(i), text);
+    write_file_atomically(record_file(i), text, record_durability);
     outcomes[i] = outcome_of(text);
     const std::size_t k = done.fetch_add(1) + 1;
     bar.update(static_cast<double>(k) / static_cast<double>(tasks), fmt::format("{}/{} runs", k, tasks));

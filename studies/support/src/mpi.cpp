@@ -3,6 +3,7 @@
 
 #include <fmt/format.h>
 
+#include <algorithm>
 #include <cstdlib>
 #include <cstring>
 #include <mutex>
@@ -119,6 +120,64 @@ std::optional<Received> poll() {
 }
 
 void nap() { std::this_thread::sleep_for(std::chrono::microseconds(100)); }
+
+/// The wait between a main thread's polls: short after a message, doubling while none comes, up
+/// to 2 ms. Every wake-up takes a core from a computation, and between two processes (two ranks
+/// on one host) the switch costs the computation its caches and TLB as well: at 10,000 wake-ups a
+/// second per rank the runs of a 2-rank sweep ran 13 % slower than the same runs on two threads.
+/// A worker keeps one task in reserve, so waking every 2 ms starves no thread of a run of ms.
+class Backoff {
+ public:
+  void reset() { wait_us_ = kShortest_us; }
+  void nap() {
+    std::this_thread::sleep_for(std::chrono::microseconds(wait_us_));
+    wait_us_ = std::min(2 * wait_us_, kLongest_us);
+  }
+
+ private:
+  static constexpr int kShortest_us = 50, kLongest_us = 2000;
+  int wait_us_ = kShortest_us;
+};
+
+/// A worker's sends, without blocking: an MPI_Send of a message above the eager limit (a run's
+/// record) waits until rank 0 posts its receive, and OpenMPI spins a core meanwhile, the core a
+/// computation needs. An MPI_Isend completes while the worker polls and naps instead; its
+/// messages still arrive in the order they were sent.
+class Outbox {
+ public:
+  Outbox() = default;
+  Outbox(const Outbox&) = delete;
+  Outbox& operator=(const Outbox&) = delete;
+  ~Outbox() { flush(); }
+
+  void send(int to, std::string m) {
+    Pending& p = pending_.emplace_back();  // a deque: the buffer stays put until the send completes
+    p.buffer = std::move(m);
+    MPI_Isend(p.buffer.data(), static_cast<int>(p.buffer.size()), MPI_CHAR, to, kTag, MPI_COMM_WORLD, &p.request);
+    (void)progress();
+  }
+  /// Frees the completed sends; true when none is pending.
+  bool progress() {
+    while (!pending_.empty()) {
+      int flag = 0;
+      MPI_Test(&pending_.front().request, &flag, MPI_STATUS_IGNORE);
+      if (!flag) return false;
+      pending_.pop_front();
+    }
+    return true;
+  }
+  /// Waits (napping) until every send has completed.
+  void flush() {
+    while (!progress()) nap();
+  }
+
+ private:
+  struct Pending {
+    std::string buffer;
+    MPI_Request request = MPI_REQUEST_NULL;
+  };
+  std::deque<Pending> pending_;
+};
 
 /// Every rank's text, gathered on every rank.
 std::vector<std::string> all_gather(const std::string& mine, int size) {
@@ -259,6 +318,7 @@ void map_rank0(const std::vector<std::size_t>& tasks, int jobs, const MapHooks& 
       send(w, message(none, 0));
     }
   };
+  Backoff idle;
   for (;;) {
     const bool stopping = local_stop.load() || (h.stop && h.stop()) || (h.stopping && h.stopping->load());
     if (stopping && !stop_sent) {
@@ -275,9 +335,10 @@ void map_rank0(const std::vector<std::size_t>& tasks, int jobs, const MapHooks& 
     if (closed && local_done.load() && all_done()) break;
     auto m = poll();
     if (!m) {
-      nap();
+      idle.nap();
       continue;
     }
+    idle.reset();
     const auto w = static_cast<std::size_t>(m->from);
     switch (m->type) {
       case ready: reply(m->from); break;
@@ -375,16 +436,18 @@ void map_worker(int jobs, const MapHooks& h, int rank) {
     }
   });
 
+  Outbox to_rank0;
   int requests = threads + 1;  // every thread busy and one task in reserve
-  for (int i = 0; i < requests; ++i) send(0, message(ready, 0));
+  for (int i = 0; i < requests; ++i) to_rank0.send(0, message(ready, 0));
   bool told_stop = false, told_failed = false;
+  Backoff idle;
   for (;;) {
     const bool own_stop = h.stop && h.stop();
     if (own_stop && !told_stop) {
       told_stop = true;
       stop.store(true);
       if (h.stopping) h.stopping->store(true);
-      send(0, message(stop_all, 0));
+      to_rank0.send(0, message(stop_all, 0));
     }
     std::deque<std::string> out;
     {
@@ -400,19 +463,25 @@ void map_worker(int jobs, const MapHooks& h, int rank) {
           for (std::uint64_t t : queue.drain()) m.append(reinterpret_cast<const char*>(&t), sizeof t);
         }
       }
-      send(0, m);
-      if (m[0] == result && !stop.load() && !failing.load()) {
-        send(0, message(ready, 0));
+      const bool was_result = m[0] == result;
+      to_rank0.send(0, std::move(m));
+      if (was_result && !stop.load() && !failing.load()) {
+        to_rank0.send(0, message(ready, 0));
         ++requests;
       }
     }
-    if (!out.empty()) continue;
+    if (!out.empty()) {
+      idle.reset();
+      continue;
+    }
+    (void)to_rank0.progress();
     if (requests == 0 && running.load() == 0 && (queue.empty() || stop.load() || failing.load())) break;
     auto m = poll();
     if (!m) {
-      nap();
+      idle.nap();
       continue;
     }
+    idle.reset();
     switch (m->type) {
       case task:
         --requests;
@@ -432,9 +501,10 @@ void map_worker(int jobs, const MapHooks& h, int rank) {
   {
     // results finished after the last look
     std::lock_guard<std::mutex> l(out_mutex);
-    for (const std::string& m : outbox) send(0, m);
+    for (std::string& m : outbox) to_rank0.send(0, std::move(m));
   }
-  send(0, message(done, 0));
+  to_rank0.send(0, message(done, 0));
+  to_rank0.flush();
 }
 
 }  // namespace

@@ -7,7 +7,7 @@
 ///   "runs.csv: cannot open file for reading: No such file or directory"
 ///
 /// Writing: each file is written beside its final name as a hidden temporary
-/// (".<name>.tmp-<pid>-<n>"), fsync()ed, and only when every file of the call is complete are they
+/// (".<name>.tmp-<pid>-<n>"), fsync()ed (unless Durability::process_death), and only when every file of the call is complete are they
 /// renamed over their final names (an existing file is replaced whole, never truncated in place)
 /// and the directory fsync()ed. On any failure (a full disk, a directory where a file should go,
 /// an unwritable directory) the temporaries are removed and OutputError names the file; no final
@@ -30,13 +30,28 @@ namespace ntsu::field_data {
 [[nodiscard]] std::string read_text_file(const std::filesystem::path& file,
                                          std::string_view what = "file");
 
+/// What a write survives.
+enum class Durability {
+  /// A power cut or a system crash as well (the default): each file is fsync()ed before its
+  /// rename, and the directory after.
+  power_loss,
+  /// A killed process only (SIGKILL, a crash of ntsu): the write is as atomic as ever (the old
+  /// file or the new one, whole, under the final name), but nothing is fsync()ed, so a power cut
+  /// may leave the file empty or missing. For files that are a cache of work redone when one is
+  /// missing or damaged: a sweep's per-run records, whose fsync cost more than the run (1.5 ms
+  /// here).
+  process_death,
+};
+
 /// Writes `text` as `file` atomically (see above); the file's directory must exist or is created.
 /// Throws OutputError naming the file.
-void write_file_atomically(const std::filesystem::path& file, std::string_view text);
+void write_file_atomically(const std::filesystem::path& file, std::string_view text,
+                           Durability durability = Durability::power_loss);
 
 /// Writes every (name, text) into `dir` (creating it), all renamed only when all are complete (see
 /// above). A name may hold a sub-path ("vtk/a.vtk") whose directory exists. Throws OutputError.
 void write_files_atomically(const std::filesystem::path& dir,
-                            const std::vector<std::pair<std::string, std::string>>& files);
+                            const std::vector<std::pair<std::string, std::string>>& files,
+                            Durability durability = Durability::power_loss);
 
 }  // namespace ntsu::field_data

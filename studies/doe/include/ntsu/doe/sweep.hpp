@@ -120,7 +120,7 @@ struct DoeReport {
   int jobs = 0;              ///< threads used (on each rank)
   int rank = 0;              ///< this process's MPI rank; only rank 0 has rows, tables and a summary
   int ranks = 1;             ///< the rank count of the mpirun job (1 without mpirun)
-  double wall_time_s = 0.0;
+  double wall_time_s = 0.0;  ///< the sweep's, from after MPI's start-up (MPI_Init) under mpirun
   std::filesystem::path results_csv, results_json;
   std::string summary_text;  ///< short human summary (runs, reused, failed, wall time, files)
 };
