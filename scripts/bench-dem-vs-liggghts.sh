@@ -12,10 +12,16 @@
 #   settling    : all particles inserted at once, NSETTLE steps timed
 #   penetration : 60-deg 12.83 mm cone on a shaft at 0.03 m/s, starting 5 mm
 #                 above the settled surface, NPEN steps timed
-# LIGGGHTS runs serially (and on 2 MPI ranks with LIGGGHTS_NP2=1); ntsu runs
-# `ntsu bench --dem ... --threads 1,2`. The script prints a markdown table of
-# particle-steps per second (LIGGGHTS: atoms * steps / "Loop time") with the
-# ratio to LIGGGHTS serial of the same phase, and ntsu's 1 -> 2 thread speed-up.
+# The engines take turns, REPEATS rounds of (LIGGGHTS settling, LIGGGHTS
+# penetration, ntsu settling and penetration on each thread count), so that
+# the machine's drift falls on both alike. LIGGGHTS runs serially (and on 2
+# MPI ranks with LIGGGHTS_NP2=1); ntsu runs `ntsu bench --dem ... --threads
+# 1,2`. Every round's LIGGGHTS penetration starts from the bed the first round
+# settled and brought to rest (later rounds time their settling only). The
+# script prints a markdown table of particle-steps per second (LIGGGHTS:
+# atoms * steps / "Loop time"): per phase, engine and thread count the best
+# and the median over the rounds, the ratios of the bests and of the medians
+# to LIGGGHTS serial, and ntsu's 1 -> 2 thread speed-up of the bests.
 #
 # Environment (defaults in brackets; --quick changes the marked ones):
 #   NPART        particles                                   [15500]
@@ -23,15 +29,17 @@
 #   NPEN         penetration steps, timed (both engines)     [10000; --quick 2000]
 #   NTSU_SETTLE  ntsu settling steps, timed                  [NSETTLE]
 #   NTSU_THREADS ntsu thread counts                          [1,2]
+#   REPEATS      rounds of both engines, interleaved, >= 1   [3]
 #   NTSU         ntsu binary                                 [<repo>/build/studies/ntsu]
 #   LIGGGHTS_NP2 1: also run LIGGGHTS with mpirun -np 2      [0]
 #   OUT          output folder (relative to the cwd)         [bench-dem]
 #   LOAD_MAX     wait for a 1-min load average below this    [0.5]
 #   LOAD_WAIT    ... for at most this many seconds           [60]
 #
-# Output: OUT/bench_dem.json (all numbers plus date, versions, CPU, nproc and
-# the load average before each timed run), OUT/liggghts_*.log (raw LIGGGHTS
-# logs), OUT/liggghts_cone_force_*.txt, OUT/ntsu.log, OUT/ntsu_bench.json.
+# Output: OUT/bench_dem.json (every timed run with its round, the summary per
+# phase, engine and thread count, date, versions, CPU, nproc and the load
+# average before each timed run), OUT/liggghts_*_rN.log (raw LIGGGHTS logs),
+# OUT/liggghts_cone_force_*.txt, OUT/ntsu_rN.log, OUT/ntsu_bench_rN.json.
 #
 # Exit status: 0 both engines ran; 1 usage error or a LIGGGHTS run failed;
 # 3 the ntsu side failed or is missing (e.g. `bench --dem` not built yet);
@@ -75,11 +83,12 @@ NTSU=${NTSU:-$REPO_ROOT/build/studies/ntsu}
 LIGGGHTS_NP2=${LIGGGHTS_NP2:-0}
 LOAD_MAX=${LOAD_MAX:-0.5}
 LOAD_WAIT=${LOAD_WAIT:-60}
+REPEATS=${REPEATS:-3}
 
-for v in NPART NSETTLE NPEN NTSU_SETTLE LOAD_WAIT; do
+for v in NPART NSETTLE NPEN NTSU_SETTLE LOAD_WAIT REPEATS; do
   [[ ${!v} =~ ^[0-9]+$ ]] || { echo "error: $v must be a non-negative integer (got '${!v}')" >&2; exit 1; }
 done
-for v in NPART NSETTLE NPEN; do
+for v in NPART NSETTLE NPEN REPEATS; do
   ((${!v} > 0)) || { echo "error: $v must be positive" >&2; exit 1; }
 done
 
@@ -93,7 +102,7 @@ trap 'exit 130' INT
 trap 'exit 143' TERM
 
 # one line per timed run, tab-separated, read by the report at the end:
-# phase engine procs steps particles wall_s load_before quiet log
+# round phase engine procs steps particles wall_s load_before quiet log
 RUNS=$WORK/runs.tsv
 : >"$RUNS"
 
@@ -130,15 +139,15 @@ parse_loop() {
     awk '/^Loop time of/ { t = $4; p = $6; s = $9; n = $12 } END { if (t != "") print t, p, s, n }'
 }
 
-# run_liggghts NAME PHASE NP DECK [-var ...]: one timed LIGGGHTS run in WORK,
-# log to OUT_DIR/liggghts_NAME.log, result appended to RUNS.
+# run_liggghts ROUND NAME PHASE NP DECK [-var ...]: one timed LIGGGHTS run in
+# WORK, log to OUT_DIR/liggghts_NAME_rROUND.log, result appended to RUNS.
 run_liggghts() {
-  local name=$1 phase=$2 np=$3 deck=$4
-  shift 4
-  local logf=$OUT_DIR/liggghts_$name.log screen=$OUT_DIR/liggghts_$name.screen
+  local round=$1 name=$2 phase=$3 np=$4 deck=$5
+  shift 5
+  local logf=$OUT_DIR/liggghts_${name}_r$round.log screen=$OUT_DIR/liggghts_${name}_r$round.screen
   local -a cmd=(liggghts)
   ((np > 1)) && cmd=(mpirun --allow-run-as-root -np "$np" --bind-to core liggghts)
-  wait_quiet "LIGGGHTS $name ($np proc)"
+  wait_quiet "LIGGGHTS $name ($np proc, round $round)"
   if ! (cd "$WORK" && "${cmd[@]}" -in "$deck" -log "$logf" "$@" >"$screen" 2>&1); then
     echo "error: LIGGGHTS $name failed; the end of its output ($screen):" >&2
     tail -n 15 "$screen" >&2
@@ -150,75 +159,100 @@ run_liggghts() {
     echo "error: no 'Loop time' line between the BENCH-TIMED markers of $logf" >&2
     return 1
   fi
-  log "LIGGGHTS $name: Loop time $t s on $p procs for $s steps with $n atoms"
+  log "LIGGGHTS $name, round $round: Loop time $t s on $p procs for $s steps with $n atoms"
   ((n == NPART)) || echo "warning: LIGGGHTS $name ran with $n atoms, not NPART=$NPART (insertion fell short?)" >&2
-  printf '%s\tLIGGGHTS\t%s\t%s\t%s\t%s\t%s\t%s\t%s\n' \
-    "$phase" "$p" "$s" "$n" "$t" "$LOAD_BEFORE" "$QUIET" "$(basename "$logf")" >>"$RUNS"
+  printf '%s\t%s\tLIGGGHTS\t%s\t%s\t%s\t%s\t%s\t%s\t%s\n' \
+    "$round" "$phase" "$p" "$s" "$n" "$t" "$LOAD_BEFORE" "$QUIET" "$(basename "$logf")" >>"$RUNS"
 }
 
-# Settling (serial, then optionally 2 ranks), the bed surface, penetration
-# from the serially settled bed (serial, then optionally 2 ranks).
-liggghts_side() {
-  cp "$DECKS"/in.common "$DECKS"/in.settle "$DECKS"/in.penetrate "$WORK"/ || return 1
-  python3 "$DECKS/make_cone_stl.py" "$WORK" >"$OUT_DIR/cone_mesh.txt" || return 1
-
-  run_liggghts settle_serial settling 1 in.settle \
-    -var tag serial -var npart "$NPART" -var nsettle "$NSETTLE" -var rest 1 || return 1
-  grep -h '^BENCH-REST' "$OUT_DIR/liggghts_settle_serial.log" | sed 's/^/    /' || true
+# One round of LIGGGHTS: settling (serial, then optionally 2 ranks), then the
+# penetration (serial, then optionally 2 ranks) from the bed that the first
+# round settled and brought to rest (its surface found once, in round 1).
+liggghts_round() {
+  local round=$1 rest=0
+  if ((round == 1)); then
+    cp "$DECKS"/in.common "$DECKS"/in.settle "$DECKS"/in.penetrate "$WORK"/ || return 1
+    python3 "$DECKS/make_cone_stl.py" "$WORK" >"$OUT_DIR/cone_mesh.txt" || return 1
+    rest=1
+  fi
+  # round 1 writes settled_serial.*, the bed every penetration starts from
+  local tag=serial
+  ((round == 1)) || tag=serial_r$round
+  run_liggghts "$round" settle_serial settling 1 in.settle \
+    -var tag "$tag" -var npart "$NPART" -var nsettle "$NSETTLE" -var rest "$rest" || return 1
+  ((round == 1)) && { grep -h '^BENCH-REST' "$OUT_DIR/liggghts_settle_serial_r1.log" | sed 's/^/    /' || true; }
   if ((LIGGGHTS_NP2)); then
-    run_liggghts settle_np2 settling 2 in.settle \
-      -var tag np2 -var npart "$NPART" -var nsettle "$NSETTLE" -var rest 0 || return 1
+    run_liggghts "$round" settle_np2 settling 2 in.settle \
+      -var tag "np2_r$round" -var npart "$NPART" -var nsettle "$NSETTLE" -var rest 0 || return 1
   fi
 
-  local zsurf="" count=""
-  read -r zsurf count <<<"$(python3 "$DECKS/bed_surface.py" "$WORK/settled_serial.dump")" || true
-  [[ -n $zsurf ]] || { echo "error: no bed surface from $WORK/settled_serial.dump" >&2; return 1; }
-  log "settled bed: $count particles, surface z = $zsurf m; the cone apex starts 5 mm above it"
-  ZSURF=$zsurf
+  if ((round == 1)); then
+    local zsurf="" count=""
+    read -r zsurf count <<<"$(python3 "$DECKS/bed_surface.py" "$WORK/settled_serial.dump")" || true
+    [[ -n $zsurf ]] || { echo "error: no bed surface from $WORK/settled_serial.dump" >&2; return 1; }
+    log "settled bed: $count particles, surface z = $zsurf m; the cone apex starts 5 mm above it"
+    ZSURF=$zsurf
+  fi
 
-  local -a pen=(-var restart_in settled_serial.restart -var zsurf "$zsurf" -var npen "$NPEN")
-  run_liggghts pen_serial penetration 1 in.penetrate -var tag serial "${pen[@]}" || return 1
-  cp "$WORK/cone_force_serial.txt" "$OUT_DIR/liggghts_cone_force_serial.txt"
+  local -a pen=(-var restart_in settled_serial.restart -var zsurf "$ZSURF" -var npen "$NPEN")
+  run_liggghts "$round" pen_serial penetration 1 in.penetrate -var tag serial "${pen[@]}" || return 1
+  cp "$WORK/cone_force_serial.txt" "$OUT_DIR/liggghts_cone_force_serial_r$round.txt"
   if ((LIGGGHTS_NP2)); then
-    run_liggghts pen_np2 penetration 2 in.penetrate -var tag np2 "${pen[@]}" || return 1
-    cp "$WORK/cone_force_np2.txt" "$OUT_DIR/liggghts_cone_force_np2.txt"
+    run_liggghts "$round" pen_np2 penetration 2 in.penetrate -var tag np2 "${pen[@]}" || return 1
+    cp "$WORK/cone_force_np2.txt" "$OUT_DIR/liggghts_cone_force_np2_r$round.txt"
   fi
 }
 
 # --- ntsu ----------------------------------------------------------------
-# Sets NTSU_STATUS ("ok" or why not) and NTSU_LOAD/NTSU_QUIET.
-ntsu_side() {
-  NTSU_LOAD="" NTSU_QUIET=""
+# One round of `ntsu bench --dem` (both phases, each thread count): its rows
+# appended to RUNS. Sets NTSU_STATUS ("ok" or why not).
+ntsu_round() {
+  local round=$1
   if [[ ! -x $NTSU ]]; then
     NTSU_STATUS="ntsu binary not found at $NTSU (build it, or set NTSU=...)"
     return 1
   fi
+  local json=$OUT_DIR/ntsu_bench_r$round.json logf=$OUT_DIR/ntsu_r$round.log
   local -a cmd=("$NTSU" bench --dem --particles "$NPART" --settle-steps "$NTSU_SETTLE"
-    --pen-steps "$NPEN" --threads "$NTSU_THREADS" --json "$OUT_DIR/ntsu_bench.json")
-  rm -f "$OUT_DIR/ntsu_bench.json"
-  wait_quiet "ntsu bench --dem (threads $NTSU_THREADS)"
-  NTSU_LOAD=$LOAD_BEFORE NTSU_QUIET=$QUIET
+    --pen-steps "$NPEN" --threads "$NTSU_THREADS" --json "$json")
+  rm -f "$json"
+  wait_quiet "ntsu bench --dem (threads $NTSU_THREADS, round $round)"
   log "running: ${cmd[*]}"
   local rc=0
-  "${cmd[@]}" 2>&1 | tee "$OUT_DIR/ntsu.log" || rc=${PIPESTATUS[0]}
+  "${cmd[@]}" 2>&1 | tee "$logf" || rc=${PIPESTATUS[0]}
   if ((rc != 0)); then
     # ntsu's own error message, on one line (it may continue on indented lines)
     local why
     why=$(awk '/error/ { e = 1 } e && (/error/ || /^[[:space:]]/) { sub(/^[[:space:]]+/, ""); printf "%s ", $0 }' \
-      "$OUT_DIR/ntsu.log" | cut -c1-400)
-    if grep -qiE 'arguments? (was|were) not expected' "$OUT_DIR/ntsu.log"; then
-      NTSU_STATUS="this ntsu build has no 'bench --dem' yet (CLI error, exit $rc; see $OUT_DIR/ntsu.log)"
-    elif grep -q -- "--help' for more" "$OUT_DIR/ntsu.log" || grep -q "^Run '.*--help'" "$OUT_DIR/ntsu.log"; then
-      NTSU_STATUS="ntsu rejected the command line (exit $rc): ${why:-see $OUT_DIR/ntsu.log}"
+      "$logf" | cut -c1-400)
+    if grep -qiE 'arguments? (was|were) not expected' "$logf"; then
+      NTSU_STATUS="this ntsu build has no 'bench --dem' yet (CLI error, exit $rc; see $logf)"
+    elif grep -q -- "--help' for more" "$logf" || grep -q "^Run '.*--help'" "$logf"; then
+      NTSU_STATUS="ntsu rejected the command line (exit $rc): ${why:-see $logf}"
     else
-      NTSU_STATUS="ntsu bench --dem failed (exit $rc): ${why:-see $OUT_DIR/ntsu.log}"
+      NTSU_STATUS="ntsu bench --dem failed (exit $rc): ${why:-see $logf}"
     fi
     return 1
   fi
-  if [[ ! -s $OUT_DIR/ntsu_bench.json ]]; then
-    NTSU_STATUS="ntsu bench --dem exited 0 but wrote no $OUT_DIR/ntsu_bench.json"
+  if [[ ! -s $json ]]; then
+    NTSU_STATUS="ntsu bench --dem exited 0 but wrote no $json"
     return 1
   fi
+  python3 - "$json" "$round" "$LOAD_BEFORE" "$QUIET" "$(basename "$logf")" >>"$RUNS" <<'PY' || {
+import json, sys
+path, rnd, load, quiet, logname = sys.argv[1:]
+nj = json.load(open(path))
+for ph in nj.get("phases", []):
+    wall = ph.get("wall_s")
+    if not wall:
+        continue
+    print("\t".join(str(x) for x in (rnd, ph["phase"], "ntsu", int(ph["threads"]), int(ph["steps"]),
+                                      int(nj.get("particles", 0)), wall, load, quiet, logname)))
+PY
+    NTSU_STATUS="could not read $json"
+    return 1
+  }
+  NTSU_VERSION_JSON=$json
   NTSU_STATUS=ok
 }
 
@@ -244,59 +278,69 @@ else
     echo "warning: LIGGGHTS_NP2=1 but mpirun is not on PATH (apt-get install -y openmpi-bin): serial only" >&2
     LIGGGHTS_NP2=0
   fi
-  liggghts_side || LIG_STATUS="failed (see the logs in $OUT_DIR)"
 fi
 
+# The rounds: LIGGGHTS, ntsu, LIGGGHTS, ntsu, ... An engine that fails is
+# not run again; the other goes on.
 NTSU_STATUS=""
-ntsu_side || true
-[[ $NTSU_STATUS == ok ]] || echo "ntsu side: $NTSU_STATUS" >&2
+for ((round = 1; round <= REPEATS; round++)); do
+  log "round $round of $REPEATS"
+  if [[ $LIG_STATUS == ok ]]; then
+    liggghts_round "$round" || LIG_STATUS="failed in round $round (see the logs in $OUT_DIR)"
+  fi
+  if [[ -z $NTSU_STATUS || $NTSU_STATUS == ok ]]; then
+    ntsu_round "$round" || echo "ntsu side: $NTSU_STATUS" >&2
+  fi
+done
 
 # --- report: markdown table on stdout, JSON file -------------------------
-export DATE CPU_MODEL NPROC LIG_BANNER LIG_STATUS NTSU_STATUS NTSU_LOAD NTSU_QUIET ZSURF
-export NPART NSETTLE NPEN NTSU_SETTLE NTSU QUICK OUT_DIR RUNS
+NTSU_VERSION_JSON=${NTSU_VERSION_JSON:-}
+export DATE CPU_MODEL NPROC LIG_BANNER LIG_STATUS NTSU_STATUS NTSU_VERSION_JSON ZSURF
+export NPART NSETTLE NPEN NTSU_SETTLE NTSU QUICK OUT_DIR RUNS REPEATS
 python3 - <<'PY'
-import json, os
+import json, os, statistics
 
 env = os.environ
 out_dir = env["OUT_DIR"]
-rows = []
+runs = []
 with open(env["RUNS"]) as f:
     for line in f:
-        phase, engine, procs, steps, n, wall, load, quiet, logname = line.rstrip("\n").split("\t")
+        rnd, phase, engine, procs, steps, n, wall, load, quiet, logname = line.rstrip("\n").split("\t")
         steps, n, wall = int(steps), int(n), float(wall)
-        rows.append(dict(phase=phase, engine=engine, threads=int(procs), steps=steps, particles=n,
-                         wall_s=wall, particle_steps_per_s=n * steps / wall if wall > 0 else None,
-                         load_before=float(load), quiet=quiet == "true", log=logname))
+        runs.append(dict(round=int(rnd), phase=phase, engine=engine, threads=int(procs), steps=steps,
+                         particles=n, wall_s=wall,
+                         particle_steps_per_s=n * steps / wall if wall > 0 else None,
+                         load_before=float(load) if load else None, quiet=quiet == "true", log=logname))
 
 ntsu_version = None
-if env["NTSU_STATUS"] == "ok":
-    with open(os.path.join(out_dir, "ntsu_bench.json")) as f:
-        nj = json.load(f)
-    ntsu_version = nj.get("ntsu_version")
-    for ph in nj.get("phases", []):
-        pss = ph.get("particle_steps_per_s")
-        if pss is None and ph.get("wall_s"):
-            pss = nj["particles"] * ph["steps"] / ph["wall_s"]
-        rows.append(dict(phase=ph["phase"], engine="ntsu", threads=int(ph["threads"]),
-                         steps=int(ph["steps"]), particles=int(nj.get("particles", 0)),
-                         wall_s=ph.get("wall_s"), particle_steps_per_s=pss,
-                         load_before=float(env["NTSU_LOAD"]) if env["NTSU_LOAD"] else None,
-                         quiet=env["NTSU_QUIET"] == "true", log="ntsu.log"))
+if env["NTSU_VERSION_JSON"]:
+    with open(env["NTSU_VERSION_JSON"]) as f:
+        ntsu_version = json.load(f).get("ntsu_version")
 
+# one row per phase, engine and thread count: best and median over the rounds
 order = {"settling": 0, "penetration": 1}
+groups = {}
+for r in runs:
+    if r["particle_steps_per_s"]:
+        groups.setdefault((r["phase"], r["engine"], r["threads"]), []).append(r)
+rows = []
+for (phase, engine, threads), rs in groups.items():
+    rates = [r["particle_steps_per_s"] for r in rs]
+    rows.append(dict(phase=phase, engine=engine, threads=threads, runs=len(rs),
+                     steps=rs[0]["steps"], particles=rs[0]["particles"],
+                     best=max(rates), median=statistics.median(rates), worst=min(rates),
+                     busy_runs=sum(not r["quiet"] for r in rs)))
 rows.sort(key=lambda r: (order.get(r["phase"], 9), r["engine"] != "LIGGGHTS", r["threads"]))
-ref = {r["phase"]: r["particle_steps_per_s"] for r in rows
-       if r["engine"] == "LIGGGHTS" and r["threads"] == 1}
+ref = {r["phase"]: r for r in rows if r["engine"] == "LIGGGHTS" and r["threads"] == 1}
 for r in rows:
     base = ref.get(r["phase"])
-    r["ratio_to_liggghts_serial"] = (r["particle_steps_per_s"] / base
-                                     if base and r["particle_steps_per_s"] else None)
+    r["best_over_liggghts_serial_best"] = r["best"] / base["best"] if base else None
+    r["median_over_liggghts_serial_median"] = r["median"] / base["median"] if base else None
 
 def speedup(engine):
     res = {}
     for phase in order:
-        by_t = {r["threads"]: r["particle_steps_per_s"] for r in rows
-                if r["engine"] == engine and r["phase"] == phase}
+        by_t = {r["threads"]: r["best"] for r in rows if r["engine"] == engine and r["phase"] == phase}
         if by_t.get(1) and by_t.get(2):
             res[phase] = by_t[2] / by_t[1]
     return res
@@ -305,19 +349,23 @@ def fmt(x, spec):
     return "n/a" if x is None else format(x, spec)
 
 print()
-print("| phase | engine | threads/procs | steps | particles | particle-steps/s | ratio to LIGGGHTS serial | load before |")
-print("|---|---|---|---|---|---|---|---|")
+print("Particle-steps per second over %s interleaved rounds (best, median):" % env["REPEATS"])
+print()
+print("| phase | engine | threads/procs | steps | particles | runs | best | median | best / LIGGGHTS serial best | median / LIGGGHTS serial median |")
+print("|---|---|---|---|---|---|---|---|---|---|")
 if not rows:
-    print("| (no timed run finished) | | | | | | | |")
+    print("| (no timed run finished) | | | | | | | | | |")
 for r in rows:
-    load = fmt(r["load_before"], ".2f") + ("" if r["quiet"] else " (busy)")
-    print("| %s | %s | %d | %d | %d | %s | %s | %s |" % (
-        r["phase"], r["engine"], r["threads"], r["steps"], r["particles"],
-        fmt(r["particle_steps_per_s"], ".3e"), fmt(r["ratio_to_liggghts_serial"], ".3g"), load))
+    runs_txt = "%d" % r["runs"] + (" (%d busy)" % r["busy_runs"] if r["busy_runs"] else "")
+    print("| %s | %s | %d | %d | %d | %s | %s | %s | %s | %s |" % (
+        r["phase"], r["engine"], r["threads"], r["steps"], r["particles"], runs_txt,
+        fmt(r["best"], ".3e"), fmt(r["median"], ".3e"),
+        fmt(r["best_over_liggghts_serial_best"], ".3g"),
+        fmt(r["median_over_liggghts_serial_median"], ".3g")))
 print()
 su_ntsu, su_lig = speedup("ntsu"), speedup("LIGGGHTS")
 for phase in order:
-    line = "ntsu 1 -> 2 thread speed-up, %s: %s" % (phase, fmt(su_ntsu.get(phase), ".2f"))
+    line = "ntsu 1 -> 2 thread speed-up (bests), %s: %s" % (phase, fmt(su_ntsu.get(phase), ".2f"))
     if phase in su_lig:
         line += " (LIGGGHTS 1 -> 2 procs: %.2f)" % su_lig[phase]
     print(line)
@@ -332,13 +380,15 @@ report = dict(
     ntsu_version=ntsu_version, ntsu_binary=env["NTSU"], ntsu_status=env["NTSU_STATUS"],
     parameters=dict(particles=int(env["NPART"]), liggghts_settle_steps=int(env["NSETTLE"]),
                     ntsu_settle_steps=int(env["NTSU_SETTLE"]), pen_steps=int(env["NPEN"]),
-                    dt_s=5e-5, quick=env["QUICK"] == "1"),
+                    repeats=int(env["REPEATS"]), dt_s=5e-5, quick=env["QUICK"] == "1"),
     liggghts_bed_surface_m=float(env["ZSURF"]) if env["ZSURF"] else None,
-    results=rows, ntsu_speedup_1_to_2=su_ntsu, liggghts_speedup_1_to_2=su_lig)
+    summary=rows, runs=runs, ntsu_speedup_1_to_2_best=su_ntsu, liggghts_speedup_1_to_2_best=su_lig)
 path = os.path.join(out_dir, "bench_dem.json")
-with open(path, "w") as f:
+tmp = path + ".tmp"
+with open(tmp, "w") as f:
     json.dump(report, f, indent=2)
     f.write("\n")
+os.replace(tmp, path)
 print("\nwrote %s" % path)
 PY
 
