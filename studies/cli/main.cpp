@@ -2,6 +2,7 @@
 
 #include <CLI/CLI.hpp>
 #include <gsl/gsl_errno.h>
+#include <malloc.h>
 
 #include <iostream>
 #include <vector>
@@ -15,6 +16,12 @@
 int main(int argc, char** argv) {
   using namespace ntsu;
   gsl_set_error_handler_off();  // GSL reports through return codes, which the libraries check
+  // A run allocates its time series and frees them at its end. With glibc's default (128 KiB, or
+  // twice the adaptive mmap threshold) the heap's free top was given back to the kernel after
+  // every run of a sweep and faulted in again by the next: about 40 page faults and 0.5 ms a
+  // surrogate run, 10 % of a 1-job sweep (README, Performance). Memory freed stays in the process
+  // up to this much; the kernel gets it back at exit.
+  mallopt(M_TRIM_THRESHOLD, 256 << 20);
   CLI::App app{"ntsu: vibration of a no-till planter row unit (planar multibody model, CVODE "
                "events, reduced soil law). Units are in the option help."};
   app.set_version_flag("--version", "ntsu " + studies::ntsu_version());
