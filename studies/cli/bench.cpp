@@ -28,6 +28,11 @@ Command add_bench(CLI::App& app) {
                         "N of the Sobol study of --studies (a power of 2 >= 16: N (3 + 2) runs)")
       ->capture_default_str();
 
+  bench_cmd->add_option("--long-duration", bench.long_duration_s,
+                        "Simulated time (s) of the end-to-end long run (ntsu simulate with its files, best of 3), "
+                        "0: not timed; otherwise above --settle, at most 3600")
+      ->capture_default_str()->type_name("S");
+
   static studies::DemBenchOptions dem_bench;
   static bool bench_dem = false;
   bench_cmd->add_flag("--dem", bench_dem,
@@ -56,6 +61,8 @@ Command add_bench(CLI::App& app) {
       ->capture_default_str();
   return {bench_cmd, [=]() -> int {
     record_given(*bench_cmd, bench.run);
+    if (bench_cmd->count("--long-duration") > 0 && (bench_dem || bench_dem_mode))
+      throw ntsu::InputError("--long-duration: times the surrogate's long run; not with --dem or --dem-mode");
     if (bench_dem_mode) {
       if (bench_dem) throw ntsu::InputError("--dem-mode: give either --dem (the engine) or --dem-mode (the DEM mode)");
       if (dem_bench.threads.size() > 1)
@@ -86,7 +93,7 @@ Command add_bench(CLI::App& app) {
       bench.ntsu_executable = std::filesystem::read_symlink("/proc/self/exe", ec);
       for (const std::string& name : bench.run.given) {
         if (name == "--repeats" || name == "--studies" || name == "--lhs-samples" || name == "--mpi-samples" ||
-            name == "--sobol-samples")
+            name == "--sobol-samples" || name == "--long-duration")
           continue;
         const CLI::Option* opt = bench_cmd->get_option(name);
         bench.run_arguments.push_back(name);

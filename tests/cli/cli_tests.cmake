@@ -92,7 +92,8 @@ set(NTSU_CLI_OUTPUT_CASES
     determinism
     solver_failure
     replicates
-    user_files_survive)
+    user_files_survive
+    bench_long)
 
 foreach(case IN LISTS NTSU_CLI_BAD_INPUT_CASES)
   add_test(NAME cli.bad_input.${case}

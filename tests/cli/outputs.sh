@@ -253,6 +253,32 @@ EOF
       "$W/out/summary.json" || fail "the rerun did not replace summary.json"
     ;;
 
+  bench_long)
+    # ntsu bench times the end-to-end long run (issue 12) and reports it; its files go to a
+    # temporary directory that is removed afterwards. Bad values are refused before any work.
+    mkdir -p "$W/tmp"
+    TMPDIR=$W/tmp run long bench --repeats 1 --long-duration 3
+    expect_rc 0
+    grep -qE 'long run \(3 s simulated, .* best of 3 [0-9.]+ s -> [0-9]+x real time.*the run [0-9.]+ s' "$OUT_FILE" ||
+      fail "bench does not report the long run (got: $(grep long "$OUT_FILE" | head -c 300))"
+    [ -z "$(ls -A "$W/tmp")" ] || fail "bench left files in TMPDIR: $(ls -A "$W/tmp")"
+    TMPDIR=$W/tmp run none bench --repeats 1 --long-duration 0
+    expect_rc 0
+    if grep -q 'long run' "$OUT_FILE"; then fail "--long-duration 0 still timed the long run"; fi
+    for bad in "--long-duration 0.5" "--long-duration 4000" "--long-duration -1" "--long-duration nan"; do
+      # shellcheck disable=SC2086
+      run badlong bench --repeats 1 $bad
+      expect_rc 2
+      err_is_error
+      err_has "--long-duration"
+      out_empty
+    done
+    run demlong bench --dem --long-duration 5
+    expect_rc 2
+    err_has "--long-duration" "not with --dem"
+    out_empty
+    ;;
+
   *)
     echo "unknown case '$CASE'" >&2
     exit 2

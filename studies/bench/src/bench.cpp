@@ -5,6 +5,7 @@
 #include <unistd.h>
 
 #include <chrono>
+#include <cmath>
 #include <regex>
 #include <system_error>
 #include <filesystem>
@@ -17,6 +18,7 @@
 #include "ntsu/support/jobs.hpp"
 #include "ntsu/support/mpi.hpp"
 #include "ntsu/support/process.hpp"
+#include "ntsu/run/commands.hpp"
 #include "ntsu/run/dem_run.hpp"
 #include "ntsu/run/outputs.hpp"
 #include "ntsu/sensitivity/study.hpp"
@@ -69,6 +71,10 @@ std::string mpi_bench(const BenchOptions& b, const std::filesystem::path& tmp) {
 std::string run_bench(const BenchOptions& b) {
   const RunBase in = resolve_run_base(b.run);
   const RunSettings& base = in.settings;
+  if (b.long_duration_s != 0.0 &&
+      !(std::isfinite(b.long_duration_s) && b.long_duration_s > base.settle_s && b.long_duration_s <= 3600.0))
+    throw InputError(fmt::format("--long-duration: must be 0 (not timed) or in ({:g}, 3600] s, above --settle (got {:g})",
+                                 base.settle_s, b.long_duration_s));
   auto time_runs = [&](const std::string& integrator, int repeats, RunResult* last) {
     RunSettings st = base;
     st.integrator = integrator;
@@ -130,6 +136,37 @@ std::string run_bench(const BenchOptions& b) {
                     b.sobol_samples, sobol_runs, resolve_jobs(0), resolve_jobs(0) == 1 ? "" : "s", sobol_s,
                     static_cast<double>(sobol_runs) / sobol_s);
   }
+  // The end-to-end long run, as `ntsu simulate --duration T --out DIR` runs it: resolving the
+  // cards, the run and its metrics, and writing timeseries.csv, events.csv and summary.json.
+  std::string long_text;
+  if (b.long_duration_s > 0.0) {
+    namespace fs = std::filesystem;
+    SimulateOptions lo = b.run;
+    lo.settings.duration_s = b.long_duration_s;
+    lo.write_files = true;
+    lo.out_dir = fs::temp_directory_path() / fmt::format("ntsu-bench-long-{}", static_cast<long>(::getpid()));
+    double best = 1e300, best_run = 0.0;
+    std::uintmax_t bytes = 0;
+    std::error_code ec;
+    for (int i = 0; i < 3; ++i) {
+      fs::remove_all(lo.out_dir, ec);
+      const auto t0 = Clock::now();
+      const SimulateReport rep = run_simulate(lo);
+      const double dt = std::chrono::duration<double>(Clock::now() - t0).count();
+      if (dt < best) {
+        best = dt;
+        best_run = rep.wall_time_s;
+      }
+    }
+    for (const char* f : {"timeseries.csv", "events.csv", "summary.json"}) bytes += fs::file_size(lo.out_dir / f, ec);
+    fs::remove_all(lo.out_dir, ec);
+    long_text = fmt::format(
+        "  long run ({:g} s simulated, `ntsu simulate --duration {:g}` end to end, {:.1f} MB of files): best of 3 "
+        "{:.3f} s -> {:.0f}x real time (issue 12's goal: >= 500x); the run {:.3f} s ({:.0f}x), the rest "
+        "(cards, metrics, files) {:.3f} s\n",
+        b.long_duration_s, b.long_duration_s, static_cast<double>(bytes) / 1e6, best, b.long_duration_s / best,
+        best_run, b.long_duration_s / best_run, best - best_run);
+  }
   const auto [cv_best, cv_mean] = time_runs("cvode", b.repeats, &r);
   const auto [gsl_best, gsl_mean] = time_runs("gsl", std::max(1, b.repeats / 4), nullptr);
 
@@ -166,7 +203,7 @@ std::string run_bench(const BenchOptions& b) {
       b.repeats, 1e3 * cv_best, 1e3 * cv_mean, sim / cv_best, sim / cv_mean, 1e3 * gsl_best,
       1e3 * gsl_mean, sim / gsl_best, gsl_best / cv_best, r.solver.steps, r.solver.rhs_evaluations,
       r.solver.jacobian_evaluations, r.solver.root_evaluations, r.series.size(), r.events.size(),
-      1e6 * rhs_cost, 100.0 * rhs_total / cv_best, "") + studies_text;
+      1e6 * rhs_cost, 100.0 * rhs_total / cv_best, "") + long_text + studies_text;
 }
 
 std::string run_dem_mode_bench(const BenchOptions& b, const std::optional<std::filesystem::path>& json) {

@@ -1,6 +1,7 @@
 #include "ntsu/run/outputs.hpp"
 #include "ntsu/run/channels.hpp"
 
+#include <fmt/compile.h>
 #include <fmt/format.h>
 #include <gsl/gsl_cdf.h>
 #include <fcntl.h>
@@ -30,14 +31,19 @@ std::string provenance_lines(const Json& inputs, std::uint64_t seed) {
 
 std::string timeseries_csv(const RunResult& r, const Json& inputs, std::uint64_t seed) {
   std::string out = provenance_lines(inputs, seed);
+  const TimeSeries& s = r.series;
+  // one allocation for the whole table (a 100 s run is 20 MB): a %.10g cell is at most 17
+  // characters with its comma, most are 11-13
+  out.reserve(out.size() + 64 * (channels().size() + 1) + s.size() * (channels().size() + 1) * 18);
   out += "time_s";
   for (const Channel& c : channels()) (out += ',') += c.column;
   out += '\n';
-  const TimeSeries& s = r.series;
+  // each cell formatted on the stack, then appended (fmt's own back-inserter zero-fills first)
+  char cell[48];
   for (std::size_t i = 0; i < s.size(); ++i) {
-    fmt::format_to(std::back_inserter(out), "{:.10g}", s.time_s[i] * 1.0);
+    out.append(cell, fmt::format_to(cell, FMT_COMPILE("{:.10g}"), s.time_s[i] * 1.0));
     for (const Channel& c : channels()) {
-      fmt::format_to(std::back_inserter(out), ",{:.10g}", (s.*(c.series))[i] * c.scale);
+      out.append(cell, fmt::format_to(cell, FMT_COMPILE(",{:.10g}"), (s.*(c.series))[i] * c.scale));
     }
     out += '\n';
   }
@@ -204,11 +210,13 @@ void write_run_outputs(const fs::path& dir, const RunResult& r, const Json& inpu
                        std::uint64_t seed, const Json& extra) {
   Json summary = run_summary(r, inputs, seed);
   for (const auto& [k, v] : extra.items()) summary[k] = v;
-  write_files_atomically(dir, {
-                                  {"timeseries.csv", timeseries_csv(r, inputs, seed)},
-                                  {"events.csv", events_csv(r, inputs, seed)},
-                                  {"summary.json", summary.dump(2) + "\n"},
-                              });
+  // moved in, not copied (an initializer list's elements are const)
+  std::vector<std::pair<std::string, std::string>> files;
+  files.reserve(3);
+  files.emplace_back("timeseries.csv", timeseries_csv(r, inputs, seed));
+  files.emplace_back("events.csv", events_csv(r, inputs, seed));
+  files.emplace_back("summary.json", summary.dump(2) + "\n");
+  write_files_atomically(dir, files);
 }
 
 }  // namespace ntsu::studies

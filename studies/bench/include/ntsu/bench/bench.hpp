@@ -23,6 +23,10 @@ struct BenchOptions {
   /// --studies: a Sobol study (first-order and total indices) of the study's three factors at
   /// N = sobol_samples, N (3 + 2) runs, on every core (issue 13: 2^13, 40,960 runs, in < 1 min).
   std::size_t sobol_samples = 8192;
+  /// The end-to-end long run: `ntsu simulate --duration long_duration_s` as the command runs it
+  /// (resolving, the run, metrics and its three files), best of 3; 0: not timed. Must exceed
+  /// the run's settle time.
+  double long_duration_s = 100.0;
   std::filesystem::path ntsu_executable;   ///< the ntsu to launch under mpirun (empty: not timed)
   std::vector<std::string> run_arguments;  ///< the run options as given, passed on to those doe runs
 };
