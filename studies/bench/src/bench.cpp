@@ -180,16 +180,38 @@ std::string run_bench(const BenchOptions& b) {
                                           r.series.press_arm_angle_rad[mid], 0.0, 0.0, 0.0};
   std::array<double, model::kStateSize> yd{};
   const model::ContactLatch latch;
-  const int n_rhs = 200000;
-  const auto t0 = Clock::now();
-  volatile double sink = 0.0;  // keeps the timed loop from being optimized away
-  for (int i = 0; i < n_rhs; ++i) {
-    model::derivatives(m, soil, latch, 1.0 + 1e-7 * i, y, yd);
-    sink = sink + yd[3];
-  }
-  const double rhs_cost = std::chrono::duration<double>(Clock::now() - t0).count() / n_rhs;
-  const double rhs_total = rhs_cost * static_cast<double>(r.solver.rhs_evaluations + r.series.size() +
-                                                          r.solver.root_evaluations);
+  // Each kind of model evaluation timed on its own, on the same state: the right-hand side, the
+  // event (root) functions and a sample's full observation.
+  const int n_eval = 200000;
+  volatile double sink = 0.0;  // keeps the timed loops from being optimized away
+  auto per_call = [&](auto&& call) {
+    const auto t0 = Clock::now();
+    for (int i = 0; i < n_eval; ++i) sink = sink + call(1.0 + 1e-7 * i);
+    return std::chrono::duration<double>(Clock::now() - t0).count() / n_eval;
+  };
+  const double rhs_cost = per_call([&](double t) {
+    model::derivatives(m, soil, latch, t, y, yd);
+    return yd[3];
+  });
+  std::array<double, model::kEventCount> g{};
+  const double root_cost = per_call([&](double t) {
+    model::event_functions(m, soil, t, y, g);
+    return g[0];
+  });
+  const double sample_cost = per_call([&](double t) { return model::observe(m, soil, latch, t, y).frame_com_y_m; });
+  const double t_rhs = rhs_cost * static_cast<double>(r.solver.rhs_evaluations);
+  const double t_roots = root_cost * static_cast<double>(r.solver.root_evaluations);
+  const double t_samples = sample_cost * static_cast<double>(r.series.size());
+  const double t_rest = cv_best - t_rhs - t_roots - t_samples;
+  const double rhs_total = t_rhs + t_roots + t_samples;
+  auto pct = [&](double x) { return 100.0 * x / cv_best; };
+  const std::string breakdown = fmt::format(
+      "  where the best run's time goes (each evaluation timed alone on a state of the run): right-hand sides "
+      "{:.2f} ms ({:.0f}%, {:.3f} us each), root functions {:.2f} ms ({:.0f}%, {:.3f} us), samples' observations "
+      "{:.2f} ms ({:.0f}%, {:.3f} us), CVODE and the rest (its linear algebra, interpolation, the time series, "
+      "metrics) {:.2f} ms ({:.0f}%)\n",
+      1e3 * t_rhs, pct(t_rhs), 1e6 * rhs_cost, 1e3 * t_roots, pct(t_roots), 1e6 * root_cost, 1e3 * t_samples,
+      pct(t_samples), 1e6 * sample_cost, 1e3 * t_rest, pct(t_rest));
   const double sim = base.duration_s;
   return fmt::format(
       "ntsu {} bench: {:.3g} s run at {:.3g} m/s, CI {:.3g} MPa, {} repeats\n"
@@ -203,7 +225,7 @@ std::string run_bench(const BenchOptions& b) {
       b.repeats, 1e3 * cv_best, 1e3 * cv_mean, sim / cv_best, sim / cv_mean, 1e3 * gsl_best,
       1e3 * gsl_mean, sim / gsl_best, gsl_best / cv_best, r.solver.steps, r.solver.rhs_evaluations,
       r.solver.jacobian_evaluations, r.solver.root_evaluations, r.series.size(), r.events.size(),
-      1e6 * rhs_cost, 100.0 * rhs_total / cv_best, "") + long_text + studies_text;
+      1e6 * rhs_cost, 100.0 * rhs_total / cv_best, "") + breakdown + long_text + studies_text;
 }
 
 std::string run_dem_mode_bench(const BenchOptions& b, const std::optional<std::filesystem::path>& json) {
