@@ -1,7 +1,9 @@
 # The shipped cards are embedded in the library at build time, so `ntsu simulate` runs on its
-# built-in defaults from any directory; the files in units/ and soils/ stay the source of truth.
+# built-in defaults from any directory; the files stay the source of truth. The defaults are the
+# calibrated cards (calibrated/, what `ntsu fit` made); units/ and soils/ are the cards it starts from.
 set(NTSU_EMBEDDED_CARDS "")
 foreach(card units/reference_unit.toml soils/loam_ci012.toml soils/loam_ci018.toml soils/loam_ci025.toml
+             calibrated/unit.toml calibrated/loam_ci012.toml calibrated/loam_ci018.toml calibrated/loam_ci025.toml
              reference/doe_design_paper.csv reference/doe_levels.csv
              dem/bond_scales.toml)
   file(READ ${CMAKE_CURRENT_SOURCE_DIR}/${card} text)

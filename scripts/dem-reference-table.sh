@@ -15,12 +15,19 @@
 # level is its soil set's (0.12 scaled_1, 0.18 calibrated, 0.25 scaled_2): OUT/beds/SET.bed, made
 # once (`ntsu bed --set SET`, the study's 3 m bin, about 30 MB). Runs go to OUT/runs/test-N; the table
 # to OUT/dem_mode_results.csv (scripts/dem_mode_table.py), rewritten after every finished run.
+#
+# UNIT: the unit card of every run, default field_data/units/reference_unit.toml, the reference unit
+# as assumed (frame 84 kg), which every row of the shipped table was run with; the built-in default
+# unit is the calibrated one (field_data/calibrated/unit.toml, the frame mass that ntsu fit found).
+# Compare the surrogate with the table on the same unit: `ntsu validate --against dem --results
+# TABLE --unit field_data/units/reference_unit.toml`.
 set -euo pipefail
 cd "$(dirname "$0")/.."
 NTSU=${NTSU:-build/studies/ntsu}
 OUT=${OUT:-dem-table}
 THREADS=${THREADS:-2}
 TESTS=${TESTS:-"1 16 17 19"}
+UNIT=${UNIT:-field_data/units/reference_unit.toml}
 DESIGN=field_data/reference/doe_design_paper.csv
 # the engine's threads sleep while they wait, so that other work on the machine does not starve them
 export OMP_WAIT_POLICY=${OMP_WAIT_POLICY:-passive}
@@ -44,7 +51,7 @@ for t in $TESTS; do
   if [ ! -s "$run/summary.json" ]; then
     resume=()
     [ -e "$run/checkpoint.bin" ] && resume=(--resume)
-    "$NTSU" simulate --soil-model dem --bed "$bed" --set "$set" --velocity "$v" --ssc "$ssc" \
+    "$NTSU" simulate --soil-model dem --bed "$bed" --set "$set" --unit "$UNIT" --velocity "$v" --ssc "$ssc" \
       --threads "$THREADS" --out "$run" "${resume[@]}"
   fi
   finished+=("$t=$run")

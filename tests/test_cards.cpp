@@ -3,10 +3,13 @@
 
 #include <algorithm>
 #include <fstream>
+#include <set>
 #include <sstream>
 
+#include <nlohmann/json.hpp>
 #include "ntsu/errors.hpp"
 #include "ntsu/field_data/cards.hpp"
+#include "ntsu/field_data/parameter_keys.hpp"
 #include "ntsu/model/row_unit.hpp"
 
 using namespace ntsu;
@@ -26,16 +29,62 @@ std::string replace(std::string text, const std::string& from, const std::string
 }  // namespace
 
 TEST(Cards, ShippedFilesAreTheBuiltInCards) {
-  EXPECT_EQ(slurp(NTSU_SOURCE_DIR "/field_data/units/reference_unit.toml"), field_data::builtin_unit_card_text());
-  for (const auto& s : field_data::builtin_soils()) {
-    EXPECT_EQ(slurp(std::string(NTSU_SOURCE_DIR "/") + std::string(s.file)), s.text);
-    const auto card = field_data::parse_soil_card(s.text, std::string(s.file));
-    EXPECT_NEAR(card.cone_index.mean_0_100mm(), s.cone_index_MPa * 1e6, 1e-6);
-    // made by the mini-DEM cone test (scripts/make-dem-cards.sh): a graded profile, not uniform
-    EXPECT_EQ(card.status, "DEM cone test");
-    EXPECT_FALSE(card.cone_index.is_uniform());
-    EXPECT_LT(card.cone_index.at(0.0), card.cone_index.at(0.05));
-    EXPECT_NE(card.provenance.find("calibrate"), std::string::npos);
+  using field_data::CardSet;
+  EXPECT_EQ(slurp(NTSU_SOURCE_DIR "/field_data/calibrated/unit.toml"), field_data::builtin_unit_card_text());
+  EXPECT_EQ(slurp(NTSU_SOURCE_DIR "/field_data/units/reference_unit.toml"),
+            field_data::builtin_unit_card_text(CardSet::uncalibrated));
+  for (CardSet set : {CardSet::defaults, CardSet::uncalibrated}) {
+    for (const auto& s : field_data::builtin_soils(set)) {
+      EXPECT_EQ(slurp(std::string(NTSU_SOURCE_DIR "/") + std::string(s.file)), s.text);
+      const auto card = field_data::parse_soil_card(s.text, std::string(s.file));
+      EXPECT_NEAR(card.cone_index.mean_0_100mm(), s.cone_index_MPa * 1e6, 1e-6);
+      // made by the mini-DEM cone test (scripts/make-dem-cards.sh): a graded profile, not uniform;
+      // the defaults are the same cards with the coefficients that ntsu fit found
+      EXPECT_EQ(card.status, set == CardSet::defaults ? "calibrated" : "DEM cone test");
+      EXPECT_FALSE(card.cone_index.is_uniform());
+      EXPECT_LT(card.cone_index.at(0.0), card.cone_index.at(0.05));
+      EXPECT_NE(card.provenance.find("calibrate"), std::string::npos);
+    }
+  }
+}
+
+TEST(Cards, TheDefaultsAreTheUncalibratedCardsWithTheFittedValues) {
+  // field_data/calibrated/fit.json: the keys ntsu fit found. The built-in defaults carry exactly
+  // those values, and otherwise equal the cards the fit started from.
+  std::ifstream in(NTSU_SOURCE_DIR "/field_data/calibrated/fit.json");
+  ASSERT_TRUE(in.good());
+  const auto fit = nlohmann::json::parse(in);
+  using field_data::CardSet;
+  const model::UnitParams unit = field_data::builtin_unit(), start = field_data::builtin_unit(CardSet::uncalibrated);
+  std::set<std::string> fitted;
+  for (const auto& p : fit["parameters"]) {
+    const std::string key = p["key"];
+    const double v = p["value"];
+    fitted.insert(key);
+    const auto& unit_keys = field_data::unit_parameter_keys();
+    if (std::find(unit_keys.begin(), unit_keys.end(), key) != unit_keys.end()) {
+      EXPECT_NEAR(field_data::get_unit_parameter(unit, key), v, 1e-9 * std::abs(v)) << key;
+      EXPECT_NE(field_data::get_unit_parameter(start, key), field_data::get_unit_parameter(unit, key)) << key;
+    } else {
+      for (double ci : {0.12, 0.18, 0.25}) {
+        EXPECT_NEAR(field_data::get_soil_parameter(field_data::builtin_soil_for_cone_index(ci), key), v, 1e-9 * std::abs(v))
+            << key << " at " << ci;
+      }
+    }
+  }
+  ASSERT_FALSE(fitted.empty());
+  for (const auto& k : field_data::unit_parameter_keys()) {
+    if (!fitted.contains(k)) {
+      EXPECT_EQ(field_data::get_unit_parameter(unit, k), field_data::get_unit_parameter(start, k)) << k;
+    }
+  }
+  for (double ci : {0.12, 0.18, 0.25}) {
+    const auto a = field_data::builtin_soil_for_cone_index(ci), b = field_data::builtin_soil_for_cone_index(ci, CardSet::uncalibrated);
+    for (const auto& k : field_data::soil_parameter_keys()) {
+      if (!fitted.contains(k)) {
+        EXPECT_EQ(field_data::get_soil_parameter(a, k), field_data::get_soil_parameter(b, k)) << k << " at " << ci;
+      }
+    }
   }
 }
 
@@ -52,7 +101,7 @@ TEST(Cards, ReferenceUnitHasTheSection9Defaults) {
 }
 
 TEST(Cards, EveryProblemIsReportedWithFileLineAndKey) {
-  std::string text(field_data::builtin_unit_card_text());
+  std::string text(field_data::builtin_unit_card_text(field_data::CardSet::uncalibrated));
   text = replace(text, "mass_kg = 84.0", "mass_kg = -84.0");
   text = replace(text, "radius_m = 0.203", "radius_m = 0.203\ncolour = \"green\"");
   try {

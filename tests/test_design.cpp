@@ -412,7 +412,7 @@ TEST(ParameterKeys, UnitKeysAreTheNumericKeysOfTheShippedCard) {
   EXPECT_EQ(field_data::unit_parameter_keys(), keys);
   EXPECT_EQ(keys.size(), 52u);  // 47, and the five numeric keys of [dem] (the bodies in the DEM mode)
   // Each reads back as written in the card (card units: N/mm, mm).
-  const model::UnitParams u = field_data::builtin_unit();
+  const model::UnitParams u = field_data::builtin_unit(field_data::CardSet::uncalibrated);
   for (const auto& [k, v] : card) EXPECT_NEAR(field_data::get_unit_parameter(u, k), std::stod(v), 1e-12 * std::abs(std::stod(v))) << k;
   EXPECT_DOUBLE_EQ(u.spring.stiffness_N_per_m, 6000.0);
   EXPECT_DOUBLE_EQ(field_data::get_unit_parameter(u, "spring.stiffness_N_per_mm"), 6.0);

@@ -33,13 +33,14 @@ std::vector<studies::ReferenceRun> synthetic_reference(double bearing, double sp
   int test = 1;
   for (double v : {1.39, 2.5}) {
     for (double ci : {0.12, 0.18, 0.25}) {
-      auto soil = field_data::builtin_soil_for_cone_index(ci);
+      // on the cards a fit starts from (the uncalibrated set), with the coefficients given
+      auto soil = field_data::builtin_soil_for_cone_index(ci, field_data::CardSet::uncalibrated);
       field_data::set_soil_parameter(soil, "opener.bearing_coefficient", bearing);
       field_data::set_soil_parameter(soil, "opener.speed_coefficient_s2_per_m2", speed);
       studies::RunSettings st = base.settings;
       st.velocity_m_per_s = v;
       st.ssc_N_per_mm = 6.0;
-      const auto m = studies::simulate(field_data::builtin_unit(), soil, st).metrics;
+      const auto m = studies::simulate(field_data::builtin_unit(field_data::CardSet::uncalibrated), soil, st).metrics;
       runs.push_back({test++, v, 6.0, ci, m.seeding_intensity_mm, m.vertical_force_N, m.max_amplitude_mm});
     }
   }
@@ -214,6 +215,31 @@ TEST(Fit, ShippedCalibratedCardsAreWhatTheFitGives) {
   const auto card = field_data::load_soil_card(NTSU_SOURCE_DIR "/field_data/calibrated/loam_ci018.toml");
   EXPECT_EQ(card.status, "calibrated");
   EXPECT_NEAR(card.opener.bearing_coefficient, r.parameters[0].value, 1e-8 * r.parameters[0].value);
+}
+
+TEST(Fit, TheDefaultCardsMeetTheSeedingAndForceGoalsOnThePublishedRuns) {
+  // The built-in defaults (field_data/calibrated/) on the 12 published runs, at the runs' full
+  // length and the default seed, against issue 11's goals: seeding intensity within 3 mm and
+  // vertical force within 20 N (MAE). These runs are the ones the cards were fitted on, so this is
+  // the fit's own error, not a prediction (README, validation: the cross-validated figures); it
+  // fails when the defaults stop being the fitted cards or the model moves away from them. The
+  // amplitude goal (3 mm) is not met (README) and is not asserted.
+  const auto runs =
+      studies::read_reference_runs(NTSU_SOURCE_DIR "/field_data/reference/doe_results_calibration.csv");
+  ASSERT_EQ(runs.size(), 12u);
+  double seeding = 0.0, force = 0.0;
+  for (const auto& ref : runs) {
+    studies::RunSettings st;
+    st.velocity_m_per_s = ref.velocity_m_per_s;
+    st.ssc_N_per_mm = ref.ssc_N_per_mm;
+    const auto m =
+        studies::simulate(field_data::builtin_unit(), field_data::builtin_soil_for_cone_index(ref.cone_index_MPa), st)
+            .metrics;
+    seeding += std::abs(m.seeding_intensity_mm - ref.seeding_intensity_mm) / 12.0;
+    force += std::abs(m.vertical_force_N - ref.vertical_force_N) / 12.0;
+  }
+  EXPECT_LE(seeding, 3.0);
+  EXPECT_LE(force, 20.0);
 }
 
 TEST(ValidateAgainstDem, RecoversKnownOffsetsFromATableTheSurrogateMade) {

@@ -121,16 +121,26 @@ TEST(Seam, ThePathIsTheIntegratedTrajectoryAndSamplesAreRecordedOnce) {
 TEST(Seam, HeldLoadsConvergeToTheInstantaneousSoilAsTheIntervalShrinks) {
   const Fixture f(1.0);
   const studies::RunResult inst = f.run_instantaneous();
-  std::vector<double> err_force, err_depth;
+  std::vector<double> err_force, err_depth, err_frame;
   for (double dt_c : {2e-3, 5e-4}) {
     RecordingSoil soil(f.law, dt_c, 1);
     const studies::RunResult r = f.run_stateful(soil);
     err_force.push_back(std::abs(r.metrics.vertical_force_N - inst.metrics.vertical_force_N));
     err_depth.push_back(std::abs(r.metrics.seeding_intensity_mm - inst.metrics.seeding_intensity_mm));
+    // the frame's trajectory, sample by sample: rms difference from the instantaneous run
+    double ss = 0.0;
+    for (std::size_t i = 0; i < r.series.size(); ++i) {
+      const double d = r.series.frame_y_m[i] - inst.series.frame_y_m[i];
+      ss += d * d;
+    }
+    err_frame.push_back(std::sqrt(ss / static_cast<double>(r.series.size())));
   }
-  // The staggered scheme lags the load by one interval: a first-order error.
+  // The staggered scheme lags the load by one interval: a first-order error. A quarter of the
+  // interval gives at most half the trajectory's error (first order: a quarter). The seeding
+  // intensity, a mean over the window, is already within 0.02 mm at 2 ms on the default cards, below
+  // what the interval decides, so only its size is checked.
+  EXPECT_LT(err_frame[1], 0.5 * err_frame[0]);
   EXPECT_LT(err_force[1], err_force[0]);
-  EXPECT_LT(err_depth[1], err_depth[0]);
   EXPECT_LT(err_depth[1], 0.5) << "seeding intensity within 0.5 mm at a 0.5 ms interval";
 }
 

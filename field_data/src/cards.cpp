@@ -2,6 +2,7 @@
 #include "ntsu/join.hpp"
 #include "ntsu/field_data/cards.hpp"
 
+#include <array>
 #include <cmath>
 #include <cstdlib>
 #include <fstream>
@@ -17,6 +18,10 @@ extern const char* const units_reference_unit_toml;
 extern const char* const soils_loam_ci012_toml;
 extern const char* const soils_loam_ci018_toml;
 extern const char* const soils_loam_ci025_toml;
+extern const char* const calibrated_unit_toml;
+extern const char* const calibrated_loam_ci012_toml;
+extern const char* const calibrated_loam_ci018_toml;
+extern const char* const calibrated_loam_ci025_toml;
 extern const char* const reference_doe_design_paper_csv;
 extern const char* const reference_doe_levels_csv;
 }  // namespace embedded
@@ -249,39 +254,58 @@ soil_surrogate::SoilCard load_soil_card(const std::filesystem::path& file) {
   return parse_soil_card(read_file(file), file.string());
 }
 
-std::string_view builtin_unit_card_text() { return embedded::units_reference_unit_toml; }
+namespace {
+constexpr std::size_t index_of(CardSet set) { return set == CardSet::defaults ? 0 : 1; }
+}  // namespace
+
+std::string_view builtin_unit_card_file(CardSet set) {
+  return set == CardSet::defaults ? "field_data/calibrated/unit.toml" : "field_data/units/reference_unit.toml";
+}
+
+std::string_view builtin_unit_card_text(CardSet set) {
+  return set == CardSet::defaults ? embedded::calibrated_unit_toml : embedded::units_reference_unit_toml;
+}
 std::string_view builtin_paper_design_csv() { return embedded::reference_doe_design_paper_csv; }
 std::string_view builtin_doe_levels_csv() { return embedded::reference_doe_levels_csv; }
 
-model::UnitParams builtin_unit() {
+model::UnitParams builtin_unit(CardSet set) {
   // parsed once (thread-safe), copied per call: runs and sweeps ask for it many times
-  static const model::UnitParams unit =
-      parse_unit_card(builtin_unit_card_text(), "field_data/units/reference_unit.toml (built in)");
-  return unit;
+  static const std::array<model::UnitParams, 2> units{
+      parse_unit_card(builtin_unit_card_text(CardSet::defaults),
+                      std::string(builtin_unit_card_file(CardSet::defaults)) + " (built in)"),
+      parse_unit_card(builtin_unit_card_text(CardSet::uncalibrated),
+                      std::string(builtin_unit_card_file(CardSet::uncalibrated)) + " (built in)")};
+  return units[index_of(set)];
 }
 
-const std::vector<BuiltinSoil>& builtin_soils() {
-  static const std::vector<BuiltinSoil> soils{
-      {0.12, "field_data/soils/loam_ci012.toml", embedded::soils_loam_ci012_toml},
-      {0.18, "field_data/soils/loam_ci018.toml", embedded::soils_loam_ci018_toml},
-      {0.25, "field_data/soils/loam_ci025.toml", embedded::soils_loam_ci025_toml},
-  };
-  return soils;
+const std::vector<BuiltinSoil>& builtin_soils(CardSet set) {
+  static const std::array<std::vector<BuiltinSoil>, 2> soils{
+      std::vector<BuiltinSoil>{
+          {0.12, "field_data/calibrated/loam_ci012.toml", embedded::calibrated_loam_ci012_toml},
+          {0.18, "field_data/calibrated/loam_ci018.toml", embedded::calibrated_loam_ci018_toml},
+          {0.25, "field_data/calibrated/loam_ci025.toml", embedded::calibrated_loam_ci025_toml}},
+      std::vector<BuiltinSoil>{
+          {0.12, "field_data/soils/loam_ci012.toml", embedded::soils_loam_ci012_toml},
+          {0.18, "field_data/soils/loam_ci018.toml", embedded::soils_loam_ci018_toml},
+          {0.25, "field_data/soils/loam_ci025.toml", embedded::soils_loam_ci025_toml}}};
+  return soils[index_of(set)];
 }
 
-soil_surrogate::SoilCard builtin_soil_for_cone_index(double ci_MPa) {
+soil_surrogate::SoilCard builtin_soil_for_cone_index(double ci_MPa, CardSet set) {
   // each built-in card parsed once (thread-safe), in builtin_soils() order
-  static const std::vector<soil_surrogate::SoilCard> parsed = [] {
-    std::vector<soil_surrogate::SoilCard> cards;
-    for (const auto& s : builtin_soils()) cards.push_back(parse_soil_card(s.text, std::string(s.file) + " (built in)"));
+  static const std::array<std::vector<soil_surrogate::SoilCard>, 2> parsed = [] {
+    std::array<std::vector<soil_surrogate::SoilCard>, 2> cards;
+    for (CardSet s : {CardSet::defaults, CardSet::uncalibrated})
+      for (const auto& c : builtin_soils(s))
+        cards[index_of(s)].push_back(parse_soil_card(c.text, std::string(c.file) + " (built in)"));
     return cards;
   }();
   std::size_t best = 0;
-  const auto& soils = builtin_soils();
+  const auto& soils = builtin_soils(set);
   for (std::size_t i = 1; i < soils.size(); ++i) {
     if (std::abs(soils[i].cone_index_MPa - ci_MPa) < std::abs(soils[best].cone_index_MPa - ci_MPa)) best = i;
   }
-  return scaled_to_cone_index(parsed[best], ci_MPa);
+  return scaled_to_cone_index(parsed[index_of(set)][best], ci_MPa);
 }
 
 soil_surrogate::SoilCard scaled_to_cone_index(soil_surrogate::SoilCard card, double ci_MPa) {

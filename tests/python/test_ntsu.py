@@ -61,7 +61,9 @@ def test_timeseries_has_the_csv_columns_units_and_shape(tmp_path):
 
 def test_cards_as_dicts():
     unit = ntsu.default_unit()
-    assert unit["frame"]["mass_kg"] == 84.0
+    # the built-in default is the calibrated unit (field_data/calibrated/unit.toml: the frame mass
+    # that ntsu fit found on the 12 published runs, 84 kg as assumed before it)
+    assert 70.0 < unit["frame"]["mass_kg"] < 84.0
     base = ntsu.simulate(**SHORT)
     assert ntsu.simulate(unit=unit, **SHORT).metrics == base.metrics  # the dict is the built-in card
     assert ntsu.simulate(soil=ntsu.default_soil(0.18), **SHORT).metrics == base.metrics

@@ -231,13 +231,15 @@ ForceCalibrationReport run_force_calibration(const ForceCalibrationOptions& o) {
   const field_data::BedFile bedf = field_data::read_bed_file(*o.bed_file);
   const std::string set = o.set.value_or(bedf.bed.set);
   if (set.rfind("file:", 0) != 0) field_data::check_bed_params(bedf, field_data::soil_set_params(set), set, *o.bed_file);
-  const model::UnitParams unit = o.unit_card ? field_data::load_unit_card(*o.unit_card) : field_data::builtin_unit();
+  // the uncalibrated built-in cards: the DEM's laws come from the DEM, not from the published fit
+  constexpr field_data::CardSet kStart = field_data::CardSet::uncalibrated;
+  const model::UnitParams unit = o.unit_card ? field_data::load_unit_card(*o.unit_card) : field_data::builtin_unit(kStart);
   if (auto p = unit.validate(); !p.empty()) throw InputError(join_lines(p));
   std::optional<double> level_MPa;
   if (set.rfind("file:", 0) != 0) level_MPa = field_data::set_bond_scale(set).target_MPa;
   if (!o.base_card && !level_MPa)
     throw InputError("--base-card: required for a bed made from a parameter file (no study level to take the card of)");
-  const ss::SoilCard base = o.base_card ? field_data::load_soil_card(*o.base_card) : field_data::builtin_soil_for_cone_index(*level_MPa);
+  const ss::SoilCard base = o.base_card ? field_data::load_soil_card(*o.base_card) : field_data::builtin_soil_for_cone_index(*level_MPa, kStart);
   const model::SoilBodies bodies = model::soil_body_geometry(unit);
   const double max_depth_mm = *std::max_element(o.depths_mm.begin(), o.depths_mm.end());
   if (max_depth_mm * 1e-3 > 0.8 * bodies[0].radius_m)
@@ -304,7 +306,7 @@ ForceCalibrationReport run_force_calibration(const ForceCalibrationOptions& o) {
   }
 
   const std::string unit_text = o.unit_card ? field_data::read_text_file(*o.unit_card, "unit card")
-                                            : std::string(field_data::builtin_unit_card_text());
+                                            : std::string(field_data::builtin_unit_card_text(kStart));
   const Json common = {{"bed_sha256", bedf.sha256}, {"set", set},
                        {"unit_card", o.unit_card ? o.unit_card->string() : std::string("built in")},
                        {"unit_card_sha256", field_data::sha256_hex(unit_text)},

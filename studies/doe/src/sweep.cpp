@@ -304,7 +304,8 @@ Base load_base(const DoeOptions& o) {
                   {"threads", resolve_jobs(s.dem.threads)}};
   }
   Json j;
-  j["unit_card"] = s.unit_card ? s.unit_card->string() : "built-in field_data/units/reference_unit.toml";
+  j["unit_card"] = s.unit_card ? s.unit_card->string()
+                               : "built-in " + std::string(field_data::builtin_unit_card_file(s.cards));
   j["soil_card"] = s.soil_card ? s.soil_card->string()
                                : "built-in loam card of the nearest level, scaled to each run's cone index";
   j["cone_index_MPa"] = b.soil.cone_index.mean_0_100mm() / 1e6;

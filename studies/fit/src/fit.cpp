@@ -44,6 +44,15 @@ bool is_soil_key(const std::string& key) {
   return std::find(k.begin(), k.end(), key) != k.end();
 }
 
+/// A fit's runs: where no card is given, the uncalibrated built-in cards (the reference unit and
+/// the DEM-made soils), never the defaults that an earlier fit made, so that the fitted cards are a
+/// function of their inputs alone.
+SimulateOptions fit_start(const SimulateOptions& o) {
+  SimulateOptions s = o;
+  s.cards = field_data::CardSet::uncalibrated;
+  return s;
+}
+
 /// The resolved base of the runs; one run per reference row with parameters applied.
 struct RunFactory {
   RunBase base;
@@ -182,7 +191,7 @@ FitResult fit_reference(const std::vector<ReferenceRun>& runs, const FitOptions&
     throw InputError(fmt::format("reference: {} runs give {} residuals, not more than the {} parameters",
                                             runs.size(), n, p));
   }
-  const RunFactory factory(o.base);
+  const RunFactory factory(fit_start(o.base));
   FitResult result;
   for (const ResponseDef* r : fitted_defs) {
     const double s = replicate_sd(runs, r->reference);
@@ -310,7 +319,7 @@ CrossValidation cross_validate(const std::vector<ReferenceRun>& runs, const FitO
   cv.folds = folds;
   cv.scheme = static_cast<std::size_t>(folds) == n ? "leave-one-out" : fmt::format("{}-fold", folds);
   cv.predictions.assign(n, {NAN, NAN, NAN});
-  const RunFactory factory(o.base);
+  const RunFactory factory(fit_start(o.base));
   for (int f = 0; f < folds; ++f) {
     std::vector<ReferenceRun> train;
     std::vector<std::size_t> held;
@@ -371,7 +380,7 @@ std::string run_fit(const FitOptions& o) {
   if (o.max_iterations < 1 || o.max_iterations > 1000)
     problems.push_back(fmt::format("max-iterations: must be in [1, 1000] (got {})", o.max_iterations));
   if (!problems.empty()) throw InputError(fmt::format("{}", fmt::join(problems, "\n")));
-  (void)resolve_run_base(o.base);
+  (void)resolve_run_base(fit_start(o.base));
   const auto runs = read_reference_runs(o.reference);
   for (int k : o.cross_validation) {
     if (k == 1 || k < 0 || static_cast<std::size_t>(k) > runs.size())
@@ -466,7 +475,7 @@ std::string run_fit(const FitOptions& o) {
   bool any_soil = false, any_unit = false;
   for (const auto& p : r.parameters) (is_unit_key(p.key) ? any_unit : any_soil) = true;
   if (any_soil && !o.base.soil_card) {
-    for (const auto& s : field_data::builtin_soils()) {
+    for (const auto& s : field_data::builtin_soils(field_data::CardSet::uncalibrated)) {
       std::string text(s.text);
       for (const auto& p : r.parameters) {
         if (!is_unit_key(p.key)) text = field_data::set_card_value(text, p.key, p.value);
@@ -491,7 +500,7 @@ std::string run_fit(const FitOptions& o) {
   }
   if (any_unit) {
     std::string text = o.base.unit_card ? field_data::read_text_file(*o.base.unit_card, "unit card")
-                                        : std::string(field_data::builtin_unit_card_text());
+                                        : std::string(field_data::builtin_unit_card_text(field_data::CardSet::uncalibrated));
     for (const auto& p : r.parameters) {
       if (is_unit_key(p.key)) text = field_data::set_card_value(text, p.key, p.value);
     }

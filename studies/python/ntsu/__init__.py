@@ -169,13 +169,14 @@ def _card_toml(card: Mapping[str, Any], what: str) -> str:
 
 
 def default_unit() -> dict[str, dict[str, Any]]:
-    """The built-in reference unit card (field_data/units/reference_unit.toml) as a dict of sections.
+    """The built-in default unit card (field_data/calibrated/unit.toml: the reference unit with the
+    frame mass that ntsu fit found) as a dict of sections.
     Change a value and pass it back: ntsu.simulate(unit=card)."""
     return tomllib.loads(_core.default_unit_toml())
 
 
 def default_soil(cone_index: float = 0.18) -> dict[str, dict[str, Any]]:
-    """The built-in loam card of the nearest level, scaled to `cone_index` (MPa), as a dict."""
+    """The built-in (calibrated) loam card of the nearest level, scaled to `cone_index` (MPa), as a dict."""
     return tomllib.loads(_core.default_soil_toml(float(cone_index)))
 
 

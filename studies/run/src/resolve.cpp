@@ -22,7 +22,7 @@ void check_cone_index(double ci, const std::string& key) {
 }
 
 soil_surrogate::SoilCard RunBase::soil_for(double ci) const {
-  if (!soil_card) return field_data::builtin_soil_for_cone_index(ci);
+  if (!soil_card) return field_data::builtin_soil_for_cone_index(ci, cards);
   return field_data::scaled_to_cone_index(*soil_card, ci);
 }
 
@@ -61,6 +61,7 @@ RunBase resolve_run_base(const SimulateOptions& o) {
   }
   RunBase b;
   b.settings = o.settings;
+  b.cards = o.cards;
   if (o.velocity_kmh) {
     if (!(std::isfinite(*o.velocity_kmh) && *o.velocity_kmh >= 0.36 && *o.velocity_kmh <= 36.0)) {
       problems.push_back(fmt::format("velocity-kmh: must be in [0.36, 36] km/h (0.1-10 m/s) (got {})", *o.velocity_kmh));
@@ -76,13 +77,13 @@ RunBase resolve_run_base(const SimulateOptions& o) {
 
   b.unit = o.unit_card        ? field_data::load_unit_card(*o.unit_card)
            : o.unit_card_text ? field_data::parse_unit_card(o.unit_card_text->text, o.unit_card_text->source)
-                              : field_data::builtin_unit();
+                              : field_data::builtin_unit(o.cards);
   if (o.soil_card || o.soil_card_text) {
     b.soil_card = o.soil_card ? field_data::load_soil_card(*o.soil_card)
                               : field_data::parse_soil_card(o.soil_card_text->text, o.soil_card_text->source);
     b.soil = *b.soil_card;
   } else {
-    b.soil = field_data::builtin_soil_for_cone_index(o.cone_index_MPa.value_or(0.18));
+    b.soil = field_data::builtin_soil_for_cone_index(o.cone_index_MPa.value_or(0.18), o.cards);
   }
   const model::UnitParams run_unit = apply_overrides(b.unit, b.settings);
   for (auto& p : run_unit.validate()) problems.push_back(std::move(p));
@@ -92,7 +93,7 @@ RunBase resolve_run_base(const SimulateOptions& o) {
   Json j;
   j["unit_card"] = o.unit_card        ? o.unit_card->string()
                    : o.unit_card_text ? o.unit_card_text->source
-                                      : "built-in field_data/units/reference_unit.toml";
+                                      : "built-in " + std::string(field_data::builtin_unit_card_file(o.cards));
   j["unit_name"] = b.unit.name;
   j["soil_card"] = o.soil_card        ? o.soil_card->string()
                    : o.soil_card_text ? o.soil_card_text->source

@@ -38,9 +38,16 @@ class CardError : public InputError {
 /// and the layout; throws std::invalid_argument when the key is not in the text.
 [[nodiscard]] std::string set_card_value(std::string_view text, std::string_view key, double value);
 
-/// The shipped reference unit (field_data/units/reference_unit.toml).
-[[nodiscard]] std::string_view builtin_unit_card_text();
-[[nodiscard]] model::UnitParams builtin_unit();
+/// The two sets of built-in cards. `defaults`: what every command runs on unless given a card, the
+/// cards `ntsu fit` made from the 12 published runs (field_data/calibrated/: the unit card and the
+/// three soil cards). `uncalibrated`: the cards that fit starts from, the reference unit as assumed
+/// (field_data/units/reference_unit.toml) and the DEM-made soil cards (field_data/soils/).
+enum class CardSet { defaults, uncalibrated };
+
+/// The built-in unit card of a set: its repository path, its text, the unit.
+[[nodiscard]] std::string_view builtin_unit_card_file(CardSet set = CardSet::defaults);
+[[nodiscard]] std::string_view builtin_unit_card_text(CardSet set = CardSet::defaults);
+[[nodiscard]] model::UnitParams builtin_unit(CardSet set = CardSet::defaults);
 
 /// The study's 19-run layout and Table 5 levels (field_data/reference/doe_design_paper.csv and
 /// doe_levels.csv), built in like the cards.
@@ -52,8 +59,8 @@ struct BuiltinSoil {
   std::string_view file;  ///< path in the repository
   std::string_view text;
 };
-/// The shipped soil cards for the study's three cone-index levels (0.12, 0.18, 0.25 MPa).
-[[nodiscard]] const std::vector<BuiltinSoil>& builtin_soils();
+/// The built-in soil cards of a set for the study's three cone-index levels (0.12, 0.18, 0.25 MPa).
+[[nodiscard]] const std::vector<BuiltinSoil>& builtin_soils(CardSet set = CardSet::defaults);
 
 /// The card with its cone-index profile scaled so that its 0-100 mm mean is cone_index_MPa
 /// (unchanged, name and provenance included, when it already is).
@@ -62,6 +69,7 @@ struct BuiltinSoil {
 
 /// The shipped card of the nearest level, its cone-index profile scaled so that its 0-100 mm
 /// mean equals cone_index_MPa (exactly the card itself at a shipped level).
-[[nodiscard]] soil_surrogate::SoilCard builtin_soil_for_cone_index(double cone_index_MPa);
+[[nodiscard]] soil_surrogate::SoilCard builtin_soil_for_cone_index(double cone_index_MPa,
+                                                                  CardSet set = CardSet::defaults);
 
 }  // namespace ntsu::field_data

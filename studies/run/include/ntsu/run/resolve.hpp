@@ -12,6 +12,7 @@
 
 #include <nlohmann/json.hpp>
 
+#include "ntsu/field_data/cards.hpp"
 #include "ntsu/run/dem_options.hpp"
 #include "ntsu/run/run.hpp"
 
@@ -21,7 +22,7 @@ using Json = nlohmann::ordered_json;
 
 /// The run options every run command shares (ntsu simulate's options).
 struct SimulateOptions {
-  std::optional<std::filesystem::path> unit_card;  ///< default: the built-in reference unit
+  std::optional<std::filesystem::path> unit_card;  ///< default: the built-in unit of `cards`
   std::optional<std::filesystem::path> soil_card;  ///< exclusive with cone_index_MPa
   std::optional<double> cone_index_MPa;            ///< built-in card of the nearest level, scaled
   /// A card given as TOML text rather than a file (the Python module's dicts): the source name
@@ -31,6 +32,9 @@ struct SimulateOptions {
     std::string text;
   };
   std::optional<CardText> unit_card_text, soil_card_text;
+  /// The built-in cards used where no card is given: the defaults (calibrated), or the
+  /// uncalibrated cards that `ntsu fit` and `ntsu calibrate --forces` start from.
+  field_data::CardSet cards = field_data::CardSet::defaults;
   /// Runs of the same settings on seeds seed, seed + 1, ..., seed + R - 1 (the random fields'
   /// realizations): their mean, sd and 95% interval per metric. 1: one run.
   int replicates = 1;
@@ -54,6 +58,7 @@ struct RunBase {
   soil_surrogate::SoilCard soil;                      ///< the base run's soil
   RunSettings settings;                               ///< with the field's units applied
   Json json;                                          ///< provenance of the base run
+  field_data::CardSet cards = field_data::CardSet::defaults;  ///< the built-in set soil_for uses
 
   /// The soil at a cone index: --soil scaled to it, else the built-in card of the nearest level.
   [[nodiscard]] soil_surrogate::SoilCard soil_for(double cone_index_MPa) const;
