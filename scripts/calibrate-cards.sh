@@ -6,5 +6,5 @@ set -euo pipefail
 cd "$(dirname "$0")/.."
 ntsu=${NTSU:-build/studies/ntsu}
 "$ntsu" fit --reference field_data/reference/doe_results_calibration.csv \
-  --parameters opener.bearing_coefficient,opener.speed_coefficient_s2_per_m2,frame.mass_kg \
+  --parameters opener.bearing_coefficient,opener.speed_coefficient_s2_per_m2,frame.mass_kg,spring.free_length_m \
   --out field_data/calibrated

@@ -160,11 +160,16 @@ TEST(Cards, SoilCardWrittenAndReadBackExactly) {
 }
 
 TEST(Cards, SetCardValueKeepsCommentsAndChangesOnlyThatKey) {
-  const std::string text(field_data::builtin_unit_card_text());
+  const std::string text(field_data::builtin_unit_card_text(field_data::CardSet::uncalibrated));
   const std::string changed = field_data::set_card_value(text, "frame.mass_kg", 91.25);
   const auto u = field_data::parse_unit_card(changed, "changed.toml");
   EXPECT_DOUBLE_EQ(u.frame.mass_kg, 91.25);
   EXPECT_DOUBLE_EQ(u.arm.mass_kg, 4.0);  // arm.mass_kg untouched (same key, other section)
   EXPECT_NE(changed.find("# frame incl. opener"), std::string::npos);
+  // a note goes in brackets before the line's comment, or makes one
+  const std::string noted = field_data::set_card_value(text, "frame.mass_kg", 91.25, "fitted");
+  EXPECT_NE(noted.find("mass_kg = 91.25 "), std::string::npos) << noted;
+  EXPECT_NE(noted.find("# [fitted] frame incl. opener"), std::string::npos) << noted;
+  EXPECT_EQ(field_data::parse_unit_card(noted, "noted.toml").frame.mass_kg, 91.25);
   EXPECT_THROW((void)field_data::set_card_value(text, "frame.colour", 1.0), ntsu::InputError);
 }

@@ -202,7 +202,8 @@ TEST(Fit, ShippedCalibratedCardsAreWhatTheFitGives) {
   ASSERT_TRUE(in.good());
   const auto shipped = nlohmann::json::parse(in);
   studies::FitOptions o;
-  o.parameters = {"opener.bearing_coefficient", "opener.speed_coefficient_s2_per_m2", "frame.mass_kg"};
+  o.parameters = {"opener.bearing_coefficient", "opener.speed_coefficient_s2_per_m2", "frame.mass_kg",
+                  "spring.free_length_m"};
   o.jobs = 2;
   const auto r = studies::fit_reference(
       studies::read_reference_runs(NTSU_SOURCE_DIR "/field_data/reference/doe_results_calibration.csv"), o);
@@ -215,6 +216,27 @@ TEST(Fit, ShippedCalibratedCardsAreWhatTheFitGives) {
   const auto card = field_data::load_soil_card(NTSU_SOURCE_DIR "/field_data/calibrated/loam_ci018.toml");
   EXPECT_EQ(card.status, "calibrated");
   EXPECT_NEAR(card.opener.bearing_coefficient, r.parameters[0].value, 1e-8 * r.parameters[0].value);
+}
+
+TEST(Fit, AParameterNoRunRespondsToIsReportedNotIdentified) {
+  // A downforce spring slack in every run (free length 0.10 m): no run responds to its free
+  // length, so the fit cannot tell its value; it must say so instead of a zero-width interval.
+  const auto ref = synthetic_reference(2.45, 0.05);
+  studies::FitOptions o;
+  o.parameters = {"opener.bearing_coefficient", "spring.free_length_m"};
+  o.base = short_runs();
+  o.base.unit_card_text = studies::SimulateOptions::CardText{
+      "slack_spring.toml", field_data::set_card_value(field_data::builtin_unit_card_text(field_data::CardSet::uncalibrated),
+                                                      "spring.free_length_m", 0.10)};
+  o.jobs = 2;
+  const studies::FitResult r = studies::fit_reference(ref, o);
+  ASSERT_EQ(r.parameters.size(), 2u);
+  EXPECT_TRUE(r.parameters[0].identified);
+  EXPECT_GT(r.parameters[0].std_error, 0.0);
+  EXPECT_FALSE(r.parameters[1].identified);
+  EXPECT_DOUBLE_EQ(r.parameters[1].value, 0.10);  // never moved: no gradient
+  EXPECT_TRUE(std::isnan(r.parameters[1].std_error));
+  EXPECT_TRUE(std::isnan(r.parameters[1].ci95_low) && std::isnan(r.parameters[1].ci95_high));
 }
 
 TEST(Fit, TheDefaultCardsMeetTheSeedingAndForceGoalsOnThePublishedRuns) {

@@ -210,7 +210,7 @@ std::string format_soil_card(const soil_surrogate::SoilCard& c, const std::strin
   return o.str();
 }
 
-std::string set_card_value(std::string_view text, std::string_view key, double value) {
+std::string set_card_value(std::string_view text, std::string_view key, double value, std::string_view note) {
   const auto dot = key.find('.');
   if (dot == std::string_view::npos) throw InputError("card key '" + std::string(key) + "' needs a section");
   const std::string section = "[" + std::string(key.substr(0, dot)) + "]";
@@ -234,7 +234,11 @@ std::string set_card_value(std::string_view text, std::string_view key, double v
         if (num.find_first_of(".eEn") == std::string::npos) num += ".0";
         std::string rebuilt = line.substr(0, eq + 1) + " " + num;
         if (hash != std::string::npos) {
-          rebuilt += std::string(std::max<std::size_t>(1, hash > rebuilt.size() ? hash - rebuilt.size() : 1), ' ') + line.substr(hash);
+          rebuilt += std::string(std::max<std::size_t>(1, hash > rebuilt.size() ? hash - rebuilt.size() : 1), ' ') + "#";
+          if (!note.empty()) rebuilt += " [" + std::string(note) + "]";
+          rebuilt += line.substr(hash + 1);
+        } else if (!note.empty()) {
+          rebuilt += "  # [" + std::string(note) + "]";
         }
         line = rebuilt;
         done = true;

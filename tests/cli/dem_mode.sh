@@ -122,10 +122,14 @@ case "$CASE" in
     # the patch's fixed buffers stand in for the soil beyond it, and a particle at the patch's
     # front is freed from rest where the whole bed's particle has felt the approaching wheels for
     # a few centimetres; with 24 mm particles that is two particle diameters of a 1.0 m window.
+    # The unit is the reference unit (the unit of the DEM reference table and of the DEM-mode
+    # validation): 588 N against 548 N (7 %). At 0.35 s the unit is still landing, and the
+    # difference depends on that transient: the calibrated default unit (lighter, its spring
+    # slack) gives 793 N against 670 N (18 %) on the same bed (README, the DEM mode).
     coarse_bed bed.bed 2.0
-    run patch simulate "${DEM[@]}" --bed bed.bed --duration 0.35 --settle 0.2 --out p
+    run patch simulate "${DEM[@]}" --unit "$REF_UNIT" --bed bed.bed --duration 0.35 --settle 0.2 --out p
     expect_rc 0
-    run whole simulate "${DEM[@]}" --bed bed.bed --duration 0.35 --settle 0.2 --patch-length 0 --out w
+    run whole simulate "${DEM[@]}" --unit "$REF_UNIT" --bed bed.bed --duration 0.35 --settle 0.2 --patch-length 0 --out w
     expect_rc 0
     a=$(json_number p/summary.json vertical_force_N)
     b=$(json_number w/summary.json vertical_force_N)

@@ -81,6 +81,12 @@ double get_parameter(const RunFactory& f, const std::string& key) {
   return field_data::get_soil_parameter(f.soil_for(0.18), key);
 }
 
+/// What a calibrated card says on a fitted key's line, before the start card's comment.
+std::string fitted_note(const FittedParameter& p) {
+  return fmt::format("fitted by ntsu fit{}; start card {:.6g}", p.identified ? "" : ", not identified: no run responds to it",
+                     p.initial);
+}
+
 /// A TOML basic string.
 std::string toml_quote(const std::string& v) {
   std::string out = "\"";
@@ -276,12 +282,23 @@ FitResult fit_reference(const std::vector<ReferenceRun>& runs, const FitOptions&
   const double t = gsl_cdf_tdist_Pinv(0.975, dof);
   const gsl_vector* zfit = gsl_multifit_nlinear_position(w);
   std::vector<double> values(p);
+  // a parameter no run responds to (a zero Jacobian column: a slack spring, say) is not identified;
+  // the covariance leaves it out and would report a zero-width interval
+  double largest_column = 0.0;
+  std::vector<double> column(p, 0.0);
+  for (std::size_t j = 0; j < p; ++j) {
+    for (std::size_t i = 0; i < n; ++i) column[j] += gsl_matrix_get(J, i, j) * gsl_matrix_get(J, i, j);
+    column[j] = std::sqrt(column[j]);
+    largest_column = std::max(largest_column, column[j]);
+  }
   for (std::size_t j = 0; j < p; ++j) {
     FittedParameter fp;
     fp.key = o.parameters[j];
     fp.initial = x0[j];
     fp.value = gsl_vector_get(zfit, j) * x0[j];
-    fp.std_error = std::sqrt(s2 * gsl_matrix_get(cov, j, j)) * std::abs(x0[j]);
+    fp.identified = column[j] > 1e-12 * largest_column;
+    fp.std_error = fp.identified ? std::sqrt(s2 * gsl_matrix_get(cov, j, j)) * std::abs(x0[j])
+                                 : std::numeric_limits<double>::quiet_NaN();
     fp.ci95_low = fp.value - t * fp.std_error;
     fp.ci95_high = fp.value + t * fp.std_error;
     values[j] = fp.value;
@@ -419,10 +436,18 @@ std::string run_fit(const FitOptions& o) {
   j["evaluations"] = r.evaluations;
   j["stop_reason"] = r.stop_reason;
   for (const auto& p : r.parameters) {
-    txt += fmt::format("{:<40} {:>12.6g} {:>12.6g} {:>12.4g} [{:>11.6g}, {:>11.6g}]\n", p.key, p.initial,
-                       p.value, p.std_error, p.ci95_low, p.ci95_high);
+    if (p.identified) {
+      txt += fmt::format("{:<40} {:>12.6g} {:>12.6g} {:>12.4g} [{:>11.6g}, {:>11.6g}]\n", p.key, p.initial,
+                         p.value, p.std_error, p.ci95_low, p.ci95_high);
+    } else {
+      txt += fmt::format("{:<40} {:>12.6g} {:>12.6g}   not identified: no run responds to it at the fitted "
+                         "point (other values fit as well)\n",
+                         p.key, p.initial, p.value);
+    }
     j["parameters"].push_back({{"key", p.key}, {"initial", p.initial}, {"value", p.value},
-                               {"std_error", p.std_error}, {"ci95", {p.ci95_low, p.ci95_high}}});
+                               {"identified", p.identified},
+                               {"std_error", p.identified ? Json(p.std_error) : Json()},
+                               {"ci95", p.identified ? Json::array({p.ci95_low, p.ci95_high}) : Json()}});
   }
   txt += fmt::format("\n{:>4} {:>6} {:>5} {:>6} | {:>8} {:>8} {:>7} | {:>8} {:>8} {:>7}\n", "test", "v", "SSC",
                      "CI", "Y1 ref", "Y1 sim", "diff", "Y2 ref", "Y2 sim", "diff");
@@ -471,14 +496,17 @@ std::string run_fit(const FitOptions& o) {
   std::vector<std::pair<std::string, std::string>> files{{"fit.txt", txt}, {"fit.json", j.dump(2) + "\n"}};
   std::string provenance = fmt::format("calibrated by ntsu {} fit on {} ({} runs):", ntsu_version(),
                                        o.reference.filename().string(), runs.size());
-  for (const auto& p : r.parameters) provenance += fmt::format(" {} = {:.6g} +- {:.3g} (95%);", p.key, p.value, p.ci95_high - p.value);
+  for (const auto& p : r.parameters) {
+    provenance += p.identified ? fmt::format(" {} = {:.6g} +- {:.3g} (95%);", p.key, p.value, p.ci95_high - p.value)
+                               : fmt::format(" {} = {:.6g} (not identified: no run responds to it);", p.key, p.value);
+  }
   bool any_soil = false, any_unit = false;
   for (const auto& p : r.parameters) (is_unit_key(p.key) ? any_unit : any_soil) = true;
   if (any_soil && !o.base.soil_card) {
     for (const auto& s : field_data::builtin_soils(field_data::CardSet::uncalibrated)) {
       std::string text(s.text);
       for (const auto& p : r.parameters) {
-        if (!is_unit_key(p.key)) text = field_data::set_card_value(text, p.key, p.value);
+        if (!is_unit_key(p.key)) text = field_data::set_card_value(text, p.key, p.value, fitted_note(p));
       }
       const auto card = field_data::parse_soil_card(text, std::string(s.file));
       for (const char quote : {'"', '\''}) {  // either TOML string style
@@ -502,7 +530,7 @@ std::string run_fit(const FitOptions& o) {
     std::string text = o.base.unit_card ? field_data::read_text_file(*o.base.unit_card, "unit card")
                                         : std::string(field_data::builtin_unit_card_text(field_data::CardSet::uncalibrated));
     for (const auto& p : r.parameters) {
-      if (is_unit_key(p.key)) text = field_data::set_card_value(text, p.key, p.value);
+      if (is_unit_key(p.key)) text = field_data::set_card_value(text, p.key, p.value, fitted_note(p));
     }
     text = "# CALIBRATED unit card written by ntsu fit (" + provenance + ").\n"
            "# The comments below are those of the card it started from.\n" + text;

@@ -35,8 +35,10 @@ class CardError : public InputError {
                                            const std::string& header_comment);
 
 /// The card text with one numeric value replaced (`key` as "section.key"), keeping every comment
-/// and the layout; throws std::invalid_argument when the key is not in the text.
-[[nodiscard]] std::string set_card_value(std::string_view text, std::string_view key, double value);
+/// and the layout; a non-empty `note` is put in brackets at the start of the line's comment (the
+/// comment that described the old value); throws std::invalid_argument when the key is not in the text.
+[[nodiscard]] std::string set_card_value(std::string_view text, std::string_view key, double value,
+                                         std::string_view note = {});
 
 /// The two sets of built-in cards. `defaults`: what every command runs on unless given a card, the
 /// cards `ntsu fit` made from the 12 published runs (field_data/calibrated/: the unit card and the

@@ -48,8 +48,10 @@ struct FitOptions {
   std::filesystem::path reference;  ///< e.g. field_data/reference/doe_results_calibration.csv
   /// Card keys to fit: soil-card keys apply to all three built-in soils (or --soil), unit-card
   /// keys to the unit.
-  std::vector<std::string> parameters{"opener.bearing_coefficient",
-                                      "opener.speed_coefficient_s2_per_m2", "frame.mass_kg"};
+  /// The default four: the opener law's two coefficients, the frame mass (the study gives no
+  /// masses) and the downforce spring's free length (nor its geometry; MODEL.md section 9).
+  std::vector<std::string> parameters{"opener.bearing_coefficient", "opener.speed_coefficient_s2_per_m2",
+                                      "frame.mass_kg", "spring.free_length_m"};
   SimulateOptions base{};       ///< unit, soil and run settings of every run
   std::filesystem::path out_dir = "ntsu-fit";
   int jobs = 0;                 ///< threads for the runs of one evaluation (0: all cores)
@@ -91,6 +93,9 @@ struct FittedParameter {
   double std_error = 0.0;
   double ci95_low = 0.0;
   double ci95_high = 0.0;
+  /// false when no run responds to the parameter at the fitted point (its Jacobian column is
+  /// zero): its value is then one of many that fit as well, and std_error and the interval are NaN
+  bool identified = true;
 };
 
 struct FitResidual {
