@@ -477,17 +477,19 @@ void Engine::rebuild_neighbours() {
     return (cz * ny_ + cy) * nx_ + cx;
   };
 
+  const int nt = threads_;
   // counting sort of the particles into cells (in index order within a cell)
-  std::vector<int> cell(n);
+  std::vector<int>& cell = scratch_cell_;
+  cell.resize(n);
+#pragma omp parallel for num_threads(nt) schedule(static)
+  for (std::size_t i = 0; i < n; ++i) cell[i] = cell_of(x_[i]);
   cell_begin_.assign(static_cast<std::size_t>(ncell) + 1, 0);
-  for (std::size_t i = 0; i < n; ++i) {
-    cell[i] = cell_of(x_[i]);
-    ++cell_begin_[static_cast<std::size_t>(cell[i]) + 1];
-  }
+  for (std::size_t i = 0; i < n; ++i) ++cell_begin_[static_cast<std::size_t>(cell[i]) + 1];
   for (int c = 0; c < ncell; ++c) cell_begin_[c + 1] += cell_begin_[c];
   cell_items_.resize(n);
   {
-    std::vector<std::uint32_t> fill(cell_begin_.begin(), cell_begin_.end() - 1);
+    std::vector<std::uint32_t>& fill = scratch_fill_;
+    fill.assign(cell_begin_.begin(), cell_begin_.end() - 1);
     for (std::size_t i = 0; i < n; ++i) cell_items_[fill[cell[i]]++] = static_cast<std::uint32_t>(i);
   }
 
@@ -535,9 +537,11 @@ void Engine::rebuild_neighbours() {
   // one search: each thread lists the partners of a contiguous range of particles (each row
   // sorted by j), then the rows are laid end to end in particle order (the same list whatever
   // the thread count)
-  std::vector<std::uint32_t> count(n + 1, 0);
-  const int nt = threads_;
-  std::vector<std::vector<std::uint32_t>> chunk(static_cast<std::size_t>(std::max(1, nt)));
+  std::vector<std::uint32_t>& count = scratch_count_;
+  count.assign(n + 1, 0);
+  std::vector<std::vector<std::uint32_t>>& chunk = scratch_rows_;
+  chunk.resize(static_cast<std::size_t>(std::max(1, nt)));
+  for (auto& rows : chunk) rows.clear();  // their capacity is kept
   std::vector<std::size_t> chunk_begin(chunk.size() + 1, n);
 #pragma omp parallel num_threads(nt)
   {
@@ -556,8 +560,11 @@ void Engine::rebuild_neighbours() {
   }
   for (std::size_t i = 0; i < n; ++i) count[i + 1] += count[i];
 
-  std::vector<std::uint32_t> new_j(count[n]);
-  std::vector<Vec3> new_slip(count[n]), new_roll(count[n]);
+  std::vector<std::uint32_t>& new_j = scratch_j_;
+  std::vector<Vec3>&new_slip = scratch_slip_, &new_roll = scratch_roll_;
+  new_j.resize(count[n]);  // every element is written below
+  new_slip.resize(count[n]);
+  new_roll.resize(count[n]);
 #pragma omp parallel for num_threads(nt) schedule(static)
   for (std::size_t t = 0; t < chunk.size(); ++t) {
     if (chunk_begin[t] < n && !chunk[t].empty())
@@ -566,22 +573,22 @@ void Engine::rebuild_neighbours() {
   const bool have_old = !pair_begin_.empty() && pair_begin_.size() == n + 1;
 #pragma omp parallel for num_threads(nt) schedule(static)
   for (std::size_t i = 0; i < n; ++i) {
-    if (!have_old) continue;
-    // carry the history of pairs that were already listed (both lists sorted by j)
-    std::uint32_t o = pair_begin_[i];
-    const std::uint32_t o_end = pair_begin_[i + 1];
+    // carry the history of pairs that were already listed (both lists sorted by j); a new pair
+    // starts with none
+    std::uint32_t o = have_old ? pair_begin_[i] : 0;
+    const std::uint32_t o_end = have_old ? pair_begin_[i + 1] : 0;
     for (std::uint32_t q = count[i]; q < count[i + 1]; ++q) {
       while (o < o_end && pair_j_[o] < new_j[q]) ++o;
-      if (o < o_end && pair_j_[o] == new_j[q]) {
-        new_slip[q] = pair_slip_[o];
-        new_roll[q] = pair_roll_[o];
-      }
+      const bool kept = o < o_end && pair_j_[o] == new_j[q];
+      new_slip[q] = kept ? pair_slip_[o] : Vec3{};
+      new_roll[q] = kept ? pair_roll_[o] : Vec3{};
     }
   }
-  pair_begin_ = std::move(count);
-  pair_j_ = std::move(new_j);
-  pair_slip_ = std::move(new_slip);
-  pair_roll_ = std::move(new_roll);
+  // the new lists in place, the old ones kept as the next rebuild's scratch
+  pair_begin_.swap(count);
+  pair_j_.swap(new_j);
+  pair_slip_.swap(new_slip);
+  pair_roll_.swap(new_roll);
   index_reverse_pairs();
   x_at_rebuild_ = x_;
   lists_valid_ = true;
@@ -590,15 +597,23 @@ void Engine::rebuild_neighbours() {
 
 void Engine::index_reverse_pairs() {
   const std::size_t n = radius_.size();
-  pair_out_.assign(pair_j_.size(), SideOut{});
-  pair_touch_.assign(pair_j_.size(), 1);  // every output is recomputed in the next pass
+  const std::size_t m = pair_j_.size();
+  pair_out_.resize(m);
+  pair_touch_.resize(m);
+  rev_out_.resize(m);
+#pragma omp parallel for num_threads(threads_) schedule(static)
+  for (std::size_t k = 0; k < m; ++k) {
+    pair_out_[k] = SideOut{};
+    rev_out_[k] = SideOut{};
+    pair_touch_[k] = 1;  // every output is recomputed in the next pass
+  }
   rev_begin_.assign(n + 1, 0);
   for (std::uint32_t j : pair_j_) ++rev_begin_[j + 1];
   for (std::size_t i = 0; i < n; ++i) rev_begin_[i + 1] += rev_begin_[i];
-  pair_rev_slot_.resize(pair_j_.size());
-  std::vector<std::uint32_t> fill(rev_begin_.begin(), rev_begin_.end() - 1);
-  for (std::uint32_t k = 0; k < pair_j_.size(); ++k) pair_rev_slot_[k] = fill[pair_j_[k]]++;
-  rev_out_.assign(pair_j_.size(), SideOut{});
+  pair_rev_slot_.resize(m);
+  std::vector<std::uint32_t>& fill = scratch_fill_;
+  fill.assign(rev_begin_.begin(), rev_begin_.end() - 1);
+  for (std::uint32_t k = 0; k < m; ++k) pair_rev_slot_[k] = fill[pair_j_[k]]++;
 }
 
 void Engine::index_bonds() {

@@ -332,6 +332,14 @@ class Engine {
   double cell_m_ = 0.0;
   int nx_ = 1, ny_ = 1, nz_ = 1;
   std::vector<std::uint32_t> cell_begin_, cell_items_;
+
+  // Scratch of rebuild_neighbours and index_reverse_pairs, kept from one rebuild to the next:
+  // lists of tens of megabytes allocated afresh at every rebuild came from mmap and were faulted in
+  // page by page each time. Not state (neither saved nor compared).
+  std::vector<int> scratch_cell_;
+  std::vector<std::uint32_t> scratch_fill_, scratch_count_, scratch_j_;
+  std::vector<Vec3> scratch_slip_, scratch_roll_;
+  std::vector<std::vector<std::uint32_t>> scratch_rows_;
 };
 
 }  // namespace ntsu::soil_surrogate::dem
