@@ -39,6 +39,8 @@ class Kinematics {
   [[nodiscard]] const Vec2& toolbar() const { return toolbar_; }
   [[nodiscard]] double q(std::size_t i) const { return q_[i]; }
   [[nodiscard]] double qd(std::size_t i) const { return qd_[i]; }
+  [[nodiscard]] double cos_q(std::size_t i) const { return cos_[i]; }
+  [[nodiscard]] double sin_q(std::size_t i) const { return sin_[i]; }
   [[nodiscard]] Vec3 qdot() const { return {qd_[0], qd_[1], qd_[2]}; }
 
   /// Point at distance s along the links from the toolbar pivot.
@@ -164,14 +166,6 @@ std::array<PointKin, kSoilBodies> soil_body_points(const RowUnit& m, const Kinem
               : k.frame_point(p.frame.press_pivot_from_link_pivot)};
 }
 
-/// The same points where the bodies are known: the wheels' axles are their centroids.
-std::array<PointKin, kSoilBodies> soil_body_points(const RowUnit& m, const Kinematics& k,
-                                                   const std::array<Body, 5>& b) {
-  const UnitParams& p = m.params;
-  return {k.frame_point(p.frame.opener_bottom_from_link_pivot), b[3].centroid,
-          p.press_wheel.enabled ? b[4].centroid : k.frame_point(p.frame.press_pivot_from_link_pivot)};
-}
-
 BodyStates body_states(const RowUnit& m, const Kinematics& k,
                        const std::array<PointKin, kSoilBodies>& points) {
   BodyStates states{};
@@ -220,16 +214,22 @@ Observation evaluate(const RowUnit& m, const SoilEnvironment& soil, const Contac
   const Kinematics k(m, t, y);
   const Vec3 qd = k.qdot();
 
-  std::size_t n_bodies = 0;
-  const auto b = bodies(m, k, n_bodies);
+  // M, c and gravity in closed form (InertiaCoefficients)
+  const InertiaCoefficients& in = m.inertia;
+  Mat3 M;
   Vec3 conv_force;
-  Mat3 M = assemble_mass(b, n_bodies, &conv_force);
-
-  // Generalized forces Q
-  Vec3 Q = Vec3::Zero();
-  const Vec2 gravity(0.0, -p.gravity_m_per_s2);
-  for (std::size_t i = 0; i < n_bodies; ++i) {
-    Q.noalias() += b[i].mass_kg * b[i].centroid.J.transpose() * gravity;
+  Vec3 Q;
+  for (std::size_t a = 0; a < kCoordinates; ++a) {
+    double c = 0.0;
+    for (std::size_t b = 0; b < kCoordinates; ++b) {
+      const double cos_ab = k.cos_q(a) * k.cos_q(b) + k.sin_q(a) * k.sin_q(b);
+      const double sin_ab = k.sin_q(a) * k.cos_q(b) - k.cos_q(a) * k.sin_q(b);
+      M(a, b) = in.A[a][b] * cos_ab;
+      c += in.A[a][b] * k.qd(b) * k.qd(b) * sin_ab;
+    }
+    M(a, a) += in.D[a];
+    conv_force(a) = c;
+    Q(a) = p.gravity_m_per_s2 * in.B[a] * k.cos_q(a);
   }
 
   const SpringState spring = downforce_spring(m, k);
@@ -262,7 +262,7 @@ Observation evaluate(const RowUnit& m, const SoilEnvironment& soil, const Contac
   // Soil loads through the seam: each body's state out, its load back, the force mapped through
   // the Jacobian of the body's reference point. The moments need no mapping: the frame translates
   // (the linkage takes the opener's moment) and the wheels spin freely on their axles.
-  const auto points = soil_body_points(m, k, b);
+  const auto points = soil_body_points(m, k);
   const BodyStates states = body_states(m, k, points);
   const BodyLoads loads = m.switches.soil ? soil.loads(t, states) : BodyLoads{};
   for (std::size_t i = 0; i < kSoilBodies; ++i) {
@@ -323,7 +323,22 @@ Observation evaluate(const RowUnit& m, const SoilEnvironment& soil, const Contac
 
 RowUnit::RowUnit(const UnitParams& unit, const ModelSwitches& sw, double forward_speed)
     : params(unit), geometry(derive_geometry(unit)), soil_bodies(soil_body_geometry(unit)),
-      switches(sw), forward_speed_m_per_s(forward_speed) {}
+      switches(sw), forward_speed_m_per_s(forward_speed) {
+  // s_ic from the bodies' Jacobians at q = 0, where column c is s_ic (0, -1).
+  const std::array<double, kStateSize> zero{};
+  const Kinematics k(*this, 0.0, zero);
+  std::size_t n = 0;
+  const auto b = bodies(*this, k, n);
+  for (std::size_t i = 0; i < n; ++i) {
+    std::array<double, kCoordinates> s{};
+    for (std::size_t c = 0; c < kCoordinates; ++c) s[c] = -b[i].centroid.J(1, static_cast<Eigen::Index>(c));
+    for (std::size_t a = 0; a < kCoordinates; ++a) {
+      inertia.B[a] += b[i].mass_kg * s[a];
+      for (std::size_t c = 0; c < kCoordinates; ++c) inertia.A[a][c] += b[i].mass_kg * s[a] * s[c];
+    }
+    if (b[i].rotates_with >= 0) inertia.D[static_cast<std::size_t>(b[i].rotates_with)] += b[i].inertia_kg_m2;
+  }
+}
 
 std::string_view soil_body_name(SoilBody body) {
   switch (body) {

@@ -145,6 +145,7 @@ SoilReaction SurrogateSoil::reaction(const SoilContactQuery& q, double H) const 
     const double B = c0 * card_.cone_index.mean_to(z) * std::sqrt(2.0 * r);
     double u = (-B + std::sqrt(B * B + 4.0 * kt * kt * z)) / (2.0 * kt);
     double lo = 0.0, hi = std::sqrt(std::min(z, r));
+    double prev_step = 0.0;  // the last Newton step (0: none, or a bisection)
     for (int it = 0; it < 30; ++it) {
       const double zu = u * u;
       double ci_zu, mean;
@@ -157,9 +158,18 @@ SoilReaction SurrogateSoil::reaction(const SoilContactQuery& q, double H) const 
       const double dmean = zu > 0.0 ? (ci_zu - mean) / zu : 0.0;
       const double dchord = root - zu / root;
       const double dphi = c0 * (dmean * 2.0 * u * chord + mean * dchord) + 2.0 * kt * u;
-      double next = dphi > 0.0 ? u - phi / dphi : 0.5 * (lo + hi);
-      if (!(next > lo && next < hi)) next = 0.5 * (lo + hi);
-      const bool done = std::abs(next - u) <= 1e-9 * u + 1e-300;  // z_s to 2e-9 relative
+      const double newton = dphi > 0.0 ? u - phi / dphi : NAN;
+      const bool newton_step = newton > lo && newton < hi;
+      const double next = newton_step ? newton : 0.5 * (lo + hi);
+      const double step = std::abs(next - u);
+      // Converged when the step is within the tolerance (z_s to 2e-9 relative), or when two Newton
+      // steps in a row shrink quadratically: the error left in `next` is then about the next step,
+      // step^3 / previous step^2, here at most 1e-10 relative, and the step that would confirm it
+      // is not taken.
+      const bool done = step <= 1e-9 * u + 1e-300 ||
+                        (newton_step && prev_step > 0.0 && step <= 1e-2 * prev_step &&
+                         step * step * step <= 1e-10 * u * prev_step * prev_step);
+      prev_step = newton_step ? step : 0.0;
       u = next;
       if (done) break;
     }

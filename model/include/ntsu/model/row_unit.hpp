@@ -4,8 +4,9 @@
 ///   q = (phi, theta, psi): link angle, gauge-wheel arm angle, press-wheel arm angle (rad),
 ///   state y = (q, q'), dimension 6.
 ///   M(q) q'' + c(q, q') = Q(q, q', t)
-/// M = sum_i m_i J_i^T J_i + I_i Jw_i^T Jw_i is assembled from the Jacobians of the bodies (links,
-/// frame, arm, gauge wheels, press wheel), c = sum_i m_i J_i^T (dJ_i/dt q'), and Q collects gravity,
+/// M = sum_i m_i J_i^T J_i + I_i Jw_i^T Jw_i over the bodies (links, frame, arm, gauge wheels,
+/// press wheel), c = sum_i m_i J_i^T (dJ_i/dt q'), both evaluated in closed form from coefficients
+/// summed over the bodies once per model (InertiaCoefficients), and Q collects gravity,
 /// the downforce and press-arm springs, pivot damping, the handle and lower-stop contacts and the
 /// soil reactions, each mapped through the Jacobian of its point of application.
 ///
@@ -39,6 +40,20 @@ struct ContactLatch {
   double lower_stop_v0_m_per_s = 0.0;
 };
 
+/// The unit's inertia in closed form. Every body point is the toolbar pivot plus sum_c s_c e(q_c)
+/// plus a constant, e(q) = (-cos q, -sin q), so with A_ab = sum_i m_i s_ia s_ib, D_a the centroidal
+/// inertias of the bodies that rotate with coordinate a, and B_a = sum_i m_i s_ia:
+///   M_ab = A_ab cos(q_a - q_b) + D_a [a = b],
+///   c_a  = sum_b A_ab q_b'^2 sin(q_a - q_b),
+///   Q_a  = g B_a cos q_a (gravity).
+/// The right-hand side uses this form; mass_matrix() and energy() assemble the bodies one by one,
+/// which the tests hold it to.
+struct InertiaCoefficients {
+  std::array<std::array<double, kCoordinates>, kCoordinates> A{};  ///< kg m^2
+  std::array<double, kCoordinates> D{};                            ///< kg m^2
+  std::array<double, kCoordinates> B{};                            ///< kg m
+};
+
 /// Read-only model of one run: parameters, derived geometry, switches and the working velocity.
 /// Each run builds its own (a sweep builds one per run, from that run's cards and settings).
 struct RowUnit {
@@ -48,6 +63,7 @@ struct RowUnit {
   ModelSwitches switches;
   double forward_speed_m_per_s = 1.94;
   double toolbar_x0_m = 0.0;
+  InertiaCoefficients inertia;  ///< from params at construction
 
   RowUnit(const UnitParams& unit, const ModelSwitches& sw, double forward_speed);
 };
