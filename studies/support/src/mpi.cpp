@@ -125,7 +125,9 @@ void nap() { std::this_thread::sleep_for(std::chrono::microseconds(100)); }
 /// to 2 ms. Every wake-up takes a core from a computation, and between two processes (two ranks
 /// on one host) the switch costs the computation its caches and TLB as well: at 10,000 wake-ups a
 /// second per rank the runs of a 2-rank sweep ran 13 % slower than the same runs on two threads.
-/// A worker keeps one task in reserve, so waking every 2 ms starves no thread of a run of ms.
+/// A worker keeps two tasks in reserve: a task's round trip can take two such naps (the worker's
+/// main thread, then rank 0's), 4 ms, and a surrogate run takes 2-4 ms, so a reserve of one left
+/// a thread waiting.
 class Backoff {
  public:
   void reset() { wait_us_ = kShortest_us; }
@@ -437,7 +439,7 @@ void map_worker(int jobs, const MapHooks& h, int rank) {
   });
 
   Outbox to_rank0;
-  int requests = threads + 1;  // every thread busy and one task in reserve
+  int requests = threads + 2;  // every thread busy and two tasks in reserve (Backoff)
   for (int i = 0; i < requests; ++i) to_rank0.send(0, message(ready, 0));
   bool told_stop = false, told_failed = false;
   Backoff idle;
