@@ -115,6 +115,31 @@ TEST(Simulate, DeterministicForASeedAndChangedByAnother) {
   EXPECT_NE(a.series.frame_y_m, c.series.frame_y_m);
 }
 
+TEST(Simulate, KeepingOnlyTheMetricsWindowGivesTheSameMetricsBitForBit) {
+  // Sweeps and studies run with Keep::metrics: the samples before settle are not observed. Nothing
+  // else may change: the metrics and the solver's path are identical, and the series is the tail
+  // of the whole run's, from the first sample the metrics read.
+  for (double ci : {0.12, 0.18, 0.25}) {
+    RunSettings s;
+    s.velocity_m_per_s = ci == 0.12 ? 2.5 : 1.39;
+    s.settle_s = 0.8;
+    const auto soil = field_data::builtin_soil_for_cone_index(ci);
+    const auto all = studies::simulate(field_data::builtin_unit(), soil, s);
+    const auto window = studies::simulate(field_data::builtin_unit(), soil, s, studies::Keep::metrics);
+    EXPECT_EQ(studies::metrics_json(window.metrics).dump(), studies::metrics_json(all.metrics).dump()) << ci;
+    EXPECT_EQ(window.solver.steps, all.solver.steps);
+    EXPECT_EQ(window.solver.rhs_evaluations, all.solver.rhs_evaluations);
+    ASSERT_EQ(window.events.size(), all.events.size());
+    for (std::size_t i = 0; i < all.events.size(); ++i) EXPECT_EQ(window.events[i].time_s, all.events[i].time_s);
+    ASSERT_LT(window.series.size(), all.series.size());
+    const std::size_t skipped = all.series.size() - window.series.size();
+    EXPECT_GE(all.series.time_s[skipped], s.settle_s - 1e-9);
+    EXPECT_LT(all.series.time_s[skipped - 1], s.settle_s - 1e-9);
+    for (std::size_t i = 0; i < window.series.size(); ++i)
+      ASSERT_EQ(window.series.total_vertical_N[i], all.series.total_vertical_N[skipped + i]) << i;
+  }
+}
+
 TEST(Simulate, EventsAreLoggedAndImpactsCounted) {
   RunSettings s;
   const auto r = run(s, 0.12);  // soft soil: the arm works on the handle stop

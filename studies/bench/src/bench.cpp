@@ -75,13 +75,13 @@ std::string run_bench(const BenchOptions& b) {
       !(std::isfinite(b.long_duration_s) && b.long_duration_s > base.settle_s && b.long_duration_s <= 3600.0))
     throw InputError(fmt::format("--long-duration: must be 0 (not timed) or in ({:g}, 3600] s, above --settle (got {:g})",
                                  base.settle_s, b.long_duration_s));
-  auto time_runs = [&](const std::string& integrator, int repeats, RunResult* last) {
+  auto time_runs = [&](const std::string& integrator, int repeats, RunResult* last, Keep keep = Keep::everything) {
     RunSettings st = base;
     st.integrator = integrator;
     double best = 1e300, total = 0.0;
     for (int i = 0; i < repeats; ++i) {
       const auto t0 = Clock::now();
-      RunResult r = simulate(in.unit, in.soil, st);
+      RunResult r = simulate(in.unit, in.soil, st, keep);
       const double dt = std::chrono::duration<double>(Clock::now() - t0).count();
       best = std::min(best, dt);
       total += dt;
@@ -169,6 +169,7 @@ std::string run_bench(const BenchOptions& b) {
   }
   const auto [cv_best, cv_mean] = time_runs("cvode", b.repeats, &r);
   const auto [gsl_best, gsl_mean] = time_runs("gsl", std::max(1, b.repeats / 4), nullptr);
+  const auto [sweep_best, sweep_mean] = time_runs("cvode", b.repeats, nullptr, Keep::metrics);
 
   // Where the time goes: cost of one right-hand side evaluation on a state of the run.
   const model::UnitParams unit = apply_overrides(in.unit, base);
@@ -216,13 +217,16 @@ std::string run_bench(const BenchOptions& b) {
   return fmt::format(
       "ntsu {} bench: {:.3g} s run at {:.3g} m/s, CI {:.3g} MPa, {} repeats\n"
       "  cvode: best {:.3f} ms, mean {:.3f} ms per run -> {:.0f}x real time (best), {:.0f}x (mean)\n"
+      "  cvode, a sweep's run (Keep::metrics: the samples before --settle not observed; the same metrics): best "
+      "{:.3f} ms, mean {:.3f} ms -> {:.0f}x real time (best)\n"
       "  gsl  : best {:.3f} ms, mean {:.3f} ms per run -> {:.0f}x real time; cvode/gsl speed ratio {:.2f}\n"
       "  cvode run: {} steps, {} rhs evaluations (incl. finite-difference Jacobians: {}), {} root "
       "evaluations, {} samples, {} events\n"
       "  one model evaluation (rhs) {:.3f} us -> about {:.0f}% of the best run in model evaluations "
       "(rhs + roots + samples), the rest in CVODE and output{}\n",
       ntsu_version(), sim, base.velocity_m_per_s, in.soil.cone_index.mean_0_100mm() / 1e6,
-      b.repeats, 1e3 * cv_best, 1e3 * cv_mean, sim / cv_best, sim / cv_mean, 1e3 * gsl_best,
+      b.repeats, 1e3 * cv_best, 1e3 * cv_mean, sim / cv_best, sim / cv_mean, 1e3 * sweep_best, 1e3 * sweep_mean,
+      sim / sweep_best, 1e3 * gsl_best,
       1e3 * gsl_mean, sim / gsl_best, gsl_best / cv_best, r.solver.steps, r.solver.rhs_evaluations,
       r.solver.jacobian_evaluations, r.solver.root_evaluations, r.series.size(), r.events.size(),
       1e6 * rhs_cost, 100.0 * rhs_total / cv_best, "") + breakdown + long_text + studies_text;

@@ -496,7 +496,7 @@ std::optional<std::string> compute_record(const Base& b, const Design& d, const 
         if (rep.interrupted) return std::nullopt;
         r = std::move(rep.result);
       } else {
-        r = simulate(in.unit, in.soil, in.settings);
+        r = simulate(in.unit, in.soil, in.settings, Keep::metrics);
       }
       status = "ok";
       metrics = metrics_json(r.metrics);

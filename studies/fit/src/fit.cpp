@@ -72,7 +72,7 @@ struct RunFactory {
     RunSettings st = base.settings;
     st.velocity_m_per_s = v;
     st.ssc_N_per_mm = ssc;
-    return simulate(u, s, st).metrics;
+    return simulate(u, s, st, Keep::metrics).metrics;
   }
 };
 

@@ -85,7 +85,7 @@ SimulateReport run_simulate(const SimulateOptions& o) {
     parallel_for(all.size() - 1, 0, [&](std::size_t i) {
       RunSettings s = settings;
       s.seed = settings.seed + i + 1;
-      all[i + 1] = simulate(in.unit, in.soil, s).metrics;
+      all[i + 1] = simulate(in.unit, in.soil, s, Keep::metrics).metrics;
     });
     extra["replicates"] = replicate_statistics(all);
     extra["replicates"]["seeds"] = {settings.seed, settings.seed + all.size() - 1};

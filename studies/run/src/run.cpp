@@ -40,8 +40,8 @@ std::string fmt_range(const char* key, const char* range, double got) {
 class RunObserver final : public solvers::IntegrationObserver {
  public:
   RunObserver(const model::RowUnit& m, const model::SoilEnvironment& soil, model::ContactLatch& latch,
-              RunResult& out, double settle_s)
-      : m_(m), soil_(soil), latch_(latch), out_(out), settle_(settle_s) {}
+              RunResult& out, double settle_s, Keep keep)
+      : m_(m), soil_(soil), latch_(latch), out_(out), settle_(settle_s), keep_(keep) {}
 
   /// Couples a stateful soil whose loads the model reads from `held` (exchange every `interval`).
   void couple(model::StatefulSoil* soil, model::BodyLoads* held, double interval) {
@@ -61,6 +61,8 @@ class RunObserver final : public solvers::IntegrationObserver {
   }
 
   void on_sample(double t, std::span<const double> y) override {
+    // Keep::metrics: compute_metrics's window starts at the first sample with t >= settle - 1e-9
+    if (keep_ == Keep::metrics && t < settle_ - 1e-9) return;
     const model::Observation o = model::observe(m_, soil_, latch_, t, y);
     out_.series.append(t, o);
     // The soil episodes' peaks, each under its event's index.
@@ -174,6 +176,7 @@ class RunObserver final : public solvers::IntegrationObserver {
   model::ContactLatch& latch_;
   RunResult& out_;
   double settle_;
+  Keep keep_;
   std::array<bool, kEventCount> in_contact_{};
   std::array<double, kEventCount> peak_{};  ///< per open episode, indexed like event_specs()
   double on_stop_since_ = 0.0;
@@ -335,7 +338,7 @@ soil_surrogate::TerrainSettings terrain_settings(const RunSettings& st) {
 }
 
 RunResult simulate(const model::UnitParams& unit_in, const soil_surrogate::SoilCard& card,
-                   const RunSettings& st) {
+                   const RunSettings& st, Keep keep) {
   if (auto p = st.validate(); !p.empty()) throw InputError(join_lines(p));
   const model::UnitParams unit = apply_overrides(unit_in, st);
   if (auto p = unit.validate(); !p.empty()) throw InputError(join_lines(p));
@@ -346,11 +349,11 @@ RunResult simulate(const model::UnitParams& unit_in, const soil_surrogate::SoilC
   // Build the soil by name (validate() admits only the models that exist).
   const soil_surrogate::SurrogateSoil soil(card, terrain_settings(st), model::soil_body_geometry(unit),
                                            st.velocity_m_per_s);
-  return simulate_on(unit, {st.soil_model, &soil, nullptr}, st);
+  return simulate_on(unit, {st.soil_model, &soil, nullptr}, st, nullptr, keep);
 }
 
 RunResult simulate_on(const model::UnitParams& unit, const SoilSlot& slot, const RunSettings& st,
-                      RunControl* control) {
+                      RunControl* control, Keep keep) {
   if ((slot.instantaneous == nullptr) == (slot.stateful == nullptr)) {
     throw InputError("soil: a run needs exactly one soil model, instantaneous or stateful");
   }
@@ -398,7 +401,7 @@ RunResult simulate_on(const model::UnitParams& unit, const SoilSlot& slot, const
 
   const auto samples = static_cast<std::size_t>(st.duration_s * st.sample_rate_Hz) + 2;
   result.series.reserve(samples);
-  RunObserver observer(m, soil, latch, result, st.settle_s);
+  RunObserver observer(m, soil, latch, result, st.settle_s, keep);
   if (slot.stateful) observer.couple(slot.stateful, &held->held, exchange_period);
   observer.start(0.0, y0);
 

@@ -46,7 +46,7 @@ SobolModel metrics_model(const RunBase& base, const std::vector<Factor>& factors
   return [&base, &factors](const std::vector<double>& x) {
     std::vector<Level> values(x.begin(), x.end());
     const RunInputs in = apply_factors(base, base.settings, factors, values);
-    const Json m = metrics_json(simulate(in.unit, in.soil, in.settings).metrics);
+    const Json m = metrics_json(simulate(in.unit, in.soil, in.settings, Keep::metrics).metrics);
     std::vector<double> y;
     for (const std::string& r : metric_names()) y.push_back(m[r].get<double>());
     return y;

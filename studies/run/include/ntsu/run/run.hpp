@@ -132,14 +132,26 @@ struct SoilSlot {
 /// The surrogate of a run: the soil card with the run's roughness and heterogeneity fields.
 [[nodiscard]] soil_surrogate::TerrainSettings terrain_settings(const RunSettings& settings);
 
+/// What a run keeps of its samples.
+enum class Keep {
+  /// every sample from t = 0 (what ntsu simulate writes), and each soil episode's peak force
+  everything,
+  /// only what the metrics read: the samples of the metrics window (settle <= t), so the samples
+  /// before it are not observed; the metrics, the events' times and the solver's statistics are the
+  /// same, bit for bit, but a soil episode's peak force counts only the window's samples. For
+  /// sweeps and studies, which keep nothing but the metrics.
+  metrics,
+};
+
 /// A run on the soil model named by settings.soil_model, built from the soil card.
 /// Throws InputError for invalid settings, solvers::SolverError on solver failure.
 [[nodiscard]] RunResult simulate(const model::UnitParams& unit, const soil_surrogate::SoilCard& soil,
-                                 const RunSettings& settings);
+                                 const RunSettings& settings, Keep keep = Keep::everything);
 
 /// The pipeline's build-drive-metrics on a given soil (the seam's test entry: any soil model).
 /// `unit` must already have the run's overrides applied and be valid.
 [[nodiscard]] RunResult simulate_on(const model::UnitParams& unit, const SoilSlot& soil,
-                                    const RunSettings& settings, RunControl* control = nullptr);
+                                    const RunSettings& settings, RunControl* control = nullptr,
+                                    Keep keep = Keep::everything);
 
 }  // namespace ntsu::studies
