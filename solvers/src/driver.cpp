@@ -36,7 +36,7 @@ DriveResult drive(Integrator& integrator, double t0, std::span<const double> y0,
     result.exchanges = resume->exchanges;
   } else {
     integrator.initialize(t0, y);
-    observer.on_sample(t0, y);
+    if (observer.wants_sample(t0)) observer.on_sample(t0, y);
     ++k;
     ++result.samples;
   }
@@ -54,8 +54,10 @@ DriveResult drive(Integrator& integrator, double t0, std::span<const double> y0,
     const StepResult r = integrator.step(stop);
     const double t = r.t;
     while (k <= last_sample && sample_time(k) <= t) {
-      integrator.interpolate(sample_time(k), ys);
-      observer.on_sample(sample_time(k), ys);
+      if (observer.wants_sample(sample_time(k))) {
+        integrator.interpolate(sample_time(k), ys);
+        observer.on_sample(sample_time(k), ys);
+      }
       ++k;
       ++result.samples;
     }

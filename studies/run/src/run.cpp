@@ -60,9 +60,10 @@ class RunObserver final : public solvers::IntegrationObserver {
     t_start_ = t0;
   }
 
+  /// Keep::metrics: compute_metrics's window starts at the first sample with t >= settle - 1e-9.
+  [[nodiscard]] bool wants_sample(double t) const override { return keep_ == Keep::everything || t >= settle_ - 1e-9; }
+
   void on_sample(double t, std::span<const double> y) override {
-    // Keep::metrics: compute_metrics's window starts at the first sample with t >= settle - 1e-9
-    if (keep_ == Keep::metrics && t < settle_ - 1e-9) return;
     const model::Observation o = model::observe(m_, soil_, latch_, t, y);
     out_.series.append(t, o);
     // The soil episodes' peaks, each under its event's index.

@@ -32,6 +32,9 @@ class IntegrationObserver {
  public:
   virtual ~IntegrationObserver() = default;
   virtual void on_sample(double t, std::span<const double> y) = 0;
+  /// Whether the sample at t is wanted: an unwanted one is neither interpolated nor passed on
+  /// (it still counts in DriveResult::samples and the cursor).
+  [[nodiscard]] virtual bool wants_sample(double /*t*/) const { return true; }
   virtual void on_step(double /*t*/, std::span<const double> /*y*/, const Integrator& /*dense*/) {}
   /// Called at a root with the crossing directions; may modify y. Return true to re-initialize.
   virtual bool on_root(double t, std::span<double> y, std::span<const int> directions) = 0;
