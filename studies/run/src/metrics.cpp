@@ -37,7 +37,7 @@ RunMetrics compute_metrics(const TimeSeries& s, const std::vector<EventRecord>& 
                            const StepStatistics& steps, const MetricsWindow& st) {
   // Stable window: samples with settle <= t < duration.
   std::size_t a = 0;
-  while (a < s.size() && s.time_s[a] < st.settle_s - 1e-9) ++a;
+  while (a < s.size() && before_metrics_window(s.time_s[a], st.settle_s)) ++a;
   std::size_t b = s.size();
   while (b > a && s.time_s[b - 1] > st.duration_s - 0.5 / st.sample_rate_Hz) --b;
   RunMetrics m;

@@ -60,8 +60,10 @@ class RunObserver final : public solvers::IntegrationObserver {
     t_start_ = t0;
   }
 
-  /// Keep::metrics: compute_metrics's window starts at the first sample with t >= settle - 1e-9.
-  [[nodiscard]] bool wants_sample(double t) const override { return keep_ == Keep::everything || t >= settle_ - 1e-9; }
+  /// Keep::metrics: only the samples of compute_metrics's window.
+  [[nodiscard]] bool wants_sample(double t) const override {
+    return keep_ == Keep::everything || !before_metrics_window(t, settle_);
+  }
 
   void on_sample(double t, std::span<const double> y) override {
     const model::Observation o = model::observe(m_, soil_, latch_, t, y);

@@ -91,6 +91,10 @@ struct MetricsWindow {
   double sample_rate_Hz = 1000.0;
 };
 
+/// Whether a sample at t comes before the metrics window (settle, less a round-off margin): the
+/// one definition of its start, for compute_metrics and for runs that keep only the window.
+[[nodiscard]] inline bool before_metrics_window(double t, double settle_s) { return t < settle_s - 1e-9; }
+
 /// The one metrics function (MODEL.md section 6) that every soil model's run goes through.
 [[nodiscard]] RunMetrics compute_metrics(const TimeSeries& series, const std::vector<EventRecord>& events,
                                          const StepStatistics& steps, const MetricsWindow& window);
