@@ -92,9 +92,11 @@ case "$CASE" in
     ;;
   resume)
     reference
-    # a 600-run LHS on 2 ranks, stopped by SIGTERM to mpirun once some runs are recorded (the stop
-    # takes effect within about a second: mpirun passes the signal on)
-    LHS=(doe --design lhs --samples 600 --duration 1.2 --settle 0.4 --no-rsm --jobs 1)
+    # a 2400-run LHS on 2 ranks, stopped by SIGTERM to mpirun once some runs are recorded (the stop
+    # takes effect within about a second: mpirun passes the signal on; 600 such runs took only
+    # 1.5 s on 2 ranks once runs got faster, and could finish before it)
+    N_RUNS=2400
+    LHS=(doe --design lhs --samples $N_RUNS --duration 1.2 --settle 0.4 --no-rsm --jobs 1)
     run lref "${LHS[@]}" --out "$W/lref"
     expect_rc 0
     mpirun --oversubscribe -n 2 "$NTSU" "${LHS[@]}" --out "$W/lhs" >"$L/part.out" 2>"$L/part.err" &
@@ -111,7 +113,7 @@ case "$CASE" in
     sleep 0.2
     grep -q ',not run,' "$W/lhs/results.csv" 2>/dev/null || fail "the interrupted sweep's results.csv has no 'not run' row"
     kept=$(ls "$W/lhs/runs" 2>/dev/null | grep -c '^run_.*\.json$')
-    [ "$kept" -ge 20 ] && [ "$kept" -lt 600 ] || fail "after SIGTERM $kept run records (expected 20..599)"
+    [ "$kept" -ge 20 ] && [ "$kept" -lt $N_RUNS ] || fail "after SIGTERM $kept run records (expected 20..$((N_RUNS - 1)))"
     ls "$W/lhs/runs" | grep -q '\.tmp' && fail "a half-written record was left"
     mpi again -n 2 "$NTSU" "${LHS[@]}" --out "$W/lhs"
     expect_rc 0
