@@ -2,7 +2,8 @@
 # MPI-distributed sweeps (issue 13): `mpirun --oversubscribe -n N ntsu doe` against `ntsu doe --jobs 1`.
 #   same_rows     -n 2 and -n 3: results.csv byte-identical to --jobs 1's; every runs/run_<n>.json and
 #                 results.json the same but for "rank" (in [0, N)) and results.json's "ranks" (N)
-#   resume        an MPI sweep stopped by SIGTERM keeps its finished runs; the rerun under mpirun
+#   resume        an MPI sweep whose ranks get SIGTERM writes results.csv with 'not run' rows; one
+#                 stopped by SIGTERM to mpirun keeps its finished runs; the rerun under mpirun
 #                 computes only the rest and gives the --jobs 1 results.csv
 #   handshake     ranks given different inputs (mpirun's MPMD form "A : B") or claiming another
 #                 ntsu version (the test hook NTSU_TEST_MPI_VERSION): exit 2, one message, nothing written
@@ -92,28 +93,49 @@ case "$CASE" in
     ;;
   resume)
     reference
-    # a 2400-run LHS on 2 ranks, stopped by SIGTERM to mpirun once some runs are recorded (the stop
-    # takes effect within about a second: mpirun passes the signal on; 600 such runs took only
-    # 1.5 s on 2 ranks once runs got faster, and could finish before it)
+    # a 2400-run LHS on 2 ranks (600 such runs took only 1.5 s on 2 ranks, and could finish before
+    # a stop took effect), stopped twice once some runs are recorded.
+    # mpirun, given SIGTERM, passes it on to the ranks only after --mca odls_base_sigkill_timeout
+    # seconds (default 1) and SIGKILLs them as long again after: under the sanitizers, on a loaded
+    # machine, rank 0 may not write results.csv within that second. So the first stop sends SIGTERM
+    # to the ranks themselves, as mpirun would, with mpirun's own kill given 3 s; the second is
+    # SIGTERM to mpirun with its defaults, where only the records are sure to be kept.
     N_RUNS=2400
     LHS=(doe --design lhs --samples $N_RUNS --duration 1.2 --settle 0.4 --no-rsm --jobs 1)
     run lref "${LHS[@]}" --out "$W/lref"
     expect_rc 0
-    mpirun --oversubscribe -n 2 "$NTSU" "${LHS[@]}" --out "$W/lhs" >"$L/part.out" 2>"$L/part.err" &
-    pid=$!
-    for _ in $(seq 1 600); do
-      [ "$(ls "$W/lhs/runs" 2>/dev/null | wc -l)" -ge 20 ] && break
-      sleep 0.05
-    done
-    kill -TERM "$pid"   # mpirun passes SIGTERM on to the ranks: rank 0 stops handing out runs
-    wait "$pid"
-    echo "--- interrupted mpirun -> exit $?" >&2
+    # interrupted STOP_TO [MPIRUN_OPTION...]: start the sweep into $W/lhs, wait for 20 more run
+    # records, SIGTERM STOP_TO (ranks: mpirun's children; mpirun: mpirun itself); RC is mpirun's exit
+    interrupted() {
+      local to=$1 before
+      shift
+      before=$(ls "$W/lhs/runs" 2>/dev/null | wc -l)
+      mpirun --oversubscribe "$@" -n 2 "$NTSU" "${LHS[@]}" --out "$W/lhs" >"$L/part.out" 2>"$L/part.err" &
+      local pid=$!
+      for _ in $(seq 1 600); do
+        [ "$(ls "$W/lhs/runs" 2>/dev/null | wc -l)" -ge $((before + 20)) ] && break
+        sleep 0.05
+      done
+      if [ "$to" = ranks ]; then pkill -TERM -P "$pid"; else kill -TERM "$pid"; fi
+      wait "$pid"
+      RC=$?
+      echo "--- mpirun, SIGTERM to $to -> exit $RC" >&2
+    }
+    interrupted ranks --mca odls_base_sigkill_timeout 3
+    [ "$RC" -ne 0 ] || fail "mpirun exited 0 after its ranks were stopped"
     # mpirun may return before its ranks are done: rank 0 writes results.csv last, on its way out
     for _ in $(seq 1 200); do [ -e "$W/lhs/results.csv" ] && break; sleep 0.05; done
     sleep 0.2
     grep -q ',not run,' "$W/lhs/results.csv" 2>/dev/null || fail "the interrupted sweep's results.csv has no 'not run' row"
+    grep -q '^ntsu .* not run, wall' "$L/part.out" || fail "rank 0 did not report the stop: $(head -n 1 "$L/part.out")"
+    first=$(ls "$W/lhs/runs" 2>/dev/null | grep -c '^run_.*\.json$')
+    [ "$first" -ge 20 ] && [ "$first" -lt $N_RUNS ] || fail "after SIGTERM $first run records (expected 20..$((N_RUNS - 1)))"
+    interrupted mpirun
+    [ "$RC" -ne 0 ] || fail "mpirun exited 0 after SIGTERM"
+    sleep 0.5
     kept=$(ls "$W/lhs/runs" 2>/dev/null | grep -c '^run_.*\.json$')
-    [ "$kept" -ge 20 ] && [ "$kept" -lt $N_RUNS ] || fail "after SIGTERM $kept run records (expected 20..$((N_RUNS - 1)))"
+    [ "$kept" -ge $((first + 20)) ] && [ "$kept" -lt $N_RUNS ] ||
+      fail "after SIGTERM to mpirun $kept run records (expected $((first + 20))..$((N_RUNS - 1)))"
     ls "$W/lhs/runs" | grep -q '\.tmp' && fail "a half-written record was left"
     mpi again -n 2 "$NTSU" "${LHS[@]}" --out "$W/lhs"
     expect_rc 0
