@@ -93,6 +93,12 @@ out_empty() {
   [ ! -s "$OUT_FILE" ] || fail "stdout is not empty on failure: $(head -c 200 "$OUT_FILE")"
 }
 
+# no_temporaries DIR: no writer's temporary (.NAME.tmp-*) or probe left anywhere under DIR
+no_temporaries() {
+  local left
+  left=$(find "$1" \( -name '.*.tmp-*' -o -name '.ntsu-probe-*' \) -print)
+  [ -z "$left" ] || fail "temporaries left behind: $left"
+}
 # Listing of the work tree: type, path, size and content hash of every entry.
 snapshot() {
   (cd "$W" && find . -mindepth 1 -printf '%y %p %s\n' | sort &&

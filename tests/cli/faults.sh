@@ -62,12 +62,6 @@ fill_up() {
 }
 # hashes DIR: path and md5 of every file under DIR
 hashes() { (cd "$1" && find . -type f ! -name filler -exec md5sum {} + | sort -k2); }
-# no_temporaries DIR: no writer's temporary (.NAME.tmp-*) or probe left anywhere under DIR
-no_temporaries() {
-  local left
-  left=$(find "$1" \( -name '.*.tmp-*' -o -name '.ntsu-probe-*' \) -print)
-  [ -z "$left" ] || fail "temporaries left behind: $left"
-}
 # kept_or_valid BEFORE DIR VALIDATOR: every file under DIR is unchanged from the listing BEFORE
 # (hashes) or, if new or changed, passes VALIDATOR FILE (complete and valid); anything else is a
 # partial file under a final name

@@ -136,9 +136,10 @@ case "$CASE" in
     kept=$(ls "$W/lhs/runs" 2>/dev/null | grep -c '^run_.*\.json$')
     [ "$kept" -ge $((first + 20)) ] && [ "$kept" -lt $N_RUNS ] ||
       fail "after SIGTERM to mpirun $kept run records (expected $((first + 20))..$((N_RUNS - 1)))"
-    ls "$W/lhs/runs" | grep -q '\.tmp' && fail "a half-written record was left"
+    # (a rank SIGKILLed by mpirun may leave a writer's temporary: the rerun removes it)
     mpi again -n 2 "$NTSU" "${LHS[@]}" --out "$W/lhs"
     expect_rc 0
+    no_temporaries "$W/lhs"
     grep -qE "\(([0-9]+) computed, $kept reused" "$OUT_FILE" ||
       fail "the rerun did not reuse exactly the $kept kept runs: $(head -n 1 "$OUT_FILE")"
     cmp -s "$W/lref/results.csv" "$W/lhs/results.csv" ||
