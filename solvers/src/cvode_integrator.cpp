@@ -11,6 +11,8 @@
 #include <sunlinsol/sunlinsol_dense.h>
 #include <sunmatrix/sunmatrix_dense.h>
 
+#include <array>
+#include <utility>
 #include <cmath>
 #include <string>
 #include <vector>
@@ -19,6 +21,283 @@
 
 namespace ntsu::solvers::detail {
 namespace {
+
+/// Debian 12's SUNDIALS 6.4.1 is built without optimization (its vector and matrix kernels keep
+/// every loop variable on the stack: `objdump -d libsundials_cvode.so.6.4.1`), and for the
+/// unit's 6 states those kernels were a fifth of a surrogate run. CVODE reaches them only through
+/// each vector's and matrix's table of operations, which SUNDIALS lets an application fill, so the
+/// hot ones are compiled here. Each does the same floating-point operations, in the same order and
+/// with the same special cases, as the serial vector's and the dense matrix's own (a case that
+/// rounds differently, such as a (x + y) for a x + b y with a = b, is kept as such), so every
+/// result is bit for bit that of Debian's kernels.
+namespace serial {
+
+inline double* data(N_Vector v) { return NV_DATA_S(v); }
+inline sunindextype length(N_Vector v) { return NV_LENGTH_S(v); }
+
+void linear_sum(realtype a, N_Vector x, realtype b, N_Vector y, N_Vector z) {
+  const sunindextype n = length(x);
+  double* xd = data(x);
+  double* yd = data(y);
+  double* zd = data(z);
+  if (b == 1.0 && z == y) {  // y += a x
+    if (a == 1.0) {
+      for (sunindextype i = 0; i < n; ++i) yd[i] += xd[i];
+    } else if (a == -1.0) {
+      for (sunindextype i = 0; i < n; ++i) yd[i] -= xd[i];
+    } else {
+      for (sunindextype i = 0; i < n; ++i) yd[i] += a * xd[i];
+    }
+    return;
+  }
+  if (a == 1.0 && z == x) {  // x += b y
+    if (b == 1.0) {
+      for (sunindextype i = 0; i < n; ++i) xd[i] += yd[i];
+    } else if (b == -1.0) {
+      for (sunindextype i = 0; i < n; ++i) xd[i] -= yd[i];
+    } else {
+      for (sunindextype i = 0; i < n; ++i) xd[i] += b * yd[i];
+    }
+    return;
+  }
+  if (a == 1.0 && b == 1.0) {
+    for (sunindextype i = 0; i < n; ++i) zd[i] = xd[i] + yd[i];
+  } else if (a == 1.0 && b == -1.0) {
+    for (sunindextype i = 0; i < n; ++i) zd[i] = xd[i] - yd[i];
+  } else if (a == -1.0 && b == 1.0) {
+    for (sunindextype i = 0; i < n; ++i) zd[i] = yd[i] - xd[i];
+  } else if (a == 1.0) {
+    for (sunindextype i = 0; i < n; ++i) zd[i] = b * yd[i] + xd[i];
+  } else if (b == 1.0) {
+    for (sunindextype i = 0; i < n; ++i) zd[i] = a * xd[i] + yd[i];
+  } else if (a == -1.0) {
+    for (sunindextype i = 0; i < n; ++i) zd[i] = b * yd[i] - xd[i];
+  } else if (b == -1.0) {
+    for (sunindextype i = 0; i < n; ++i) zd[i] = a * xd[i] - yd[i];
+  } else if (a == b) {
+    for (sunindextype i = 0; i < n; ++i) zd[i] = a * (xd[i] + yd[i]);
+  } else if (a == -b) {
+    for (sunindextype i = 0; i < n; ++i) zd[i] = a * (xd[i] - yd[i]);
+  } else {
+    for (sunindextype i = 0; i < n; ++i) zd[i] = a * xd[i] + b * yd[i];
+  }
+}
+
+void scale(realtype c, N_Vector x, N_Vector z) {
+  // z = x, z = -x and x *= c: the same values as c x for c = 1 and -1
+  const sunindextype n = length(x);
+  const double* xd = data(x);
+  double* zd = data(z);
+  for (sunindextype i = 0; i < n; ++i) zd[i] = c * xd[i];
+}
+
+void constant(realtype c, N_Vector z) {
+  const sunindextype n = length(z);
+  double* zd = data(z);
+  for (sunindextype i = 0; i < n; ++i) zd[i] = c;
+}
+
+void product(N_Vector x, N_Vector y, N_Vector z) {
+  const sunindextype n = length(x);
+  for (sunindextype i = 0; i < n; ++i) data(z)[i] = data(x)[i] * data(y)[i];
+}
+
+void quotient(N_Vector x, N_Vector y, N_Vector z) {
+  const sunindextype n = length(x);
+  for (sunindextype i = 0; i < n; ++i) data(z)[i] = data(x)[i] / data(y)[i];
+}
+
+void absolute(N_Vector x, N_Vector z) {
+  const sunindextype n = length(x);
+  for (sunindextype i = 0; i < n; ++i) data(z)[i] = std::abs(data(x)[i]);
+}
+
+void inverse(N_Vector x, N_Vector z) {
+  const sunindextype n = length(x);
+  for (sunindextype i = 0; i < n; ++i) data(z)[i] = 1.0 / data(x)[i];
+}
+
+void add_constant(N_Vector x, realtype b, N_Vector z) {
+  const sunindextype n = length(x);
+  for (sunindextype i = 0; i < n; ++i) data(z)[i] = data(x)[i] + b;
+}
+
+realtype max_norm(N_Vector x) {
+  const sunindextype n = length(x);
+  double m = 0.0;
+  for (sunindextype i = 0; i < n; ++i) {
+    if (std::abs(data(x)[i]) > m) m = std::abs(data(x)[i]);
+  }
+  return m;
+}
+
+realtype weighted_square_sum(N_Vector x, N_Vector w) {
+  const sunindextype n = length(x);
+  const double* xd = data(x);
+  const double* wd = data(w);
+  double sum = 0.0;
+  for (sunindextype i = 0; i < n; ++i) {
+    const double p = xd[i] * wd[i];
+    sum += p * p;
+  }
+  return sum;
+}
+
+realtype weighted_rms_norm(N_Vector x, N_Vector w) {
+  return std::sqrt(weighted_square_sum(x, w) / static_cast<double>(length(x)));
+}
+
+/// z = sum c_i X_i, as SUNDIALS computes it for a vector without this operation: z = c_0 X_0, then
+/// z += c_i X_i for i = 1, 2, ... in turn.
+int linear_combination(int nvec, realtype* c, N_Vector* X, N_Vector z) {
+  scale(c[0], X[0], z);
+  for (int i = 1; i < nvec; ++i) linear_sum(c[i], X[i], 1.0, z, z);
+  return 0;
+}
+
+/// Z_i = a_i x + Y_i, as SUNDIALS computes it for a vector without this operation.
+int scale_add_multi(int nvec, realtype* a, N_Vector x, N_Vector* Y, N_Vector* Z) {
+  for (int i = 0; i < nvec; ++i) linear_sum(a[i], x, 1.0, Y[i], Z[i]);
+  return 0;
+}
+
+/// Installs the operations above in v's table (N_VClone copies the table, so CVODE's own vectors,
+/// cloned from the state, have them too).
+void install(N_Vector v) {
+  N_Vector_Ops ops = v->ops;
+  ops->nvlinearsum = linear_sum;
+  ops->nvscale = scale;
+  ops->nvconst = constant;
+  ops->nvprod = product;
+  ops->nvdiv = quotient;
+  ops->nvabs = absolute;
+  ops->nvinv = inverse;
+  ops->nvaddconst = add_constant;
+  ops->nvmaxnorm = max_norm;
+  ops->nvwrmsnorm = weighted_rms_norm;
+  ops->nvwsqrsumlocal = weighted_square_sum;
+  ops->nvlinearcombination = linear_combination;
+  ops->nvscaleaddmulti = scale_add_multi;
+}
+
+/// The dense matrix's copy and A = c A + I, element by element as SUNDIALS does them.
+int matrix_copy(SUNMatrix A, SUNMatrix B) {
+  const sunindextype n = SM_LDATA_D(A);
+  const double* a = SM_DATA_D(A);
+  double* b = SM_DATA_D(B);
+  for (sunindextype i = 0; i < n; ++i) b[i] = a[i];
+  return 0;
+}
+
+int matrix_scale_add_identity(realtype c, SUNMatrix A) {
+  const sunindextype rows = SM_ROWS_D(A);
+  const sunindextype columns = SM_COLUMNS_D(A);
+  for (sunindextype j = 0; j < columns; ++j) {
+    double* col = SM_COLUMN_D(A, j);
+    for (sunindextype i = 0; i < rows; ++i) {
+      col[i] *= c;
+      if (i == j) col[i] += 1.0;
+    }
+  }
+  return 0;
+}
+
+void install(SUNMatrix A) {
+  A->ops->copy = matrix_copy;
+  A->ops->scaleaddi = matrix_scale_add_identity;
+}
+
+}  // namespace serial
+
+/// CVODE's dense direct linear solver for a system of fixed size N, compiled here for the reason
+/// above: the Newton matrix I - gamma J is factored in place by Gaussian elimination with partial
+/// (row) pivoting, column by column, and solved by forward and back substitution, in the same
+/// order of operations as SUNLinSol_Dense (so the same bits), with N known to the compiler. A
+/// zero pivot is a recoverable failure (the pivot's column, 1-based), as there.
+template <int N>
+struct FixedDenseLu {
+  std::array<int, N> pivot{};
+  int last_flag = 0;
+
+  static FixedDenseLu& of(SUNLinearSolver S) { return *static_cast<FixedDenseLu*>(S->content); }
+
+  /// a: column-major N x N (column j at a + N j), factored in place into L (below the diagonal,
+  /// unit diagonal implied) and U.
+  int factor(double* a) {
+    for (int k = 0; k < N; ++k) {
+      double* col_k = a + N * k;
+      int l = k;  // the pivot row: the first of the largest magnitude
+      for (int i = k + 1; i < N; ++i) {
+        if (std::abs(col_k[i]) > std::abs(col_k[l])) l = i;
+      }
+      pivot[static_cast<std::size_t>(k)] = l;
+      if (col_k[l] == 0.0) return k + 1;
+      if (l != k) {
+        for (int j = 0; j < N; ++j) std::swap(a[N * j + l], a[N * j + k]);
+      }
+      const double mult = 1.0 / col_k[k];
+      for (int i = k + 1; i < N; ++i) col_k[i] *= mult;
+      for (int j = k + 1; j < N; ++j) {
+        double* col_j = a + N * j;
+        const double a_kj = col_j[k];
+        if (a_kj != 0.0) {
+          for (int i = k + 1; i < N; ++i) col_j[i] -= a_kj * col_k[i];
+        }
+      }
+    }
+    return 0;
+  }
+
+  void solve(const double* a, double* b) const {
+    for (int k = 0; k < N; ++k) {
+      const int pk = pivot[static_cast<std::size_t>(k)];
+      if (pk != k) std::swap(b[k], b[pk]);
+    }
+    for (int k = 0; k < N - 1; ++k) {
+      const double* col_k = a + N * k;
+      for (int i = k + 1; i < N; ++i) b[i] -= col_k[i] * b[k];
+    }
+    for (int k = N - 1; k > 0; --k) {
+      const double* col_k = a + N * k;
+      b[k] /= col_k[k];
+      for (int i = 0; i < k; ++i) b[i] -= col_k[i] * b[k];
+    }
+    b[0] /= a[0];
+  }
+
+  static SUNLinearSolver make(SUNContext ctx) {
+    SUNLinearSolver S = SUNLinSolNewEmpty(ctx);
+    if (!S) return nullptr;
+    S->content = new FixedDenseLu();
+    S->ops->gettype = [](SUNLinearSolver) { return SUNLINEARSOLVER_DIRECT; };
+    S->ops->getid = [](SUNLinearSolver) { return SUNLINEARSOLVER_CUSTOM; };
+    S->ops->initialize = [](SUNLinearSolver s) {
+      of(s).last_flag = 0;
+      return 0;
+    };
+    S->ops->setup = [](SUNLinearSolver s, SUNMatrix A) -> int {
+      FixedDenseLu& f = of(s);
+      f.last_flag = f.factor(SM_DATA_D(A));
+      return f.last_flag > 0 ? SUNLS_LUFACT_FAIL : 0;
+    };
+    S->ops->solve = [](SUNLinearSolver s, SUNMatrix A, N_Vector x, N_Vector b, realtype) -> int {
+      const double* bd = N_VGetArrayPointer(b);
+      double* xd = N_VGetArrayPointer(x);
+      for (int i = 0; i < N; ++i) xd[i] = bd[i];
+      of(s).solve(SM_DATA_D(A), xd);
+      return 0;
+    };
+    S->ops->lastflag = [](SUNLinearSolver s) -> sunindextype { return of(s).last_flag; };
+    S->ops->free = [](SUNLinearSolver s) -> int {
+      if (!s) return 0;
+      delete static_cast<FixedDenseLu*>(s->content);
+      s->content = nullptr;
+      SUNLinSolFreeEmpty(s);
+      return 0;
+    };
+    return S;
+  }
+};
 
 class CvodeIntegrator final : public Integrator {
  public:
@@ -30,6 +309,7 @@ class CvodeIntegrator final : public Integrator {
     tmp_ = N_VNew_Serial(n, ctx_);
     abstol_ = N_VNew_Serial(n, ctx_);
     if (!y_ || !tmp_ || !abstol_) fail("N_VNew_Serial returned null");
+    for (N_Vector v : {y_, tmp_, abstol_}) serial::install(v);
     for (sunindextype i = 0; i < n; ++i) {
       const auto& a = settings_.absolute_tolerance;
       NV_Ith_S(abstol_, i) = a.size() == system_.dimension ? a[static_cast<std::size_t>(i)] : a.at(0);
@@ -42,8 +322,9 @@ class CvodeIntegrator final : public Integrator {
     check(CVodeSetUserData(mem_, this), "CVodeSetUserData");
     check(CVodeSVtolerances(mem_, settings_.relative_tolerance, abstol_), "CVodeSVtolerances");
     A_ = SUNDenseMatrix(n, n, ctx_);
-    ls_ = SUNLinSol_Dense(y_, A_, ctx_);
+    ls_ = n == 6 ? FixedDenseLu<6>::make(ctx_) : SUNLinSol_Dense(y_, A_, ctx_);
     if (!A_ || !ls_) fail("SUNDenseMatrix/SUNLinSol_Dense returned null");
+    serial::install(A_);
     check(CVodeSetLinearSolver(mem_, ls_, A_), "CVodeSetLinearSolver");
     check(CVodeSetMaxNumSteps(mem_, settings_.max_steps), "CVodeSetMaxNumSteps");
     if (settings_.max_step_s > 0.0) check(CVodeSetMaxStep(mem_, settings_.max_step_s), "CVodeSetMaxStep");
