@@ -32,7 +32,7 @@ ntsu_test(test_sensitivity test_sensitivity.cpp test_morris.cpp)
 
 # Tables, response surfaces and ANOVA (no simulation)
 add_executable(test_rsm test_table.cpp test_rsm.cpp)
-target_link_libraries(test_rsm PRIVATE ntsu::rsm GSL::gsl GTest::gtest GTest::gtest_main ntsu_warnings)
+target_link_libraries(test_rsm PRIVATE ntsu::rsm GSL::gsl fmt::fmt GTest::gtest GTest::gtest_main ntsu_warnings)
 target_compile_definitions(test_rsm PRIVATE NTSU_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
 gtest_discover_tests(test_rsm DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT ${NTSU_GTEST_TIMEOUT})
 

@@ -2,8 +2,16 @@
 
 #include <gtest/gtest.h>
 
+#include <fmt/format.h>
+
+#include <bit>
+#include <cmath>
+#include <cstdint>
+#include <cstdio>
 #include <filesystem>
 #include <fstream>
+#include <limits>
+#include <random>
 #include <stdexcept>
 #include <string>
 #include <vector>
@@ -216,3 +224,68 @@ TEST(Table, ReadCsvUsesThePathAsSource) {
 }
 
 }  // namespace
+
+// format_g10: the time series' number format. Its exact integer path must give fmt's "{:.10g}"
+// text byte for byte, and fall back to fmt where it does not apply.
+namespace {
+std::string g10(double x) {
+  char buf[32];
+  return {buf, ntsu::field_data::format_g10(x, buf)};
+}
+std::string fmt_g10(double x) { return fmt::format("{:.10g}", x); }
+}  // namespace
+
+TEST(Table, FormatG10WritesPrintfsForm) {
+  EXPECT_EQ(g10(0.0), "0");
+  EXPECT_EQ(g10(-0.0), "-0");
+  EXPECT_EQ(g10(1.0), "1");
+  EXPECT_EQ(g10(0.001), "0.001");
+  EXPECT_EQ(g10(-2.5), "-2.5");
+  EXPECT_EQ(g10(466.1294259), "466.1294259");
+  EXPECT_EQ(g10(0.1 + 0.2), "0.3");                // 0.30000000000000004: ten digits
+  EXPECT_EQ(g10(9999999999.4), "9999999999");
+  EXPECT_EQ(g10(9999999999.6), "1e+10");           // rounds up into the exponent form
+  EXPECT_EQ(g10(0.000099999999996), "0.0001");     // rounds up into the fixed form
+  EXPECT_EQ(g10(0.00001234), "1.234e-05");
+  EXPECT_EQ(g10(123456789012.0), "1.23456789e+11");
+  EXPECT_EQ(g10(std::numeric_limits<double>::infinity()), "inf");
+  EXPECT_EQ(g10(std::numeric_limits<double>::quiet_NaN()), "nan");
+  for (double x : {0.0, -0.0, 1.0, 0.001, 466.1294259, 0.00001234, 9999999999.6}) {
+    char buf[32];
+    std::snprintf(buf, sizeof buf, "%.10g", x);
+    EXPECT_EQ(g10(x), buf) << x;
+  }
+}
+
+TEST(Table, FormatG10IsFmtsTextOnEveryKindOfNumber) {
+  std::mt19937_64 rng(20261224);
+  std::uniform_real_distribution<double> unit(-1.0, 1.0);
+  std::uniform_int_distribution<int> decade(-9, 13);
+  std::vector<double> xs = {1234567890.5, 1234567891.5, 0.5, 2.5e-5, 4.8828125e-4,
+                            std::numeric_limits<double>::denorm_min(),
+                            std::numeric_limits<double>::min(), std::numeric_limits<double>::max()};
+  for (int k = -6; k <= 11; ++k) {  // around every power of ten in and next to the range
+    const double p = std::pow(10.0, k);
+    double up = p, down = p;
+    for (int i = 0; i < 4; ++i) {
+      xs.push_back(up);
+      xs.push_back(-down);
+      up = std::nextafter(up, 1e300);
+      down = std::nextafter(down, 0.0);
+    }
+    xs.push_back(p * (1.0 - 5e-11));  // where ten digits round up to the power
+    xs.push_back(p * (1.0 - 4e-11));
+  }
+  for (int i = 0; i < 400000; ++i) {
+    xs.push_back(unit(rng) * std::pow(10.0, decade(rng)));                  // any digits
+    xs.push_back(std::round(unit(rng) * 1e7) / 1e3);                        // few digits
+    xs.push_back(std::bit_cast<double>(static_cast<std::uint64_t>(rng())));  // any bits
+  }
+  int mismatches = 0;
+  for (double x : xs) {
+    if (g10(x) != fmt_g10(x) && ++mismatches <= 10) {
+      ADD_FAILURE() << fmt::format("{:.17g}: format_g10 '{}', fmt '{}'", x, g10(x), fmt_g10(x));
+    }
+  }
+  EXPECT_EQ(mismatches, 0) << "of " << xs.size();
+}

@@ -3,17 +3,92 @@
 #include "ntsu/field_data/files.hpp"
 
 #include <limits>
+#include <fmt/compile.h>
 #include <fmt/format.h>
 
 #include <functional>
 
+#include <bit>
 #include <charconv>
 #include <cmath>
+#include <cstdint>
 #include <system_error>
 
 namespace ntsu::field_data {
 
 namespace {
+
+/// format_g10's exact path: x = m 2^e, and n = round(x 10^k), k = 9 - X, is m 5^k shifted right
+/// by -(e + k) bits and rounded by the bits shifted out, in 128-bit integers; X, the decimal
+/// exponent of the rounded x, is guessed from the binary exponent and corrected when n falls
+/// outside [10^9, 10^10). nullptr: not done here (zero, a number outside the range, a tie).
+__extension__ using U128 = unsigned __int128;  // GCC and clang
+
+char* format_g10_exact(double x, char* out) {
+  constexpr int kDigits = 10;
+  const auto bits = std::bit_cast<std::uint64_t>(x);
+  const int biased = static_cast<int>((bits >> 52) & 0x7ff);
+  const double ax = std::fabs(x);
+  if (!(ax >= 1e-5 && ax < 1e10)) return nullptr;  // also zero, subnormals, inf and NaN
+  const std::uint64_t m = (bits & ((std::uint64_t{1} << 52) - 1)) | (std::uint64_t{1} << 52);
+  const int e = biased - 1075;
+  static constexpr std::uint64_t kPow5[] = {1ull, 5ull, 25ull, 125ull, 625ull, 3125ull, 15625ull,
+                                            78125ull, 390625ull, 1953125ull, 9765625ull,
+                                            48828125ull, 244140625ull, 1220703125ull, 6103515625ull,
+                                            30517578125ull, 152587890625ull};
+  static constexpr double kPow10[] = {1e-5, 1e-4, 1e-3, 1e-2, 1e-1, 1e0, 1e1, 1e2, 1e3,
+                                      1e4,  1e5,  1e6,  1e7,  1e8,  1e9, 1e10, 1e11};
+  int X = ((biased - 1023) * 78913) >> 18;  // floor(log10 2^E), 78913 / 2^18 ~ log10 2
+  if (ax >= kPow10[X + 6]) ++X;
+  std::uint64_t n = 0;
+  for (int attempt = 0; attempt < 3; ++attempt) {
+    const int k = kDigits - 1 - X;
+    const int shift = -(e + k);
+    if (k < 0 || k > 16 || shift <= 0 || shift >= 120) return nullptr;
+    const auto product = static_cast<U128>(m) * kPow5[k];
+    const U128 q = product >> shift;
+    const U128 rest = product - (q << shift);
+    const U128 half = static_cast<U128>(1) << (shift - 1);
+    if (rest == half) return nullptr;
+    n = static_cast<std::uint64_t>(q) + (rest > half ? 1 : 0);
+    if (n >= 10000000000ull) {
+      ++X;
+    } else if (n < 1000000000ull) {
+      --X;
+    } else {
+      break;
+    }
+  }
+  if (n < 1000000000ull || n >= 10000000000ull || X < -4 || X >= kDigits) return nullptr;
+  static constexpr char kPairs[] =
+      "00010203040506070809101112131415161718192021222324252627282930313233343536373839"
+      "40414243444546474849505152535455565758596061626364656667686970717273747576777879"
+      "8081828384858687888990919293949596979899";
+  char d[kDigits];
+  for (int i = kDigits - 2; i >= 0; i -= 2) {
+    const auto r = static_cast<unsigned>(n % 100);
+    n /= 100;
+    d[i] = kPairs[2 * r];
+    d[i + 1] = kPairs[2 * r + 1];
+  }
+  int last = kDigits - 1;
+  while (last > 0 && d[last] == '0') --last;
+  char* p = out;
+  if (x < 0.0) *p++ = '-';
+  if (X >= 0) {
+    for (int i = 0; i <= X; ++i) *p++ = d[i];
+    if (last > X) {
+      *p++ = '.';
+      for (int i = X + 1; i <= last; ++i) *p++ = d[i];
+    }
+  } else {
+    *p++ = '0';
+    *p++ = '.';
+    for (int i = 0; i < -X - 1; ++i) *p++ = '0';
+    for (int i = 0; i <= last; ++i) *p++ = d[i];
+  }
+  return p;
+}
 
 std::string_view trim(std::string_view s) {
   while (!s.empty() && (s.front() == ' ' || s.front() == '\t')) s.remove_prefix(1);
@@ -77,6 +152,11 @@ std::vector<std::string> split_cells(std::string_view line, const std::function<
 }
 
 }  // namespace
+
+char* format_g10(double x, char* out) {
+  if (char* end = format_g10_exact(x, out)) return end;
+  return fmt::format_to(out, FMT_COMPILE("{:.10g}"), x);
+}
 
 std::string csv_cell(std::string_view s) {
   std::string t;

@@ -1,7 +1,7 @@
 #include "ntsu/run/outputs.hpp"
 #include "ntsu/run/channels.hpp"
+#include "ntsu/field_data/table.hpp"
 
-#include <fmt/compile.h>
 #include <fmt/format.h>
 #include <gsl/gsl_cdf.h>
 #include <fcntl.h>
@@ -38,12 +38,13 @@ std::string timeseries_csv(const RunResult& r, const Json& inputs, std::uint64_t
   out += "time_s";
   for (const Channel& c : channels()) (out += ',') += c.column;
   out += '\n';
-  // each cell formatted on the stack, then appended (fmt's own back-inserter zero-fills first)
+  // each cell formatted on the stack (%.10g, by the one number formatter), then appended
   char cell[48];
   for (std::size_t i = 0; i < s.size(); ++i) {
-    out.append(cell, fmt::format_to(cell, FMT_COMPILE("{:.10g}"), s.time_s[i] * 1.0));
+    out.append(cell, field_data::format_g10(s.time_s[i] * 1.0, cell));
     for (const Channel& c : channels()) {
-      out.append(cell, fmt::format_to(cell, FMT_COMPILE(",{:.10g}"), (s.*(c.series))[i] * c.scale));
+      cell[0] = ',';
+      out.append(cell, field_data::format_g10((s.*(c.series))[i] * c.scale, cell + 1));
     }
     out += '\n';
   }

@@ -39,6 +39,14 @@ class TableError : public InputError {
 /// every table ntsu writes quotes its text cells.
 [[nodiscard]] std::string csv_cell(std::string_view text);
 
+/// x as printf's "%.10g" writes it (ten significant digits, rounded to nearest, trailing zeros
+/// dropped), into out, which must hold 24 characters; returns the end. The one way ntsu writes
+/// the numbers of its time series. Numbers from 1e-5 to 1e10 in magnitude (the fixed-point
+/// form of %.10g) are converted exactly in integer arithmetic, 2-3 times faster than fmt; a tie
+/// and every other number go to fmt's "{:.10g}". Byte for byte fmt's text in every case
+/// (Table.FormatG10* in tests/test_table.cpp).
+char* format_g10(double x, char* out);
+
 /// What parsing does with a data row whose cell count differs from the header's.
 enum class RaggedRows {
   refuse,   ///< throw TableError naming the line
