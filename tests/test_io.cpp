@@ -15,6 +15,7 @@
 #include <set>
 #include <vector>
 #include <sstream>
+#include <stdexcept>
 #include <string>
 
 #include "ntsu/errors.hpp"
@@ -308,4 +309,58 @@ TEST(JobPool, AWorkersExceptionReachesTheCallerInsteadOfTerminating) {
   EXPECT_GE(ran.load(), 1);
   EXPECT_EQ(ntsu::studies::resolve_jobs(3), 3);
   EXPECT_GE(ntsu::studies::resolve_jobs(0), 1);
+}
+
+TEST(AtomicWriter, AStreamedFileIsRenamedWithTheOthersAndAnAbandonedOneLeavesNothing) {
+  using ntsu::field_data::Durability;
+  using ntsu::field_data::StreamedFile;
+  const fs::path d = fresh_dir("streamed");
+  put(d / "a.csv", "old a\n");
+  {
+    StreamedFile f(d, "a.csv");
+    f.append("new ");
+    f.append("a\n");
+    EXPECT_EQ(slurp(d / "a.csv"), "old a\n");  // the old file until the commit
+    write_files_atomically(d, {{"b.txt", "b\n"}}, Durability::power_loss, {&f});
+  }
+  EXPECT_EQ(slurp(d / "a.csv"), "new a\n");
+  EXPECT_EQ(slurp(d / "b.txt"), "b\n");
+  EXPECT_EQ(names_in(d), (std::set<std::string>{"a.csv", "b.txt"}));
+
+  {  // abandoned (its run failed): the temporary and the directories it made go
+    StreamedFile g(d / "x" / "y", "t.csv");
+    g.append("partial");
+    EXPECT_TRUE(fs::is_directory(d / "x" / "y"));
+  }
+  EXPECT_EQ(names_in(d), (std::set<std::string>{"a.csv", "b.txt"}));
+
+  fs::create_directory(d / "c.csv");  // a directory where the streamed file should go
+  {
+    StreamedFile h(d, "c.csv");
+    h.append("c\n");
+    const std::string m = output_error_of(
+        [&] { write_files_atomically(d, {{"e.txt", "e\n"}}, Durability::process_death, {&h}); });
+    EXPECT_NE(m.find((d / "c.csv").string()), std::string::npos) << m;
+  }
+  EXPECT_EQ(names_in(d), (std::set<std::string>{"a.csv", "b.txt", "c.csv"}));
+  EXPECT_TRUE(fs::is_directory(d / "c.csv"));
+}
+
+TEST(JobPool, ABackgroundTaskRunsBesideTheCallerAndWaitRethrowsItsException) {
+  std::atomic<int> done{0};
+  {
+    ntsu::studies::BackgroundTask t([&] { done = 1; });
+    t.wait();
+    EXPECT_EQ(done.load(), 1);
+  }
+  ntsu::studies::BackgroundTask failing([] { throw std::runtime_error("background failure"); });
+  try {
+    failing.wait();
+    ADD_FAILURE() << "wait() did not rethrow";
+  } catch (const std::runtime_error& e) {
+    EXPECT_STREQ(e.what(), "background failure");
+  }
+  {  // destroyed without wait(): it waits and keeps the exception to itself, never terminates
+    ntsu::studies::BackgroundTask unwaited([] { throw std::runtime_error("nobody asks"); });
+  }
 }

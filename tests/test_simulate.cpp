@@ -1,7 +1,14 @@
 // Whole runs of the row unit over the soil surrogate (studies::simulate).
 #include <gtest/gtest.h>
 
+#include <unistd.h>
+
 #include <cmath>
+#include <filesystem>
+#include <fstream>
+#include <iterator>
+#include <set>
+#include <string>
 
 #include "ntsu/errors.hpp"
 #include "ntsu/field_data/cards.hpp"
@@ -192,4 +199,55 @@ TEST(Simulate, InvalidSettingsAreRefusedNamingTheOption) {
   EXPECT_NE(p[0].find("[0.1, 10]"), std::string::npos);
   EXPECT_NE(p[1].find("cvode, gsl"), std::string::npos);
   EXPECT_THROW((void)run(s), ntsu::InputError);
+}
+
+namespace {
+std::string file_text(const std::filesystem::path& f) {
+  std::ifstream in(f, std::ios::binary);
+  return {std::istreambuf_iterator<char>(in), std::istreambuf_iterator<char>()};
+}
+}  // namespace
+
+// ntsu simulate writes timeseries.csv while the run goes (TimeseriesStream, on the job pool):
+// every file must be byte for byte what write_run_outputs formats from the finished run, and a
+// stream abandoned before it finishes (the run failed) must leave nothing behind.
+TEST(Simulate, TheTimeSeriesWrittenDuringTheRunIsTheOneWrittenAfterIt) {
+  namespace fs = std::filesystem;
+  const fs::path d = fs::temp_directory_path() / ("ntsu-test-stream-" + std::to_string(::getpid()));
+  fs::remove_all(d);
+  RunSettings s;
+  s.duration_s = 6.0;  // several blocks of rows, and a last one part full
+  const studies::Json inputs = studies::settings_json(s);
+
+  studies::TimeseriesStream stream(d / "during", inputs, s.seed);
+  studies::RunControl control;
+  long samples = 0;
+  control.after_sample = [&](const studies::TimeSeries& series) {
+    ++samples;
+    stream.sample(series);
+  };
+  const auto during = studies::simulate(field_data::builtin_unit(), field_data::builtin_soil_for_cone_index(0.18), s,
+                                        studies::Keep::everything, &control);
+  stream.finish();
+  studies::write_run_outputs(d / "during", during, inputs, s.seed, studies::Json::object(), &stream);
+  EXPECT_EQ(samples, static_cast<long>(during.series.size()));
+
+  const auto after = run(s);
+  studies::write_run_outputs(d / "after", after, inputs, s.seed);
+  for (const char* f : {"timeseries.csv", "events.csv", "summary.json"}) {
+    const std::string a = file_text(d / "after" / f);
+    EXPECT_GT(a.size(), 100u) << f;
+    EXPECT_EQ(file_text(d / "during" / f), a) << f;
+  }
+  std::set<std::string> names;
+  for (const auto& e : fs::directory_iterator(d / "during")) names.insert(e.path().filename().string());
+  EXPECT_EQ(names, (std::set<std::string>{"events.csv", "summary.json", "timeseries.csv"}));
+
+  {
+    studies::TimeseriesStream abandoned(d / "failed" / "run", inputs, s.seed);
+    for (int i = 0; i < 3; ++i) abandoned.sample(after.series);  // a few rows, then the run "fails"
+    EXPECT_TRUE(fs::exists(d / "failed" / "run"));
+  }
+  EXPECT_FALSE(fs::exists(d / "failed")) << "an abandoned stream left its directory or temporary";
+  fs::remove_all(d);
 }

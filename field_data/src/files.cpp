@@ -176,22 +176,75 @@ void write_file_atomically(const fs::path& file, std::string_view text, Durabili
   write_files_atomically(dir, {{file.filename().string(), std::string(text)}}, durability);
 }
 
-void write_files_atomically(const fs::path& dir,
-                            const std::vector<std::pair<std::string, std::string>>& files,
-                            Durability durability) {
-  const bool sync = durability == Durability::power_loss;
+namespace {
+
+/// Creates dir and its missing parents; the ones it made, innermost first. Throws OutputError.
+std::vector<fs::path> make_directory(const fs::path& dir) {
+  std::vector<fs::path> missing;
   std::error_code ec;
+  for (fs::path p = dir; !p.empty() && !fs::exists(p, ec); p = p.parent_path()) {
+    missing.push_back(p);
+    if (p == p.parent_path()) break;
+  }
   fs::create_directories(dir, ec);
   if (ec) throw OutputError("output directory " + dir.string() + ": " + ec.message());
   if (!fs::is_directory(dir, ec)) {
     throw OutputError("output directory " + dir.string() + ": exists and is not a directory");
   }
+  return missing;
+}
+
+}  // namespace
+
+StreamedFile::StreamedFile(const fs::path& dir, const std::string& name) {
+  created_ = make_directory(dir);
+  final_ = dir / name;
+  const auto fail = [&](int err) {
+    for (const fs::path& d : created_) ::rmdir(d.c_str());
+    throw OutputError("cannot write " + final_.string() + ": " + error_text(err));
+  };
+  if (name.empty() || final_.filename().empty()) fail(EINVAL);
+  remove_stale_temporaries(final_);
+  temp_ = temp_name(final_);
+  fd_ = ::open(temp_.c_str(), O_WRONLY | O_CREAT | O_TRUNC | O_NOFOLLOW | O_CLOEXEC, 0644);
+  if (fd_ < 0) fail(errno);
+}
+
+StreamedFile::~StreamedFile() {
+  if (fd_ >= 0) ::close(fd_);
+  if (committed_) return;
+  ::unlink(temp_.c_str());
+  for (const fs::path& d : created_) ::rmdir(d.c_str());  // only an empty one goes
+}
+
+void StreamedFile::append(std::string_view text) {
+  if (fd_ < 0) throw OutputError("cannot write " + final_.string() + ": already closed");
+  if (const int err = write_all(fd_, text, false)) {
+    throw OutputError("cannot write " + final_.string() + ": " + error_text(err));
+  }
+}
+
+void write_files_atomically(const fs::path& dir,
+                            const std::vector<std::pair<std::string, std::string>>& files,
+                            Durability durability, const std::vector<StreamedFile*>& streamed) {
+  const bool sync = durability == Durability::power_loss;
+  make_directory(dir);
 
   std::vector<fs::path> finals, temps;
   const auto fail = [&](const std::string& message) {
     for (const auto& t : temps) ::unlink(t.c_str());
     throw OutputError(message);
   };
+  for (StreamedFile* f : streamed) {
+    temps.push_back(f->temp_);
+    finals.push_back(f->final_);
+    if (f->fd_ < 0) fail("cannot write " + f->final_.string() + ": already closed");
+    int err = sync ? write_all(f->fd_, {}, true) : 0;
+    const int close_err = ::close(f->fd_) == 0 ? 0 : errno;
+    f->fd_ = -1;
+    if (!err) err = close_err;
+    if (err) fail("cannot write " + f->final_.string() + ": " + error_text(err));
+  }
   for (const auto& [name, text] : files) {
     const fs::path final_name = dir / name;
     if (name.empty() || final_name.filename().empty()) fail("cannot write '" + final_name.string() + "': not a file name");
@@ -223,6 +276,7 @@ void write_files_atomically(const fs::path& dir,
     }
   }
   temps.clear();
+  for (StreamedFile* f : streamed) f->committed_ = true;
 
   if (!sync) return;
   std::set<fs::path> dirs;

@@ -1,6 +1,7 @@
 #include "ntsu/errors.hpp"
 #include "ntsu/run/commands.hpp"
 
+#include <optional>
 #include <fmt/format.h>
 
 #include <chrono>
@@ -75,7 +76,15 @@ SimulateReport run_simulate(const SimulateOptions& o) {
   if (o.write_files) check_output_directory(o.out_dir);
 
   const auto t0 = Clock::now();
-  rep.result = simulate(in.unit, in.soil, settings);
+  // timeseries.csv is formatted and written on the other core while the run goes
+  std::optional<TimeseriesStream> stream;
+  RunControl control;
+  if (o.write_files) {
+    stream.emplace(o.out_dir, in.json, settings.seed);
+    control.after_sample = [&](const TimeSeries& s) { stream->sample(s); };
+  }
+  rep.result = simulate(in.unit, in.soil, settings, Keep::everything, &control);
+  if (stream) stream->finish();
   Json extra = Json::object();
   std::string replicate_text;
   if (o.replicates > 1) {
@@ -98,7 +107,7 @@ SimulateReport run_simulate(const SimulateOptions& o) {
     }
   }
   rep.wall_time_s = std::chrono::duration<double>(Clock::now() - t0).count();
-  if (o.write_files) write_run_outputs(o.out_dir, rep.result, in.json, settings.seed, extra);
+  if (o.write_files) write_run_outputs(o.out_dir, rep.result, in.json, settings.seed, extra, &*stream);
   rep.summary_text = human_summary(rep.result, in.json, rep.wall_time_s) + replicate_text;
   if (o.write_files) rep.summary_text += "  wrote " + o.out_dir.string() + "/{timeseries.csv,events.csv,summary.json}\n";
   return rep;

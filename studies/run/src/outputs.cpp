@@ -1,13 +1,20 @@
 #include "ntsu/run/outputs.hpp"
 #include "ntsu/run/channels.hpp"
 #include "ntsu/field_data/table.hpp"
+#include "ntsu/support/jobs.hpp"
 
 #include <fmt/format.h>
 #include <gsl/gsl_cdf.h>
 #include <fcntl.h>
 #include <unistd.h>
 
+#include <atomic>
 #include <cerrno>
+#include <condition_variable>
+#include <deque>
+#include <exception>
+#include <mutex>
+#include <optional>
 #include <cstdio>
 #include <cstring>
 #include <numbers>
@@ -29,24 +36,53 @@ std::string provenance_lines(const Json& inputs, std::uint64_t seed) {
                      inputs.dump());
 }
 
-std::string timeseries_csv(const RunResult& r, const Json& inputs, std::uint64_t seed) {
+/// Columns of timeseries.csv: time, then every channel.
+std::size_t timeseries_columns() { return channels().size() + 1; }
+
+/// timeseries.csv's provenance and header lines.
+std::string timeseries_head(const Json& inputs, std::uint64_t seed) {
   std::string out = provenance_lines(inputs, seed);
-  const TimeSeries& s = r.series;
-  // one allocation for the whole table (a 100 s run is 20 MB): a %.10g cell is at most 17
-  // characters with its comma, most are 11-13
-  out.reserve(out.size() + 64 * (channels().size() + 1) + s.size() * (channels().size() + 1) * 18);
   out += "time_s";
   for (const Channel& c : channels()) (out += ',') += c.column;
   out += '\n';
-  // each cell formatted on the stack (%.10g, by the one number formatter), then appended
+  return out;
+}
+
+/// Sample i's cells as written: the time, then each channel in its unit.
+void row_values(const TimeSeries& s, std::size_t i, double* v) {
+  v[0] = s.time_s[i] * 1.0;
+  std::size_t k = 1;
+  for (const Channel& c : channels()) v[k++] = (s.*(c.series))[i] * c.scale;
+}
+
+/// Appends rows of timeseries_columns() values each, as CSV lines: each cell formatted on the stack
+/// (%.10g, by the one number formatter), then appended.
+void append_rows(std::string& out, const double* values, std::size_t rows) {
+  const std::size_t columns = timeseries_columns();
   char cell[48];
-  for (std::size_t i = 0; i < s.size(); ++i) {
-    out.append(cell, field_data::format_g10(s.time_s[i] * 1.0, cell));
-    for (const Channel& c : channels()) {
+  for (std::size_t i = 0; i < rows; ++i) {
+    const double* v = values + i * columns;
+    out.append(cell, field_data::format_g10(v[0], cell));
+    for (std::size_t k = 1; k < columns; ++k) {
       cell[0] = ',';
-      out.append(cell, field_data::format_g10((s.*(c.series))[i] * c.scale, cell + 1));
+      out.append(cell, field_data::format_g10(v[k], cell + 1));
     }
     out += '\n';
+  }
+}
+
+/// Room for n rows: a %.10g cell is at most 17 characters with its comma, most are 11-13.
+std::size_t rows_capacity(std::size_t n) { return n * timeseries_columns() * 18; }
+
+std::string timeseries_csv(const RunResult& r, const Json& inputs, std::uint64_t seed) {
+  std::string out = timeseries_head(inputs, seed);
+  const TimeSeries& s = r.series;
+  // one allocation for the whole table (a 100 s run is 20 MB)
+  out.reserve(out.size() + rows_capacity(s.size()));
+  std::vector<double> row(timeseries_columns());
+  for (std::size_t i = 0; i < s.size(); ++i) {
+    row_values(s, i, row.data());
+    append_rows(out, row.data(), 1);
   }
   return out;
 }
@@ -208,16 +244,132 @@ Json run_summary(const RunResult& r, const Json& inputs, std::uint64_t seed) {
 }
 
 void write_run_outputs(const fs::path& dir, const RunResult& r, const Json& inputs,
-                       std::uint64_t seed, const Json& extra) {
+                       std::uint64_t seed, const Json& extra, TimeseriesStream* stream) {
   Json summary = run_summary(r, inputs, seed);
   for (const auto& [k, v] : extra.items()) summary[k] = v;
   // moved in, not copied (an initializer list's elements are const)
   std::vector<std::pair<std::string, std::string>> files;
   files.reserve(3);
-  files.emplace_back("timeseries.csv", timeseries_csv(r, inputs, seed));
+  if (!stream) files.emplace_back("timeseries.csv", timeseries_csv(r, inputs, seed));
   files.emplace_back("events.csv", events_csv(r, inputs, seed));
   files.emplace_back("summary.json", summary.dump(2) + "\n");
-  write_files_atomically(dir, files);
+  if (stream) {
+    write_files_atomically(dir, files, field_data::Durability::power_loss, {&stream->file()});
+  } else {
+    write_files_atomically(dir, files);
+  }
 }
+
+struct TimeseriesStream::State {
+  static constexpr std::size_t kBlockRows = 2048;
+  field_data::StreamedFile file;
+  std::string head;
+  std::size_t columns = timeseries_columns();
+  std::vector<double> block;  ///< the producer's rows not yet handed over
+  std::mutex mutex;
+  std::condition_variable ready;
+  std::deque<std::vector<double>> queue;  ///< full blocks, in order
+  std::vector<std::vector<double>> spare;  ///< written blocks, for the producer to fill again
+  bool done = false;                      ///< no more blocks (the run ended or failed)
+  bool finished = false;
+  std::atomic<bool> failed{false};  ///< the writer stopped; the producer drops its rows
+  std::exception_ptr error;
+  std::optional<BackgroundTask> writer;
+
+  State(const fs::path& dir, const Json& inputs, std::uint64_t seed)
+      : file(dir, "timeseries.csv"), head(timeseries_head(inputs, seed)) {
+    block.reserve(kBlockRows * columns);
+  }
+
+  /// Queues the producer's block and takes a written one back (no fresh memory a block: a block
+  /// freed by one thread while the other runs would cost both its pages again).
+  void hand_over() {
+    if (block.empty()) return;
+    std::vector<double> next;
+    {
+      const std::lock_guard lock(mutex);
+      queue.push_back(std::move(block));
+      if (!spare.empty()) {
+        next = std::move(spare.back());
+        spare.pop_back();
+      }
+    }
+    ready.notify_one();
+    next.clear();
+    next.reserve(kBlockRows * columns);
+    block = std::move(next);
+  }
+
+  /// The writer: the head, then each block as it comes, until done.
+  void write() {
+    try {
+      file.append(head);
+      std::string text;
+      for (;;) {
+        std::vector<double> rows;
+        {
+          std::unique_lock lock(mutex);
+          ready.wait(lock, [&] { return done || !queue.empty(); });
+          if (queue.empty()) return;
+          rows = std::move(queue.front());
+          queue.pop_front();
+        }
+        text.clear();
+        text.reserve(rows_capacity(rows.size() / columns));
+        append_rows(text, rows.data(), rows.size() / columns);
+        file.append(text);
+        const std::lock_guard lock(mutex);
+        spare.push_back(std::move(rows));
+      }
+    } catch (...) {
+      error = std::current_exception();
+      failed = true;
+    }
+  }
+
+  /// Ends the writer once the blocks handed over are written (discard: at once, dropping them).
+  void stop(bool discard) {
+    {
+      const std::lock_guard lock(mutex);
+      if (discard) queue.clear();
+      done = true;
+    }
+    ready.notify_one();
+    if (writer) writer->wait();
+  }
+};
+
+TimeseriesStream::TimeseriesStream(const fs::path& dir, const Json& inputs, std::uint64_t seed)
+    : state_(std::make_unique<State>(dir, inputs, seed)) {
+  State* st = state_.get();
+  st->writer.emplace([st] { st->write(); });
+}
+
+TimeseriesStream::~TimeseriesStream() {
+  if (state_->finished) return;
+  try {
+    state_->stop(true);  // the file's temporary goes with state_
+  } catch (...) {  // write() catches its own; nothing else to report
+  }
+}
+
+void TimeseriesStream::sample(const TimeSeries& series) {
+  State& st = *state_;
+  if (st.failed) return;
+  const std::size_t at = st.block.size();
+  st.block.resize(at + st.columns);
+  row_values(series, series.size() - 1, st.block.data() + at);
+  if (st.block.size() >= State::kBlockRows * st.columns) st.hand_over();
+}
+
+void TimeseriesStream::finish() {
+  State& st = *state_;
+  st.hand_over();
+  st.stop(false);
+  st.finished = true;
+  if (st.error) std::rethrow_exception(st.error);
+}
+
+field_data::StreamedFile& TimeseriesStream::file() { return state_->file; }
 
 }  // namespace ntsu::studies

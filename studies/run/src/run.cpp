@@ -68,6 +68,7 @@ class RunObserver final : public solvers::IntegrationObserver {
   void on_sample(double t, std::span<const double> y) override {
     const model::Observation o = model::observe(m_, soil_, latch_, t, y);
     out_.series.append(t, o);
+    if (after_sample) after_sample(out_.series);
     // The soil episodes' peaks, each under its event's index.
     constexpr std::pair<EventKind, model::SoilBody> kSoilEvents[] = {
         {EventKind::gauge_wheel_soil, model::SoilBody::gauge_wheels},
@@ -161,6 +162,8 @@ class RunObserver final : public solvers::IntegrationObserver {
   }
   /// Set by the pipeline when a RunControl watches the exchanges.
   std::function<bool(const solvers::DriveCursor&)> on_cursor;
+  /// Set by the pipeline when a RunControl watches the samples.
+  std::function<void(const TimeSeries&)> after_sample;
   bool stop_after_exchange(const solvers::DriveCursor& c) override { return on_cursor && on_cursor(c); }
 
   [[nodiscard]] StepStatistics finish(double t_end) {
@@ -341,7 +344,7 @@ soil_surrogate::TerrainSettings terrain_settings(const RunSettings& st) {
 }
 
 RunResult simulate(const model::UnitParams& unit_in, const soil_surrogate::SoilCard& card,
-                   const RunSettings& st, Keep keep) {
+                   const RunSettings& st, Keep keep, RunControl* control) {
   if (auto p = st.validate(); !p.empty()) throw InputError(join_lines(p));
   const model::UnitParams unit = apply_overrides(unit_in, st);
   if (auto p = unit.validate(); !p.empty()) throw InputError(join_lines(p));
@@ -352,7 +355,7 @@ RunResult simulate(const model::UnitParams& unit_in, const soil_surrogate::SoilC
   // Build the soil by name (validate() admits only the models that exist).
   const soil_surrogate::SurrogateSoil soil(card, terrain_settings(st), model::soil_body_geometry(unit),
                                            st.velocity_m_per_s);
-  return simulate_on(unit, {st.soil_model, &soil, nullptr}, st, nullptr, keep);
+  return simulate_on(unit, {st.soil_model, &soil, nullptr}, st, control, keep);
 }
 
 RunResult simulate_on(const model::UnitParams& unit, const SoilSlot& slot, const RunSettings& st,
@@ -405,6 +408,7 @@ RunResult simulate_on(const model::UnitParams& unit, const SoilSlot& slot, const
   const auto samples = static_cast<std::size_t>(st.duration_s * st.sample_rate_Hz) + 2;
   result.series.reserve(samples);
   RunObserver observer(m, soil, latch, result, st.settle_s, keep);
+  if (control) observer.after_sample = control->after_sample;
   if (slot.stateful) observer.couple(slot.stateful, &held->held, exchange_period);
   observer.start(0.0, y0);
 

@@ -6,6 +6,7 @@
 #include <tbb/parallel_for.h>
 #include <tbb/partitioner.h>
 #include <tbb/task_arena.h>
+#include <tbb/task_group.h>
 
 #include <algorithm>
 #include <optional>
@@ -40,6 +41,28 @@ void parallel_for(std::size_t n, int jobs, const std::function<void(std::size_t)
                       },
                       tbb::simple_partitioner{});
   });
+}
+
+struct BackgroundTask::Group {
+  tbb::task_group tasks;
+  bool waited = false;
+};
+
+BackgroundTask::BackgroundTask(std::function<void()> fn) : group_(std::make_unique<Group>()) {
+  group_->tasks.run(std::move(fn));
+}
+
+BackgroundTask::~BackgroundTask() {
+  if (group_->waited) return;
+  try {
+    group_->tasks.wait();
+  } catch (...) {  // the owner did not ask: nothing to report it to
+  }
+}
+
+void BackgroundTask::wait() {
+  group_->waited = true;
+  group_->tasks.wait();
 }
 
 }  // namespace ntsu::studies

@@ -48,10 +48,40 @@ enum class Durability {
 void write_file_atomically(const std::filesystem::path& file, std::string_view text,
                            Durability durability = Durability::power_loss);
 
+class StreamedFile;
+
 /// Writes every (name, text) into `dir` (creating it), all renamed only when all are complete (see
-/// above). A name may hold a sub-path ("vtk/a.vtk") whose directory exists. Throws OutputError.
+/// above). A name may hold a sub-path ("vtk/a.vtk") whose directory exists. `streamed`: files of
+/// the same directory already written in pieces (below), fsync()ed (unless process_death) and
+/// renamed with the others. Throws OutputError.
 void write_files_atomically(const std::filesystem::path& dir,
                             const std::vector<std::pair<std::string, std::string>>& files,
-                            Durability durability = Durability::power_loss);
+                            Durability durability = Durability::power_loss,
+                            const std::vector<StreamedFile*>& streamed = {});
+
+/// A file of a later write_files_atomically call, written in pieces before it (a long run's time
+/// series, written while the run goes). Its temporary (".<name>.tmp-<pid>-<n>", as above) is
+/// opened at construction, creating `dir` if needed; append() writes to it; the call above renames
+/// it with the other files. Destroyed before that (the run failed, an exception), it removes its
+/// temporary and the directories it created, if they are empty. Throws OutputError naming the file.
+class StreamedFile {
+ public:
+  StreamedFile(const std::filesystem::path& dir, const std::string& name);
+  ~StreamedFile();
+  StreamedFile(const StreamedFile&) = delete;
+  StreamedFile& operator=(const StreamedFile&) = delete;
+
+  void append(std::string_view text);
+  [[nodiscard]] const std::filesystem::path& final_name() const { return final_; }
+
+ private:
+  friend void write_files_atomically(const std::filesystem::path&,
+                                     const std::vector<std::pair<std::string, std::string>>&,
+                                     Durability, const std::vector<StreamedFile*>&);
+  std::filesystem::path final_, temp_;
+  std::vector<std::filesystem::path> created_;  ///< directories made for it, innermost first
+  int fd_ = -1;
+  bool committed_ = false;
+};
 
 }  // namespace ntsu::field_data

@@ -5,6 +5,7 @@
 
 #include "ntsu/errors.hpp"
 #include <filesystem>
+#include <memory>
 #include <stdexcept>
 #include <string>
 #include <utility>
@@ -51,9 +52,37 @@ void check_output_directory(const std::filesystem::path& dir);
 using field_data::write_file_atomically;
 using field_data::write_files_atomically;
 
+class TimeseriesStream;
+
 /// Writes DIR/timeseries.csv, DIR/events.csv and DIR/summary.json (creating DIR).
-/// `extra`: keys added to summary.json (a soil model's own, e.g. "dem").
+/// `extra`: keys added to summary.json (a soil model's own, e.g. "dem"). `stream`: timeseries.csv
+/// as written during the run (below, finished), committed with the other two instead of being
+/// formatted from r.series.
 void write_run_outputs(const std::filesystem::path& dir, const RunResult& r, const Json& inputs,
-                       std::uint64_t seed, const Json& extra = Json::object());
+                       std::uint64_t seed, const Json& extra = Json::object(),
+                       TimeseriesStream* stream = nullptr);
+
+/// timeseries.csv written while its run goes, byte for byte what write_run_outputs formats from
+/// the finished series: sample() (the run's RunControl::after_sample) copies each new sample into a
+/// block of rows, and a background task of the job pool formats each full block and appends it to
+/// the file's temporary (field_data::StreamedFile), on the other core while the run integrates.
+/// finish() hands over the last rows and waits for the task; write_run_outputs(..., this) then
+/// commits the file with events.csv and summary.json. Destroyed unfinished (the run failed), it
+/// stops the task and leaves nothing. Throws OutputError naming the file.
+class TimeseriesStream {
+ public:
+  TimeseriesStream(const std::filesystem::path& dir, const Json& inputs, std::uint64_t seed);
+  ~TimeseriesStream();
+  TimeseriesStream(const TimeseriesStream&) = delete;
+  TimeseriesStream& operator=(const TimeseriesStream&) = delete;
+
+  void sample(const TimeSeries& series);
+  void finish();
+  [[nodiscard]] field_data::StreamedFile& file();
+
+ private:
+  struct State;
+  std::unique_ptr<State> state_;
+};
 
 }  // namespace ntsu::studies

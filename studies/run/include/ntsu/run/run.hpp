@@ -117,9 +117,12 @@ struct RunResult {
 /// integrator's restart data, the series and events so far; not the soil, which the caller saves
 /// beside it); returning true stops the run there. A run given `resume_state` (bytes from such a
 /// state(), with the soil restored by the caller to the same exchange) continues bit-identically.
+/// after_sample(series), any soil model: called after each sample the run keeps, with the series
+/// so far (a sample is appended and never changed after).
 struct RunControl {
   std::function<bool(double t, const std::function<std::string()>& state)> after_exchange;
   std::string resume_state;
+  std::function<void(const TimeSeries& series)> after_sample;
 };
 
 /// The soil of a run as the pipeline plugs it in: an instantaneous soil or a stateful one.
@@ -150,7 +153,8 @@ enum class Keep {
 /// A run on the soil model named by settings.soil_model, built from the soil card.
 /// Throws InputError for invalid settings, solvers::SolverError on solver failure.
 [[nodiscard]] RunResult simulate(const model::UnitParams& unit, const soil_surrogate::SoilCard& soil,
-                                 const RunSettings& settings, Keep keep = Keep::everything);
+                                 const RunSettings& settings, Keep keep = Keep::everything,
+                                 RunControl* control = nullptr);
 
 /// The pipeline's build-drive-metrics on a given soil (the seam's test entry: any soil model).
 /// `unit` must already have the run's overrides applied and be valid.

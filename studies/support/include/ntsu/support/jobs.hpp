@@ -9,6 +9,7 @@
 
 #include <cstddef>
 #include <functional>
+#include <memory>
 
 namespace ntsu::studies {
 
@@ -17,5 +18,22 @@ namespace ntsu::studies {
 [[nodiscard]] int resolve_jobs(int jobs);
 
 void parallel_for(std::size_t n, int jobs, const std::function<void(std::size_t)>& fn);
+
+/// fn run on the job pool beside the caller, for work that overlaps the caller's own (a run's time
+/// series formatted and written while the run goes). wait() returns when fn has returned (running
+/// fn in the calling thread if no thread of the pool has taken it, so it ends on one core too) and
+/// rethrows what fn threw; the destructor waits and discards it.
+class BackgroundTask {
+ public:
+  explicit BackgroundTask(std::function<void()> fn);
+  ~BackgroundTask();
+  BackgroundTask(const BackgroundTask&) = delete;
+  BackgroundTask& operator=(const BackgroundTask&) = delete;
+  void wait();
+
+ private:
+  struct Group;
+  std::unique_ptr<Group> group_;
+};
 
 }  // namespace ntsu::studies
