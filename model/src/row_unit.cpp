@@ -205,11 +205,11 @@ StopState stops(const RowUnit& m, const Kinematics& k) {
           L1 * (k.q(kArm) - m.geometry.lower_stop_angle_rad), L1 * k.qd(kArm)};
 }
 
-/// Full evaluation at one state: forces, mass matrix and accelerations.
-/// `full`: also the derived quantities of the observation (depths, bottoms); the right-hand side
-/// needs only the accelerations.
-Observation evaluate(const RowUnit& m, const SoilEnvironment& soil, const ContactLatch& latch,
-                     double t, std::span<const double> y, bool full) {
+/// Full evaluation at one state: forces, mass matrix and accelerations q'', returned.
+/// `full`: also every derived quantity of the observation (depths, bottoms, forces) into *full;
+/// the right-hand side needs only the accelerations (and no observation to fill).
+Vec3 evaluate(const RowUnit& m, const SoilEnvironment& soil, const ContactLatch& latch, double t,
+              std::span<const double> y, Observation* full) {
   const UnitParams& p = m.params;
   const Kinematics k(m, t, y);
   const Vec3 qd = k.qdot();
@@ -247,16 +247,15 @@ Observation evaluate(const RowUnit& m, const SoilEnvironment& soil, const Contac
     Q(kPressArm) -= p.press_wheel.pivot_damping_N_m_s_per_rad * qd(kPressArm);
   }
 
-  Observation o;
   const StopState st = stops(m, k);
-  o.handle_penetration_m = st.handle_delta;
+  double handle_force_N = 0.0, lower_stop_force_N = 0.0;
   if (m.switches.contact) {
     const double L1 = p.arm.stop_lever_m;
-    o.handle_force_N =
+    handle_force_N =
         contact_force(p.handle.contact, st.handle_delta, st.handle_rate, latch.handle_v0_m_per_s);
-    o.lower_stop_force_N = contact_force(p.handle.contact, st.lower_delta, st.lower_rate,
-                                         latch.lower_stop_v0_m_per_s);
-    Q(kArm) += (o.handle_force_N - o.lower_stop_force_N) * L1;
+    lower_stop_force_N = contact_force(p.handle.contact, st.lower_delta, st.lower_rate,
+                                       latch.lower_stop_v0_m_per_s);
+    Q(kArm) += (handle_force_N - lower_stop_force_N) * L1;
   }
 
   // Soil loads through the seam: each body's state out, its load back, the force mapped through
@@ -264,7 +263,11 @@ Observation evaluate(const RowUnit& m, const SoilEnvironment& soil, const Contac
   // (the linkage takes the opener's moment) and the wheels spin freely on their axles.
   const auto points = soil_body_points(m, k);
   const BodyStates states = body_states(m, k, points);
-  const BodyLoads loads = m.switches.soil ? soil.loads(t, states) : BodyLoads{};
+  std::array<Penetration, kSoilBodies> pen{};  // the observation's, found with the loads
+  const bool pen_found = full != nullptr && m.switches.soil;
+  const BodyLoads loads = pen_found        ? soil.loads_and_penetrations(t, states, m.soil_bodies, pen)
+                          : m.switches.soil ? soil.loads(t, states)
+                                            : BodyLoads{};
   for (std::size_t i = 0; i < kSoilBodies; ++i) {
     const Vec2 f(loads[i].fx_N, loads[i].fy_N);
     Q.noalias() += points[i].J.transpose() * f;
@@ -282,12 +285,14 @@ Observation evaluate(const RowUnit& m, const SoilEnvironment& soil, const Contac
     }
   }
   const Vec3 qdd = M.llt().solve(rhs);
-  if (!full) {
-    for (std::size_t i = 0; i < kCoordinates; ++i) o.acceleration[i] = qdd(i);
-    return o;
+  if (!full) return qdd;
+  Observation& o = *full;
+  o.handle_penetration_m = st.handle_delta;
+  o.handle_force_N = handle_force_N;
+  o.lower_stop_force_N = lower_stop_force_N;
+  if (!pen_found) {
+    for (std::size_t i = 0; i < kSoilBodies; ++i) pen[i] = penetration(soil, states[i], m.soil_bodies[i]);
   }
-  std::array<Penetration, kSoilBodies> pen{};
-  for (std::size_t i = 0; i < kSoilBodies; ++i) pen[i] = penetration(soil, states[i], m.soil_bodies[i]);
 
   // Observation
   const PointKin frame_com = k.frame_point(p.frame.com_from_link_pivot);
@@ -316,7 +321,7 @@ Observation evaluate(const RowUnit& m, const SoilEnvironment& soil, const Contac
       loads[kOpener].draft_N() + loads[kGauge].draft_N() + loads[kPress].draft_N();
   o.spring_force_N = spring.force_N;
   for (std::size_t i = 0; i < kCoordinates; ++i) o.acceleration[i] = qdd(i);
-  return o;
+  return qdd;
 }
 
 }  // namespace
@@ -347,6 +352,14 @@ std::string_view soil_body_name(SoilBody body) {
     case SoilBody::press_wheel: return "press_wheel";
   }
   return "?";
+}
+
+BodyLoads SoilEnvironment::loads_and_penetrations(double t, const BodyStates& states,
+                                                  const SoilBodies& geometry,
+                                                  std::array<Penetration, kSoilBodies>& penetrations) const {
+  const BodyLoads l = loads(t, states);
+  for (std::size_t i = 0; i < kSoilBodies; ++i) penetrations[i] = penetration(*this, states[i], geometry[i]);
+  return l;
 }
 
 Penetration penetration(const Terrain& terrain, const BodyState& st, const SoilBodyGeometry& g) {
@@ -385,16 +398,18 @@ BodyStates soil_body_states(const RowUnit& model, double t, std::span<const doub
 
 void derivatives(const RowUnit& model, const SoilEnvironment& soil, const ContactLatch& latch,
                  double t, std::span<const double> y, std::span<double> ydot) {
-  const Observation o = evaluate(model, soil, latch, t, y, false);
+  const Vec3 qdd = evaluate(model, soil, latch, t, y, nullptr);
   for (std::size_t i = 0; i < kCoordinates; ++i) {
     ydot[i] = y[kCoordinates + i];
-    ydot[kCoordinates + i] = o.acceleration[i];
+    ydot[kCoordinates + i] = qdd(static_cast<Eigen::Index>(i));
   }
 }
 
 Observation observe(const RowUnit& model, const SoilEnvironment& soil, const ContactLatch& latch,
                     double t, std::span<const double> y) {
-  return evaluate(model, soil, latch, t, y, true);
+  Observation o;
+  (void)evaluate(model, soil, latch, t, y, &o);
+  return o;
 }
 
 const std::array<EventSpec, kEventCount>& event_specs() {

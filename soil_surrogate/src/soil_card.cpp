@@ -31,58 +31,8 @@ ConeIndexProfile::ConeIndexProfile(std::vector<double> depth_m, std::vector<doub
   }
 }
 
-std::size_t ConeIndexProfile::upper(double z) const {
-  const std::size_t n = depth_.size();
-  if (!(z > depth_.front())) return n - 1;  // NaN: in range (the callers' other z are inside)
-  if (!even_) {
-    return static_cast<std::size_t>(std::upper_bound(depth_.begin(), depth_.end(), z) - depth_.begin());
-  }
-  // each depth within a tenth of a step of its even place: the guess is off by a step at most
-  auto i = std::min(static_cast<std::size_t>((z - depth_.front()) * per_step_) + 1, n - 1);
-  while (i + 1 < n && depth_[i] <= z) ++i;
-  while (i > 1 && depth_[i - 1] > z) --i;
-  return i;
-}
-
 ConeIndexProfile ConeIndexProfile::uniform(double cone_index_Pa) {
   return ConeIndexProfile({0.0, 0.1}, {cone_index_Pa, cone_index_Pa});
-}
-
-double ConeIndexProfile::at(double z) const {
-  if (uniform_) return ci_.front();
-  if (z <= depth_.front()) return ci_.front();
-  if (z >= depth_.back()) return ci_.back();
-  const std::size_t i = upper(z);
-  const double s = (z - depth_[i - 1]) / (depth_[i] - depth_[i - 1]);
-  return ci_[i - 1] + s * (ci_[i] - ci_[i - 1]);
-}
-
-double ConeIndexProfile::mean_to(double d) const {
-  if (uniform_) return ci_.front();
-  if (d <= 0.0) return at(0.0);
-  double integral = 0.0;
-  if (d <= depth_.front()) {
-    integral = ci_.front() * d;
-  } else if (d >= depth_.back()) {
-    integral = cumulative_.back() + ci_.back() * (d - depth_.back());
-  } else {
-    const std::size_t i = upper(d);
-    integral = cumulative_[i - 1] + 0.5 * (ci_[i - 1] + at(d)) * (d - depth_[i - 1]);
-  }
-  return integral / d;
-}
-
-void ConeIndexProfile::at_and_mean_to(double z, double& ci, double& mean) const {
-  if (uniform_ || z <= 0.0 || z <= depth_.front() || z >= depth_.back()) {
-    ci = at(z);
-    mean = mean_to(z);
-    return;
-  }
-  // mean_to's and at()'s arithmetic, their one search shared
-  const std::size_t i = upper(z);
-  const double s = (z - depth_[i - 1]) / (depth_[i] - depth_[i - 1]);
-  ci = ci_[i - 1] + s * (ci_[i] - ci_[i - 1]);
-  mean = (cumulative_[i - 1] + 0.5 * (ci_[i - 1] + ci) * (z - depth_[i - 1])) / z;
 }
 
 ConeIndexProfile ConeIndexProfile::scaled(double factor) const {

@@ -1,6 +1,7 @@
 #include "ntsu/soil_surrogate/surrogate_soil.hpp"
 
 #include <algorithm>
+#include <array>
 #include <cmath>
 
 namespace ntsu::soil_surrogate {
@@ -13,6 +14,66 @@ constexpr std::uint64_t kHeterogeneityStream = 2;
 double footprint(double r, double d) {
   const double dc = std::min(d, r);
   return std::sqrt(std::max(0.0, 2.0 * r * dc - dc * dc));
+}
+
+/// A wheel's soil bearing in series with its tyre, F(z_s) = k_t (z - z_s), solved by Newton in
+/// u = sqrt(z_s), where F is smooth (F ~ sqrt(z_s) near the surface), starting from the root of
+/// the small-sinkage form F ~ C sqrt(2 r z_s); safeguarded by the bracket [0, sqrt(z)]. The state
+/// between steps, so that the two wheels' solves can run side by side (their chains of square
+/// roots and divisions then overlap in the processor) with each one's arithmetic unchanged.
+struct WheelSinkage {
+  double z = 0.0, kt = 0.0, r = 0.0, c0 = 0.0;
+  double u = 0.0, lo = 0.0, hi = 0.0;
+  double prev_step = 0.0;  ///< the last Newton step (0: none, or a bisection)
+  int steps = 0;
+  bool done = false;
+
+  WheelSinkage(const ConeIndexProfile& ci, double z_m, double kt_N_per_m, double r_m, double c0_)
+      : z(z_m), kt(kt_N_per_m), r(r_m), c0(c0_) {
+    const double B = c0 * ci.mean_to(z) * std::sqrt(2.0 * r);
+    u = (-B + std::sqrt(B * B + 4.0 * kt * kt * z)) / (2.0 * kt);
+    hi = std::sqrt(std::min(z, r));
+  }
+
+  void step(const ConeIndexProfile& ci) {
+    const double zu = u * u;
+    double ci_zu, mean;
+    ci.at_and_mean_to(zu, ci_zu, mean);
+    const double root = std::sqrt(std::max(2.0 * r - zu, 1e-300));
+    const double chord = u * root;  // sqrt(2 r z_s - z_s^2)
+    const double phi = c0 * mean * chord - kt * (z - zu);
+    if (phi > 0.0) hi = u; else lo = u;
+    // d/du: mean'(z_s) 2u chord + mean dchord/du, mean' = (CI(z_s) - mean) / z_s
+    const double dmean = zu > 0.0 ? (ci_zu - mean) / zu : 0.0;
+    const double dchord = root - zu / root;
+    const double dphi = c0 * (dmean * 2.0 * u * chord + mean * dchord) + 2.0 * kt * u;
+    const double newton = dphi > 0.0 ? u - phi / dphi : NAN;
+    const bool newton_step = newton > lo && newton < hi;
+    const double next = newton_step ? newton : 0.5 * (lo + hi);
+    const double size = std::abs(next - u);
+    // Converged when the step is within the tolerance (z_s to 2e-9 relative), or when two Newton
+    // steps in a row shrink quadratically: the error left in `next` is then about the next step,
+    // step^3 / previous step^2, here at most 1e-10 relative, and the step that would confirm it
+    // is not taken. At most 30 steps.
+    const bool converged = size <= 1e-9 * u + 1e-300 ||
+                           (newton_step && prev_step > 0.0 && size <= 1e-2 * prev_step &&
+                            size * size * size <= 1e-10 * u * prev_step * prev_step);
+    prev_step = newton_step ? size : 0.0;
+    u = next;
+    done = converged || ++steps >= 30;
+  }
+
+  [[nodiscard]] double sinkage() const { return u * u; }
+};
+
+/// A wheel's reaction from its sinkage z_s and elastic force: damping on the depth rate, and the
+/// rolling resistance from the sinkage.
+SoilReaction wheel_reaction(const WheelLawParams& w, const SoilContactQuery& q, double zs, double f_el) {
+  SoilReaction out;
+  out.vertical_N = std::max(0.0, f_el + w.damping_N_s_per_m * q.depth_rate_m_per_s);
+  const double zc = std::min(zs, q.radius_m);
+  out.horizontal_N = f_el * w.rolling_resistance_factor * std::sqrt(zc / (2.0 * q.radius_m - zc));
+  return out;
 }
 
 }  // namespace
@@ -42,12 +103,24 @@ SurrogateSoil::SurrogateSoil(const SoilCard& card, const TerrainSettings& fields
 double SurrogateSoil::highest_surface_m() const { return highest_surface_m_; }
 
 model::BodyLoads SurrogateSoil::loads(double /*t*/, const model::BodyStates& states) const {
+  return loads(states, nullptr, nullptr);
+}
+
+model::BodyLoads SurrogateSoil::loads_and_penetrations(
+    double /*t*/, const model::BodyStates& states, const model::SoilBodies& geometry,
+    std::array<model::Penetration, model::kSoilBodies>& penetrations) const {
+  return loads(states, &geometry, penetrations.data());
+}
+
+model::BodyLoads SurrogateSoil::loads(const model::BodyStates& states, const model::SoilBodies* geometry,
+                                      model::Penetration* penetrations) const {
   static constexpr SoilPart kParts[model::kSoilBodies] = {SoilPart::opener, SoilPart::gauge_wheel,
                                                           SoilPart::press_wheel};
-  model::BodyLoads out{};
+  std::array<SoilContactQuery, model::kSoilBodies> q{};
+  std::array<double, model::kSoilBodies> H{};
   for (std::size_t b = 0; b < model::kSoilBodies; ++b) {
     const model::SoilBodyGeometry& g = bodies_[b];
-    if (!g.present) continue;
+    if (!g.present && !penetrations) continue;
     const model::BodyState& st = states[b];
     double h = 0.0, dh = 0.0;
     PeriodicProfile::Place place;
@@ -57,24 +130,46 @@ model::BodyLoads SurrogateSoil::loads(double /*t*/, const model::BodyStates& sta
     } else {
       surface(st.x_m, h, dh);
     }
+    if (penetrations) penetrations[b] = model::penetration(h, dh, st, (*geometry)[b]);
+    if (!g.present) continue;
     const model::Penetration p = model::penetration(h, dh, st, g);
-    SoilReaction r{};
-    if (p.depth_m > 0.0) {
-      SoilContactQuery q;
-      q.part = kParts[b];
-      q.x_m = p.x_m;
-      q.depth_m = p.depth_m;
-      q.depth_rate_m_per_s = p.depth_rate_m_per_s;
-      q.forward_speed_m_per_s = working_velocity_m_per_s_;
-      q.radius_m = g.radius_m;
-      q.width_m = g.width_m;
-      q.tyre_stiffness_N_per_m = g.tyre_stiffness_N_per_m;
-      const double H = log_field_.empty() ? 1.0
-                       : one_grid_          ? multiplier(log_field_.value(place))
-                                            : heterogeneity(q.x_m);
-      r = reaction(q, H);
+    if (!(p.depth_m > 0.0)) continue;
+    q[b].part = kParts[b];
+    q[b].x_m = p.x_m;
+    q[b].depth_m = p.depth_m;
+    q[b].depth_rate_m_per_s = p.depth_rate_m_per_s;
+    q[b].forward_speed_m_per_s = working_velocity_m_per_s_;
+    q[b].radius_m = g.radius_m;
+    q[b].width_m = g.width_m;
+    q[b].tyre_stiffness_N_per_m = g.tyre_stiffness_N_per_m;
+    H[b] = log_field_.empty() ? 1.0
+           : one_grid_        ? multiplier(log_field_.value(place))
+                              : heterogeneity(q[b].x_m);
+  }
+  std::array<SoilReaction, model::kSoilBodies> r{};
+  constexpr std::size_t kGauge = 1, kPress = 2;
+  const bool pair = solved_by_newton(q[kGauge]) && solved_by_newton(q[kPress]);
+  for (std::size_t b = 0; b < model::kSoilBodies; ++b) {
+    if (q[b].depth_m > 0.0 && !(pair && b != 0)) r[b] = reaction(q[b], H[b]);
+  }
+  if (pair) {  // both wheels' Newton solves side by side, each as reaction() does it alone
+    const ConeIndexProfile& ci = card_.cone_index;
+    const double w = card_.wheel.bearing_coefficient;
+    WheelSinkage a(ci, q[kGauge].depth_m, q[kGauge].tyre_stiffness_N_per_m, q[kGauge].radius_m,
+                   w * q[kGauge].width_m * H[kGauge]);
+    WheelSinkage c(ci, q[kPress].depth_m, q[kPress].tyre_stiffness_N_per_m, q[kPress].radius_m,
+                   w * q[kPress].width_m * H[kPress]);
+    while (!(a.done && c.done)) {
+      if (!a.done) a.step(ci);
+      if (!c.done) c.step(ci);
     }
-    out[b] = {-r.horizontal_N, r.vertical_N, -g.reference_above_bottom_m * r.horizontal_N};
+    r[kGauge] = wheel_reaction(card_.wheel, q[kGauge], a.sinkage(), a.kt * (a.z - a.sinkage()));
+    r[kPress] = wheel_reaction(card_.wheel, q[kPress], c.sinkage(), c.kt * (c.z - c.sinkage()));
+  }
+  model::BodyLoads out{};
+  for (std::size_t b = 0; b < model::kSoilBodies; ++b) {
+    const double ref = bodies_[b].reference_above_bottom_m;
+    out[b] = {-r[b].horizontal_N, r[b].vertical_N, -ref * r[b].horizontal_N};
   }
   return out;
 }
@@ -122,9 +217,7 @@ SoilReaction SurrogateSoil::reaction(const SoilContactQuery& q, double H) const 
   }
 
   // Wheels: soil bearing in series with the tyre, F(z_s) = k_t (z - z_s). In closed form for a
-  // uniform profile; otherwise by Newton in
-  // u = sqrt(z_s), where F is smooth (F ~ sqrt(z_s) near the surface), starting from the root of
-  // the small-sinkage form F ~ C sqrt(2 r z_s); safeguarded by the bracket [0, sqrt(z)].
+  // uniform profile; otherwise by Newton (WheelSinkage).
   const double z = q.depth_m;
   const double kt = q.tyre_stiffness_N_per_m;
   const double r = q.radius_m;
@@ -142,47 +235,19 @@ SoilReaction SurrogateSoil::reaction(const SoilContactQuery& q, double H) const 
     zs = kt2 * z * z / (b + std::sqrt(disc));
     f_el = kt * (z - zs);
   } else if (kt > 0.0) {
-    const double B = c0 * card_.cone_index.mean_to(z) * std::sqrt(2.0 * r);
-    double u = (-B + std::sqrt(B * B + 4.0 * kt * kt * z)) / (2.0 * kt);
-    double lo = 0.0, hi = std::sqrt(std::min(z, r));
-    double prev_step = 0.0;  // the last Newton step (0: none, or a bisection)
-    for (int it = 0; it < 30; ++it) {
-      const double zu = u * u;
-      double ci_zu, mean;
-      card_.cone_index.at_and_mean_to(zu, ci_zu, mean);
-      const double root = std::sqrt(std::max(2.0 * r - zu, 1e-300));
-      const double chord = u * root;  // sqrt(2 r z_s - z_s^2)
-      const double phi = c0 * mean * chord - kt * (z - zu);
-      if (phi > 0.0) hi = u; else lo = u;
-      // d/du: mean'(z_s) 2u chord + mean dchord/du, mean' = (CI(z_s) - mean) / z_s
-      const double dmean = zu > 0.0 ? (ci_zu - mean) / zu : 0.0;
-      const double dchord = root - zu / root;
-      const double dphi = c0 * (dmean * 2.0 * u * chord + mean * dchord) + 2.0 * kt * u;
-      const double newton = dphi > 0.0 ? u - phi / dphi : NAN;
-      const bool newton_step = newton > lo && newton < hi;
-      const double next = newton_step ? newton : 0.5 * (lo + hi);
-      const double step = std::abs(next - u);
-      // Converged when the step is within the tolerance (z_s to 2e-9 relative), or when two Newton
-      // steps in a row shrink quadratically: the error left in `next` is then about the next step,
-      // step^3 / previous step^2, here at most 1e-10 relative, and the step that would confirm it
-      // is not taken.
-      const bool done = step <= 1e-9 * u + 1e-300 ||
-                        (newton_step && prev_step > 0.0 && step <= 1e-2 * prev_step &&
-                         step * step * step <= 1e-10 * u * prev_step * prev_step);
-      prev_step = newton_step ? step : 0.0;
-      u = next;
-      if (done) break;
-    }
-    zs = u * u;
+    WheelSinkage w(card_.cone_index, z, kt, r, c0);
+    while (!w.done) w.step(card_.cone_index);
+    zs = w.sinkage();
     f_el = kt * (z - zs);
   } else {
     f_el = wheel_bearing_force(z, r, q.width_m, H);  // a rigid wheel (no tyre)
   }
-  const WheelLawParams& w = card_.wheel;
-  out.vertical_N = std::max(0.0, f_el + w.damping_N_s_per_m * q.depth_rate_m_per_s);
-  const double zc = std::min(zs, q.radius_m);
-  out.horizontal_N = f_el * w.rolling_resistance_factor * std::sqrt(zc / (2.0 * q.radius_m - zc));
-  return out;
+  return wheel_reaction(card_.wheel, q, zs, f_el);
+}
+
+bool SurrogateSoil::solved_by_newton(const SoilContactQuery& q) const {
+  return q.part != SoilPart::opener && q.depth_m > 0.0 && q.tyre_stiffness_N_per_m > 0.0 &&
+         !(card_.cone_index.is_uniform() && q.depth_m <= q.radius_m);
 }
 
 }  // namespace ntsu::soil_surrogate

@@ -202,7 +202,17 @@ int matrix_scale_add_identity(realtype c, SUNMatrix A) {
   return 0;
 }
 
+void install(SUNMatrix A);
+
+/// A clone (CVODE's saved Jacobian is one) gets these operations too.
+SUNMatrix matrix_clone(SUNMatrix A) {
+  SUNMatrix B = SUNDenseMatrix(SM_ROWS_D(A), SM_COLUMNS_D(A), A->sunctx);
+  if (B) install(B);
+  return B;
+}
+
 void install(SUNMatrix A) {
+  A->ops->clone = matrix_clone;
   A->ops->copy = matrix_copy;
   A->ops->scaleaddi = matrix_scale_add_identity;
 }

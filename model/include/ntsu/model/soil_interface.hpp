@@ -93,6 +93,12 @@ class SoilEnvironment : public Terrain {
  public:
   /// Must be a pure function of its arguments (the integrator calls it at trial states).
   [[nodiscard]] virtual BodyLoads loads(double t, const BodyStates& states) const = 0;
+  /// loads(), and every body's penetration(*this, states[i], geometry[i]) into `penetrations`: an
+  /// observation needs both, and a soil that finds the surface under each body for its loads
+  /// anyway returns them from the same pass (the same values). By default, the two apart.
+  [[nodiscard]] virtual BodyLoads loads_and_penetrations(
+      double t, const BodyStates& states, const SoilBodies& geometry,
+      std::array<Penetration, kSoilBodies>& penetrations) const;
 };
 
 /// A soil with state of its own, advanced only forward by the run pipeline.

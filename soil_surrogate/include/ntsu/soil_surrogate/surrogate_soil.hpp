@@ -55,6 +55,11 @@ class SurrogateSoil final : public model::SoilEnvironment {
   /// The seam: each present body's penetration into reaction(), the force at its lowest point
   /// (the moment about a wheel's axle is -r times the draft).
   [[nodiscard]] model::BodyLoads loads(double t, const model::BodyStates& states) const override;
+  /// loads(), and the penetrations from the surface it finds for them (bodies not in contact, or
+  /// not present, too).
+  [[nodiscard]] model::BodyLoads loads_and_penetrations(
+      double t, const model::BodyStates& states, const model::SoilBodies& geometry,
+      std::array<model::Penetration, model::kSoilBodies>& penetrations) const override;
 
   /// The law for one contact.
   [[nodiscard]] SoilReaction reaction(const SoilContactQuery& q) const;
@@ -71,6 +76,12 @@ class SurrogateSoil final : public model::SoilEnvironment {
  private:
   /// reaction() with the heterogeneity at q.x_m given.
   [[nodiscard]] SoilReaction reaction(const SoilContactQuery& q, double heterogeneity) const;
+  /// loads() and, when given, the penetrations of `geometry`.
+  [[nodiscard]] model::BodyLoads loads(const model::BodyStates& states, const model::SoilBodies* geometry,
+                                       model::Penetration* penetrations) const;
+  /// A wheel in contact whose sinkage takes the Newton solve (a tyre, a profile not uniform or a
+  /// sinkage beyond the radius).
+  [[nodiscard]] bool solved_by_newton(const SoilContactQuery& q) const;
   /// H(x) from the Gaussian's value there.
   [[nodiscard]] double multiplier(double g) const;
 
