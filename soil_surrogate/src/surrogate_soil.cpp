@@ -66,6 +66,24 @@ struct WheelSinkage {
   [[nodiscard]] double sinkage() const { return u * u; }
 };
 
+/// The opener's law (MODEL.md section 5) at depth q.depth_m > 0, cone index multiplied by H.
+inline SoilReaction opener_reaction(const OpenerLawParams& o, const ConeIndexProfile& profile,
+                                    const SoilContactQuery& q, double H) {
+  SoilReaction out;
+  const double v2 = q.forward_speed_m_per_s * q.forward_speed_m_per_s;
+  const double d = q.depth_m;
+  const double ci = profile.mean_to(d) * H;
+  const double rd = d / kOpenerReferenceDepth_m;
+  const double pv = o.depth_exponent == 0.0 ? 1.0 : std::pow(rd, o.depth_exponent);
+  const double ph = o.draft_depth_exponent == 0.0 ? 1.0 : std::pow(rd, o.draft_depth_exponent);
+  const double bearing = o.bearing_coefficient * q.width_m * ci * footprint(q.radius_m, d) * pv *
+                         (1.0 + o.speed_coefficient_s2_per_m2 * v2);
+  out.vertical_N = std::max(0.0, bearing + o.damping_N_s_per_m * q.depth_rate_m_per_s);
+  out.horizontal_N = std::max(
+      0.0, o.draft_coefficient * q.width_m * ci * d * ph * (1.0 + o.draft_speed_coefficient_s2_per_m2 * v2));
+  return out;
+}
+
 /// A wheel's reaction from its sinkage z_s and elastic force: damping on the depth rate, and the
 /// rolling resistance from the sinkage.
 SoilReaction wheel_reaction(const WheelLawParams& w, const SoilContactQuery& q, double zs, double f_el) {
@@ -149,16 +167,18 @@ model::BodyLoads SurrogateSoil::loads(const model::BodyStates& states, const mod
   std::array<SoilReaction, model::kSoilBodies> r{};
   constexpr std::size_t kGauge = 1, kPress = 2;
   const bool pair = solved_by_newton(q[kGauge]) && solved_by_newton(q[kPress]);
-  for (std::size_t b = 0; b < model::kSoilBodies; ++b) {
-    if (q[b].depth_m > 0.0 && !(pair && b != 0)) r[b] = reaction(q[b], H[b]);
-  }
-  if (pair) {  // both wheels' Newton solves side by side, each as reaction() does it alone
+  if (!pair) {
+    for (std::size_t b = 0; b < model::kSoilBodies; ++b) {
+      if (q[b].depth_m > 0.0) r[b] = reaction(q[b], H[b]);
+    }
+  } else {  // both wheels' Newton solves side by side, and the opener's law beside them
     const ConeIndexProfile& ci = card_.cone_index;
     const double w = card_.wheel.bearing_coefficient;
     WheelSinkage a(ci, q[kGauge].depth_m, q[kGauge].tyre_stiffness_N_per_m, q[kGauge].radius_m,
                    w * q[kGauge].width_m * H[kGauge]);
     WheelSinkage c(ci, q[kPress].depth_m, q[kPress].tyre_stiffness_N_per_m, q[kPress].radius_m,
                    w * q[kPress].width_m * H[kPress]);
+    if (q[0].depth_m > 0.0) r[0] = opener_reaction(card_.opener, ci, q[0], H[0]);
     while (!(a.done && c.done)) {
       if (!a.done) a.step(ci);
       if (!c.done) c.step(ci);
@@ -197,24 +217,8 @@ SoilReaction SurrogateSoil::reaction(const SoilContactQuery& q) const {
 }
 
 SoilReaction SurrogateSoil::reaction(const SoilContactQuery& q, double H) const {
-  SoilReaction out;
-  if (q.depth_m <= 0.0) return out;
-  const double v2 = q.forward_speed_m_per_s * q.forward_speed_m_per_s;
-
-  if (q.part == SoilPart::opener) {
-    const OpenerLawParams& o = card_.opener;
-    const double d = q.depth_m;
-    const double ci = card_.cone_index.mean_to(d) * H;
-    const double rd = d / kOpenerReferenceDepth_m;
-    const double pv = o.depth_exponent == 0.0 ? 1.0 : std::pow(rd, o.depth_exponent);
-    const double ph = o.draft_depth_exponent == 0.0 ? 1.0 : std::pow(rd, o.draft_depth_exponent);
-    const double bearing = o.bearing_coefficient * q.width_m * ci * footprint(q.radius_m, d) * pv *
-                           (1.0 + o.speed_coefficient_s2_per_m2 * v2);
-    out.vertical_N = std::max(0.0, bearing + o.damping_N_s_per_m * q.depth_rate_m_per_s);
-    out.horizontal_N = std::max(
-        0.0, o.draft_coefficient * q.width_m * ci * d * ph * (1.0 + o.draft_speed_coefficient_s2_per_m2 * v2));
-    return out;
-  }
+  if (q.depth_m <= 0.0) return {};
+  if (q.part == SoilPart::opener) return opener_reaction(card_.opener, card_.cone_index, q, H);
 
   // Wheels: soil bearing in series with the tyre, F(z_s) = k_t (z - z_s). In closed form for a
   // uniform profile; otherwise by Newton (WheelSinkage).
