@@ -35,31 +35,24 @@ namespace serial {
 inline double* data(N_Vector v) { return NV_DATA_S(v); }
 inline sunindextype length(N_Vector v) { return NV_LENGTH_S(v); }
 
+/// y += a x, with a = 1 and a = -1 as an addition and a subtraction.
+void axpy(double a, const double* x, double* y, sunindextype n) {
+  if (a == 1.0) {
+    for (sunindextype i = 0; i < n; ++i) y[i] += x[i];
+  } else if (a == -1.0) {
+    for (sunindextype i = 0; i < n; ++i) y[i] -= x[i];
+  } else {
+    for (sunindextype i = 0; i < n; ++i) y[i] += a * x[i];
+  }
+}
+
 void linear_sum(realtype a, N_Vector x, realtype b, N_Vector y, N_Vector z) {
   const sunindextype n = length(x);
   double* xd = data(x);
   double* yd = data(y);
   double* zd = data(z);
-  if (b == 1.0 && z == y) {  // y += a x
-    if (a == 1.0) {
-      for (sunindextype i = 0; i < n; ++i) yd[i] += xd[i];
-    } else if (a == -1.0) {
-      for (sunindextype i = 0; i < n; ++i) yd[i] -= xd[i];
-    } else {
-      for (sunindextype i = 0; i < n; ++i) yd[i] += a * xd[i];
-    }
-    return;
-  }
-  if (a == 1.0 && z == x) {  // x += b y
-    if (b == 1.0) {
-      for (sunindextype i = 0; i < n; ++i) xd[i] += yd[i];
-    } else if (b == -1.0) {
-      for (sunindextype i = 0; i < n; ++i) xd[i] -= yd[i];
-    } else {
-      for (sunindextype i = 0; i < n; ++i) xd[i] += b * yd[i];
-    }
-    return;
-  }
+  if (b == 1.0 && z == y) return axpy(a, xd, yd, n);
+  if (a == 1.0 && z == x) return axpy(b, yd, xd, n);
   if (a == 1.0 && b == 1.0) {
     for (sunindextype i = 0; i < n; ++i) zd[i] = xd[i] + yd[i];
   } else if (a == 1.0 && b == -1.0) {

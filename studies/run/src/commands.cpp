@@ -1,10 +1,10 @@
 #include "ntsu/errors.hpp"
 #include "ntsu/run/commands.hpp"
 
-#include <optional>
 #include <fmt/format.h>
 
 #include <chrono>
+#include <optional>
 #include <filesystem>
 #include <unistd.h>
 #include <cmath>
