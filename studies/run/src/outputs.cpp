@@ -281,8 +281,8 @@ struct TimeseriesStream::State {
     block.reserve(kBlockRows * columns);
   }
 
-  /// Queues the producer's block and takes a written one back (no fresh memory a block: a block
-  /// freed by one thread while the other runs would cost both its pages again).
+  /// Queues the producer's block and takes a written one back, so that no block takes fresh
+  /// memory: a block freed by one thread while the other runs costs both threads its pages again.
   void hand_over() {
     if (block.empty()) return;
     std::vector<double> next;
