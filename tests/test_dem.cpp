@@ -4,8 +4,11 @@
 #include "dem_test_support.hpp"
 #include <gtest/gtest.h>
 
+#include <bit>
 #include <cmath>
+#include <cstdint>
 #include <numbers>
+#include <random>
 #include <sstream>
 #include <string>
 #include <vector>
@@ -18,6 +21,7 @@
 #include "ntsu/soil_surrogate/dem/bed.hpp"
 #include <nlohmann/json.hpp>
 #include "ntsu/soil_surrogate/dem/bond_calibration.hpp"
+#include "ntsu/soil_surrogate/dem/contact_law.hpp"
 #include "ntsu/soil_surrogate/dem/cone_test.hpp"
 
 namespace dem = ntsu::soil_surrogate::dem;
@@ -186,6 +190,135 @@ TEST(DemContact, RollingTorqueIsCappedAtMuRTimesRTimesNormal) {
     max_ratio = std::max(max_ratio, c[0].rolling_torque_N_m / limit);
   }
   EXPECT_NEAR(max_ratio, 1.0, 1e-9);
+}
+
+// The engine's pair pass computes two or four contacts at once in SSE2 or AVX lanes
+// (contact_law.hpp); each lane must give pair_contact's result bit for bit, whatever the other
+// lanes do: sticking, sliding, capped by the damping, separating (the normal force clipped at
+// zero), with or without rolling friction, fresh or loaded histories, and signed zeros.
+TEST(DemContact, LanedPairContactsAreBitIdenticalToTheScalarOne) {
+#if NTSU_DEM_PAIR_LANES
+  namespace contact = dem::contact;
+  std::mt19937_64 rng(2026);
+  std::uniform_real_distribution<double> u(-1.0, 1.0);
+  const auto vec = [&](double scale) { return Vec3{scale * u(rng), scale * u(rng), scale * u(rng)}; };
+  const auto same = [](Vec3 a, Vec3 b) {
+    return std::bit_cast<std::uint64_t>(a.x) == std::bit_cast<std::uint64_t>(b.x) &&
+           std::bit_cast<std::uint64_t>(a.y) == std::bit_cast<std::uint64_t>(b.y) &&
+           std::bit_cast<std::uint64_t>(a.z) == std::bit_cast<std::uint64_t>(b.z);
+  };
+  struct Case {
+    contact::PairInput in;
+    Vec3 slip, roll;
+  };
+  // a contact of one of several kinds, chosen by k
+  const auto make_case = [&](int k) {
+    Case c{};
+    c.in.ri = kR * (1.0 + 0.05 * u(rng));
+    c.in.rj = kR * (1.0 + 0.05 * u(rng));
+    c.in.rsum = c.in.ri + c.in.rj;
+    const double overlap = c.in.rsum * (k % 7 == 0 ? 1e-9 : 0.02 * std::abs(u(rng)));
+    const Vec3 dir = dem::shapes::normalized(vec(1.0));
+    const double dist = c.in.rsum - overlap;
+    c.in.d = Vec3{dist * dir.x, dist * dir.y, dist * dir.z};
+    c.in.dist2 = dem::shapes::dot(c.in.d, c.in.d);
+    const double m = 2650.0 * 4.0 / 3.0 * std::numbers::pi * kR * kR * kR;
+    c.in.inv_mi = 1.0 / (m * (1.0 + 0.1 * u(rng)));
+    c.in.inv_mj = 1.0 / (m * (1.0 + 0.1 * u(rng)));
+    const double speed = k % 5 == 0 ? 0.0 : (k % 3 == 0 ? 3.0 : 0.05);  // still, fast or slow
+    c.in.vi = vec(speed);
+    c.in.vj = vec(speed);
+    c.in.wi = vec(speed / kR);
+    c.in.wj = vec(speed / kR);
+    if (k % 11 == 0) c.in.vi = Vec3{-0.0, 0.0, -0.0};  // signed zeros
+    // the histories: none, small (sticking) or large (sliding, rolling at its limit)
+    const double hist = k % 4 == 0 ? 0.0 : (k % 4 == 1 ? 1e-7 : 1e-3);
+    c.slip = vec(hist);
+    c.roll = vec(hist * 1e-3);
+    return c;
+  };
+  for (const double mu_r : {0.0, 0.2}) {
+    const contact::ContactConstants law =
+        contact::make_constants(1e8, 3.8e7, 0.3, dem::Interaction{0.5, 0.268, mu_r});
+    const double dt = 5e-5;
+    int tested = 0, clipped = 0, at_limit = 0, below = 0;
+    for (int round = 0; round < 3000; ++round) {
+      constexpr int kMaxLanes = 4;
+      std::vector<Case> cases;
+      for (int l = 0; l < kMaxLanes; ++l) cases.push_back(make_case(round * kMaxLanes + l));
+      // the scalar results
+      std::vector<contact::PairOutput> want(kMaxLanes);
+      std::vector<Vec3> want_slip(kMaxLanes), want_roll(kMaxLanes);
+      for (int l = 0; l < kMaxLanes; ++l) {
+        want_slip[l] = cases[l].slip;
+        want_roll[l] = cases[l].roll;
+        want[l] = contact::pair_contact(law, dt, cases[l].in, want_slip[l], want_roll[l]);
+        // which regime it is in: the normal force clipped at zero, the tangential force at the
+        // Coulomb limit, or below it
+        const Vec3 f = want[l].f_i;
+        const double dist = std::sqrt(cases[l].in.dist2);
+        const Vec3 n{cases[l].in.d.x / dist, cases[l].in.d.y / dist, cases[l].in.d.z / dist};
+        const double fn = dem::shapes::dot(f, n);
+        const Vec3 ft{f.x - fn * n.x, f.y - fn * n.y, f.z - fn * n.z};
+        const double ftm = std::sqrt(dem::shapes::dot(ft, ft));
+        if (std::abs(fn) <= 1e-9 * ftm || (fn == 0.0 && ftm == 0.0))
+          ++clipped;
+        else if (std::abs(ftm - 0.268 * fn) <= 1e-9 * fn)
+          ++at_limit;
+        else if (ftm < 0.268 * fn)
+          ++below;
+      }
+      const auto check = [&](auto run_lanes, int lanes) {
+        for (int first = 0; first + lanes <= kMaxLanes; first += lanes) {
+          struct Pairs {
+            Case* c;
+            contact::PairOutput* out;
+            Vec3 d(int l) const { return c[l].in.d; }
+            double dist2(int l) const { return c[l].in.dist2; }
+            double rsum(int l) const { return c[l].in.rsum; }
+            double ri(int l) const { return c[l].in.ri; }
+            double rj(int l) const { return c[l].in.rj; }
+            double inv_mi(int l) const { return c[l].in.inv_mi; }
+            double inv_mj(int l) const { return c[l].in.inv_mj; }
+            Vec3 vi(int l) const { return c[l].in.vi; }
+            Vec3 vj(int l) const { return c[l].in.vj; }
+            Vec3 wi(int l) const { return c[l].in.wi; }
+            Vec3 wj(int l) const { return c[l].in.wj; }
+            Vec3& slip(int l) const { return c[l].slip; }
+            Vec3& roll(int l) const { return c[l].roll; }
+            Vec3& f_i(int l) const { return out[l].f_i; }
+            Vec3& t_i(int l) const { return out[l].t_i; }
+            Vec3& f_j(int l) const { return out[l].f_j; }
+            Vec3& t_j(int l) const { return out[l].t_j; }
+          };
+          std::vector<Case> mine(cases.begin() + first, cases.begin() + first + lanes);
+          std::vector<contact::PairOutput> got(static_cast<std::size_t>(lanes));
+          Pairs pairs{mine.data(), got.data()};
+          run_lanes(pairs);
+          for (int l = 0; l < lanes; ++l) {
+            const int w = first + l;
+            const bool ok = same(got[l].f_i, want[w].f_i) && same(got[l].t_i, want[w].t_i) &&
+                            same(got[l].f_j, want[w].f_j) && same(got[l].t_j, want[w].t_j) &&
+                            same(mine[l].slip, want_slip[w]) && same(mine[l].roll, want_roll[w]);
+            ASSERT_TRUE(ok) << lanes << " lanes, round " << round << ", lane " << l << ", mu_r " << mu_r;
+            ++tested;
+          }
+        }
+      };
+      check([&](auto& pairs) { contact::lanes2::pair_contacts(law, dt, pairs); }, 2);
+#if NTSU_DEM_PAIR_LANES_AVX
+      if (contact::has_avx()) check([&](auto& pairs) { contact::lanes4::pair_contacts(law, dt, pairs); }, 4);
+#endif
+    }
+    EXPECT_GE(tested, 3000 * 4);
+    // every regime was met, so each lane select was taken both ways
+    EXPECT_GT(clipped, 100);
+    EXPECT_GT(at_limit, 100);
+    EXPECT_GT(below, 100);
+  }
+#else
+  GTEST_SKIP() << "no SSE2 lanes on this processor: the engine uses the scalar contact only";
+#endif
 }
 
 namespace {

@@ -1,6 +1,7 @@
 #include "ntsu/errors.hpp"
 #include "ntsu/join.hpp"
 #include "ntsu/soil_surrogate/dem/engine.hpp"
+#include "ntsu/soil_surrogate/dem/contact_law.hpp"
 
 #include "binary_io.hpp"
 
@@ -31,74 +32,11 @@ using shapes::operator*;
 using shapes::operator+=;
 using shapes::operator-=;
 
-/// Removes the component of a along the unit normal n (the history vector turns with the contact
-/// plane; over one step the turn is tiny, so the length change is of second order).
-inline Vec3 turn_into_plane(Vec3 a, Vec3 n) { return a - dot(a, n) * n; }
-
-/// Material constants of one kind of contact.
-struct ContactConstants {
-  double e_star, g_star, gamma, mu, mu_r;
-  double st_per_sn, sqrt_st_per_sn;  ///< tangential over normal stiffness, and its root
-};
-
-/// Result of one Hertz-Mindlin contact on the first body.
-struct ContactForce {
-  Vec3 force;       ///< on the first body
-  Vec3 tangential;  ///< its tangential part
-  Vec3 rolling;     ///< rolling torque on the first body
-  double normal;
-};
-
-/// Hertz-Mindlin (no slip) with restitution damping, Coulomb limit and EPSD2 rolling friction.
-/// n points from the second body to the first, vc is the velocity of the first body's contact
-/// point relative to the second's, wrel the relative angular velocity; slip and roll are the
-/// contact's history, updated here.
-inline ContactForce hertz_mindlin(const ContactConstants& c, Vec3 n, double overlap, Vec3 vc, Vec3 wrel,
-                                  double r_eff, double m_eff, double dt, Vec3& slip, Vec3& roll) {
-  ContactForce out{};
-  const double sn = shapes::hertz_normal_stiffness_N_per_m(c.e_star, r_eff, overlap);
-  const double st = c.st_per_sn * sn;
-  const double damp_n = c.gamma * std::sqrt(m_eff * sn);
-  const double vn = dot(vc, n);
-  const Vec3 vt = vc - vn * n;
-  double fn = (2.0 / 3.0) * sn * overlap - damp_n * vn;
-  if (fn < 0.0) fn = 0.0;
-  out.normal = fn;
-
-  // tangential spring, turned with the contact plane, capped at mu F_n
-  slip = turn_into_plane(slip, n) + dt * vt;
-  const double limit = c.mu * fn;
-  Vec3 ft = -st * slip;
-  const double ft2 = dot(ft, ft);
-  if (ft2 > limit * limit) {
-    const double s = limit / std::sqrt(ft2);
-    slip = s * slip;
-    ft = s * ft;
-  } else {
-    ft -= (c.sqrt_st_per_sn * damp_n) * vt;
-    const double mag2 = dot(ft, ft);
-    if (mag2 > limit * limit) ft = (limit / std::sqrt(mag2)) * ft;
-  }
-  out.tangential = ft;
-  out.force = fn * n + ft;
-
-  // rolling resistance: elastic-plastic spring on the relative rolling (twist removed)
-  if (c.mu_r > 0.0) {
-    const Vec3 wr = wrel - dot(wrel, n) * n;
-    const double kr = 2.25 * sn * c.mu_r * c.mu_r * r_eff * r_eff;
-    roll = turn_into_plane(roll, n) - (kr * dt) * wr;
-    const double rlimit = c.mu_r * r_eff * fn;
-    const double rm2 = dot(roll, roll);
-    if (rm2 > rlimit * rlimit) roll = (rlimit / std::sqrt(rm2)) * roll;
-    out.rolling = roll;
-  }
-  return out;
-}
-
-ContactConstants make_constants(double e_star, double g_star, double gamma, const Interaction& i) {
-  const double st_per_sn = 4.0 * g_star / e_star;  // 8 G* sqrt(R d) / (2 E* sqrt(R d))
-  return {e_star, g_star, gamma, i.static_friction, i.rolling_friction, st_per_sn, std::sqrt(st_per_sn)};
-}
+using contact::ContactConstants;
+using contact::ContactForce;
+using contact::hertz_mindlin;
+using contact::make_constants;
+using contact::turn_into_plane;
 
 using shapes::effective_modulus;
 using shapes::effective_shear_modulus;
@@ -814,39 +752,106 @@ void Engine::pair_forces() {
   const ContactConstants c = make_constants(e_ss_, g_ss_, gamma_ss_, params_.soil_soil);
   const double dt = params_.time_step_s;
   const int nt = threads_;
-#pragma omp parallel for num_threads(nt) schedule(static)
-  for (std::size_t i = 0; i < n; ++i) {
-    const Vec3 xi = x_[i], vi = v_[i], wi = w_[i];
-    const double ri = radius_[i], inv_mi = inv_mass_[i];
-    for (std::uint32_t k = pair_begin_[i]; k < pair_begin_[i + 1]; ++k) {
-      const std::uint32_t j = pair_j_[k];
-      const Vec3 d = xi - x_[j];
-      const double rsum = ri + radius_[j];
-      const double dist2 = dot(d, d);
-      if (dist2 >= rsum * rsum) {
-        if (pair_touch_[k]) {  // the contact just ended: forget its history
-          pair_touch_[k] = 0;
+  const auto input = [&](std::uint32_t i, std::uint32_t j, Vec3 d, double dist2, double rsum) {
+    return contact::PairInput{d,        dist2,          rsum,  radius_[i], radius_[j], inv_mass_[i],
+                              inv_mass_[j], v_[i], v_[j], w_[i], w_[j]};
+  };
+  const auto store = [&](std::uint32_t k, const contact::PairOutput& o) {
+    pair_out_[k] = SideOut{o.f_i, o.t_i};
+    rev_out_[pair_rev_slot_[k]] = SideOut{o.f_j, o.t_j};
+  };
+#pragma omp parallel num_threads(nt)
+  {
+#if NTSU_DEM_PAIR_LANES
+    // The touching pairs of a thread's particles are queued and computed two at a time (see
+    // contact_law.hpp); each pair writes only its own history and outputs, so the order is free.
+    constexpr int kQueue = 32;
+    struct Queued {
+      std::uint32_t k, i, j;
+      Vec3 d;
+      double dist2, rsum;
+    };
+    std::array<Queued, kQueue> queue;
+    int queued = 0;
+    [[maybe_unused]] const bool avx = contact::has_avx();
+    // the lanes' view of queue[first ...]: inputs from the particles, history and outputs in place
+    struct Lanes {
+      Engine& e;
+      const Queued* q;
+      Vec3 d(int l) const { return q[l].d; }
+      double dist2(int l) const { return q[l].dist2; }
+      double rsum(int l) const { return q[l].rsum; }
+      double ri(int l) const { return e.radius_[q[l].i]; }
+      double rj(int l) const { return e.radius_[q[l].j]; }
+      double inv_mi(int l) const { return e.inv_mass_[q[l].i]; }
+      double inv_mj(int l) const { return e.inv_mass_[q[l].j]; }
+      Vec3 vi(int l) const { return e.v_[q[l].i]; }
+      Vec3 vj(int l) const { return e.v_[q[l].j]; }
+      Vec3 wi(int l) const { return e.w_[q[l].i]; }
+      Vec3 wj(int l) const { return e.w_[q[l].j]; }
+      Vec3& slip(int l) const { return e.pair_slip_[q[l].k]; }
+      Vec3& roll(int l) const { return e.pair_roll_[q[l].k]; }
+      Vec3& f_i(int l) const { return e.pair_out_[q[l].k].f; }
+      Vec3& t_i(int l) const { return e.pair_out_[q[l].k].t; }
+      Vec3& f_j(int l) const { return e.rev_out_[e.pair_rev_slot_[q[l].k]].f; }
+      Vec3& t_j(int l) const { return e.rev_out_[e.pair_rev_slot_[q[l].k]].t; }
+    };
+    const auto flush = [&] {
+      int q = 0;
+#if NTSU_DEM_PAIR_LANES_AVX
+      if (avx) {
+        for (; q + 4 <= queued; q += 4) {
+          Lanes lanes{*this, &queue[q]};
+          contact::lanes4::pair_contacts(c, dt, lanes);
+        }
+      }
+#endif
+      for (; q + 2 <= queued; q += 2) {
+        Lanes lanes{*this, &queue[q]};
+        contact::lanes2::pair_contacts(c, dt, lanes);
+      }
+      if (q < queued) {
+        const Queued& a = queue[q];
+        store(a.k, contact::pair_contact(c, dt, input(a.i, a.j, a.d, a.dist2, a.rsum), pair_slip_[a.k],
+                                         pair_roll_[a.k]));
+      }
+      queued = 0;
+    };
+#endif
+#pragma omp for schedule(static) nowait
+    for (std::size_t i = 0; i < n; ++i) {
+      const Vec3 xi = x_[i];
+      const double ri = radius_[i];
+      for (std::uint32_t k = pair_begin_[i]; k < pair_begin_[i + 1]; ++k) {
+        const std::uint32_t j = pair_j_[k];
+        const Vec3 d = xi - x_[j];
+        const double rsum = ri + radius_[j];
+        const double dist2 = dot(d, d);
+        const bool touching = !(dist2 >= rsum * rsum);
+        const bool ended = pair_touch_[k] && !touching;
+        pair_touch_[k] = touching;
+        if (ended) {  // the contact just ended: forget its history
           pair_slip_[k] = Vec3{};
           pair_roll_[k] = Vec3{};
           pair_out_[k] = SideOut{};
           rev_out_[pair_rev_slot_[k]] = SideOut{};
         }
-        continue;
+#if NTSU_DEM_PAIR_LANES
+        // queued without a branch on touching (about as often taken as not): the slot is taken
+        // only when it is
+        queue[queued] = Queued{k, static_cast<std::uint32_t>(i), j, d, dist2, rsum};
+        queued += touching;
+        if (queued == kQueue) flush();
+#else
+        if (!touching) continue;
+        store(k, contact::pair_contact(c, dt, input(static_cast<std::uint32_t>(i), j, d, dist2, rsum),
+                                       pair_slip_[k], pair_roll_[k]));
+#endif
       }
-      pair_touch_[k] = 1;
-      const double dist = std::sqrt(dist2);
-      const Vec3 nrm = (1.0 / dist) * d;
-      const double overlap = rsum - dist;
-      const double ai = ri - 0.5 * overlap, aj = radius_[j] - 0.5 * overlap;
-      const Vec3 vc = vi - v_[j] - cross(ai * wi + aj * w_[j], nrm);
-      const double r_eff = ri * radius_[j] / rsum;
-      const double m_eff = 1.0 / (inv_mi + inv_mass_[j]);
-      const ContactForce cf =
-          hertz_mindlin(c, nrm, overlap, vc, wi - w_[j], r_eff, m_eff, dt, pair_slip_[k], pair_roll_[k]);
-      const Vec3 nxt = cross(nrm, cf.tangential);
-      pair_out_[k] = SideOut{cf.force, -ai * nxt + cf.rolling};
-      rev_out_[pair_rev_slot_[k]] = SideOut{-cf.force, -aj * nxt - cf.rolling};
     }
+#if NTSU_DEM_PAIR_LANES
+    flush();
+#endif
   }
 }
 
