@@ -763,8 +763,9 @@ void Engine::pair_forces() {
 #pragma omp parallel num_threads(nt)
   {
 #if NTSU_DEM_PAIR_LANES
-    // The touching pairs of a thread's particles are queued and computed two at a time (see
-    // contact_law.hpp); each pair writes only its own history and outputs, so the order is free.
+    // The touching pairs of a thread's particles are queued and computed four (AVX) or two (SSE2)
+    // at a time (see contact_law.hpp); each pair writes only its own history and outputs, so the
+    // order is free.
     constexpr int kQueue = 32;
     struct Queued {
       std::uint32_t k, i, j;
