@@ -9,12 +9,14 @@
 #   thick8    discs 8 mm thick instead of 4 (unit card opener_disc_thickness_m);
 #   angle20   discs 20 deg apart instead of 11 (opener_included_angle_deg);
 #   weakbond  bonds that break: critical stresses 3e3 Pa instead of 3e5 (a bed and a cone test of
-#             its own, since the cone index changes with them).
+#             its own, since the cone index changes with them);
+#   disc12    bond discs as wide as the contact radius (disc_radius_factor 1.2 instead of 1.0: the
+#             study gives no value; 6 mm / 5 mm), a bed and a cone test of its own as weakbond's.
 # The variant files are made from the shipped ones with sed, into OUT. Each tool test is a record
-# that a rerun reuses. About 15 min on 2 cores.
+# that a rerun reuses. About 15 min on 2 cores for the first four; base and disc12 alone, 7 min.
 #
 #   scripts/dem-opener-probes.sh [OUT]     (default OUT: dem-opener-probes)
-#   NTSU=path/to/ntsu THREADS=N
+#   NTSU=path/to/ntsu THREADS=N PROBES="base thick8 angle20 weakbond disc12" (the default: all)
 # ---------------------------------------------------------------------------
 set -euo pipefail
 ROOT=$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)
@@ -39,26 +41,46 @@ variant "$OUT/weakbond.toml" "$PARAMS" \
   's/^critical_normal_stress_Pa = 3e5/critical_normal_stress_Pa = 3e3/; s/^critical_shear_stress_Pa = 3e5/critical_shear_stress_Pa = 3e3/' \
   '^critical_shear_stress_Pa = 3e3'
 
+variant "$OUT/disc12.toml" "$PARAMS" 's/^disc_radius_factor = 1.0 /disc_radius_factor = 1.2 /' \
+  '^disc_radius_factor = 1.2 '
+PROBES=${PROBES:-base thick8 angle20 weakbond disc12}
+for v in $PROBES; do
+  case $v in base|thick8|angle20|weakbond|disc12) ;; *) echo "dem-opener-probes.sh: unknown probe $v" >&2; exit 2 ;; esac
+done
+want() { [[ " $PROBES " == *" $1 "* ]]; }
+
 BED=(--length 0.8 --width 0.4 --height 0.12 --seed 1 --threads "$THREADS" --no-progress)
 TESTS=(--depths 25,40 --speeds 1.94 --no-wheels --no-loading-pass --threads "$THREADS")
-[ -s "$OUT/calibrated.bed" ] || "$NTSU" bed --set calibrated "${BED[@]}" --out "$OUT/calibrated.bed"
-[ -s "$OUT/weak.bed" ] || "$NTSU" bed --params "$OUT/weakbond.toml" "${BED[@]}" --out "$OUT/weak.bed"
-
-"$NTSU" calibrate --forces --set calibrated --bed "$OUT/calibrated.bed" "${TESTS[@]}" \
-  --report "$OUT/base" --out "$OUT/base/card.toml" > "$OUT/base.txt"
-for v in thick8 angle20; do
-  "$NTSU" calibrate --forces --set calibrated --bed "$OUT/calibrated.bed" --unit "$OUT/$v.toml" "${TESTS[@]}" \
-    --report "$OUT/$v" --out "$OUT/$v/card.toml" > "$OUT/$v.txt"
-done
-"$NTSU" calibrate --forces --bed "$OUT/weak.bed" --base-card "$ROOT/field_data/soils/loam_ci018.toml" "${TESTS[@]}" \
-  --report "$OUT/weakbond" --out "$OUT/weakbond/card.toml" > "$OUT/weakbond.txt"
-[ -s "$OUT/cone_weak/summary.json" ] ||
-  "$NTSU" cone --params "$OUT/weakbond.toml" --threads "$THREADS" --no-progress --out "$OUT/cone_weak" > "$OUT/cone_weak.txt"
+# a probe of the unit card: the calibrated set's bed, the variant unit
+unit_probe() {  # NAME UNIT_FILE
+  "$NTSU" calibrate --forces --set calibrated --bed "$OUT/calibrated.bed" --unit "$2" "${TESTS[@]}" \
+    --report "$OUT/$1" --out "$OUT/$1/card.toml" > "$OUT/$1.txt"
+}
+# a probe of the soil's parameters: a bed, the tool tests and a cone test of its own
+params_probe() {  # NAME PARAMS_FILE
+  [ -s "$OUT/$1.bed" ] || "$NTSU" bed --params "$2" "${BED[@]}" --out "$OUT/$1.bed"
+  "$NTSU" calibrate --forces --bed "$OUT/$1.bed" --base-card "$ROOT/field_data/soils/loam_ci018.toml" "${TESTS[@]}" \
+    --report "$OUT/$1" --out "$OUT/$1/card.toml" > "$OUT/$1.txt"
+  [ -s "$OUT/cone_$1/summary.json" ] ||
+    "$NTSU" cone --params "$2" --threads "$THREADS" --no-progress --out "$OUT/cone_$1" > "$OUT/cone_$1.txt"
+}
+if want base || want thick8 || want angle20; then
+  [ -s "$OUT/calibrated.bed" ] || "$NTSU" bed --set calibrated "${BED[@]}" --out "$OUT/calibrated.bed"
+fi
+if want base; then
+  "$NTSU" calibrate --forces --set calibrated --bed "$OUT/calibrated.bed" "${TESTS[@]}" \
+    --report "$OUT/base" --out "$OUT/base/card.toml" > "$OUT/base.txt"
+fi
+want thick8 && unit_probe thick8 "$OUT/thick8.toml"
+want angle20 && unit_probe angle20 "$OUT/angle20.toml"
+want weakbond && params_probe weakbond "$OUT/weakbond.toml"
+want disc12 && params_probe disc12 "$OUT/disc12.toml"
 
 echo "opener at 1.94 m/s (vertical +- sd / draft, N); the calibrated set's cone index is in field_data/dem/runs/scale_calibrated"
-for v in base thick8 angle20 weakbond; do
+for v in $PROBES; do
   printf '%-9s' "$v"
   grep -E '^  opener_d(25|40)_' "$OUT/$v.txt" | awk '{printf "  %s %s +- %s / %s", $1, $2, $4, $5}'
   echo
+  [ -s "$OUT/cone_$v.txt" ] && grep -E "mean 0-100 mm" "$OUT/cone_$v.txt" | head -n 1
 done
-grep -E 'mean 0-100 mm' "$OUT/cone_weak.txt" "$OUT/cone_weak/summary.json" 2>/dev/null | head -n 1 || true
+true
