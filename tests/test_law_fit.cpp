@@ -167,3 +167,38 @@ TEST(LawFit, RefusesWhatItCannotFit) {
   pts[2].vertical_N = std::nan("");
   EXPECT_THROW((void)ss::fit_law("opener", pts, s.truth, s.bodies), ntsu::InputError);
 }
+
+// The heterogeneity from the tests' fluctuation: a synthetic cv recovered, the wheels left out, and
+// the deep tests weighted over the shallow ones.
+TEST(LawFit, FluctuationRecoversTheOpenersCoefficientOfVariation) {
+  const Synthetic s;
+  std::vector<ss::ToolPoint> pts = s.points(0.0);
+  for (auto& p : pts) p.vertical_sd_N = (p.part == ss::SoilPart::opener ? 0.07 : 0.5) * p.vertical_N;
+  const ss::FluctuationFit f = ss::fit_fluctuation(pts);
+  EXPECT_EQ(f.tests, 21u);
+  EXPECT_NEAR(f.cv, 0.07, 1e-12);
+  EXPECT_NEAR(f.rms_N, 0.0, 1e-9);
+  EXPECT_NEAR(f.cv_min, 0.07, 1e-12);
+  EXPECT_NEAR(f.cv_max, 0.07, 1e-12);
+
+  // a shallow test with a large relative sd moves the fit little: sum sd F / sum F^2
+  double sf = 0.0, ff = 0.0;
+  for (auto& p : pts) {
+    if (p.part != ss::SoilPart::opener) continue;
+    if (p.depth_m == 0.01) p.vertical_sd_N = 0.2 * p.vertical_N;
+    sf += p.vertical_sd_N * p.vertical_N;
+    ff += p.vertical_N * p.vertical_N;
+  }
+  const ss::FluctuationFit g = ss::fit_fluctuation(pts);
+  EXPECT_DOUBLE_EQ(g.cv, sf / ff);
+  EXPECT_GT(g.cv, 0.07);
+  EXPECT_LT(g.cv, 0.08);
+  EXPECT_NEAR(g.cv_max, 0.2, 1e-12);
+  EXPECT_GT(g.rms_N, 0.0);
+
+  // no opener test: nothing to fit
+  std::vector<ss::ToolPoint> wheels;
+  for (const auto& p : pts)
+    if (p.part != ss::SoilPart::opener) wheels.push_back(p);
+  EXPECT_EQ(ss::fit_fluctuation(wheels).tests, 0u);
+}

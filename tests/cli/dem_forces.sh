@@ -44,6 +44,19 @@ case "$CASE" in
     got=$(grep -m1 '^bearing_coefficient' fitted.toml | sed 's/.*= *//')
     awk -v a="$want" -v b="$got" 'BEGIN { exit !(a == b && a > 0) }' || fail "card bearing coefficient $got, fit $want"
     grep -q 'calibrate --forces' fitted.toml || fail "the card does not record its provenance"
+    # its heterogeneity is the opener tests' fluctuation: sum sd F / sum F^2 over forces.csv's opener rows
+    python3 - rep/forces.csv rep/force_fit.json fitted.toml "$REF_SOIL" <<'PY' || fail "the card's heterogeneity is not the opener tests' fluctuation"
+import csv, json, re, sys
+rows = [r for r in csv.DictReader(l for l in open(sys.argv[1]) if not l.startswith("#")) if r["part"] == "opener"]
+want = sum(float(r["vertical_sd_N"]) * float(r["vertical_N"]) for r in rows) / sum(float(r["vertical_N"]) ** 2 for r in rows)
+fit = json.load(open(sys.argv[2]))["fluctuation"]
+card = float(re.search(r"^coefficient_of_variation = (\S+)", open(sys.argv[3]).read(), re.M).group(1))
+base = float(re.search(r"^coefficient_of_variation = (\S+)", open(sys.argv[4]).read(), re.M).group(1))
+ok = fit["opener_tests"] == len(rows) == 4 and card == fit["coefficient_of_variation"] and abs(card - want) <= 1e-4 * want
+ok = ok and card != base and fit["base_coefficient_of_variation"] == base
+print(f"cv card {card} fit {fit['coefficient_of_variation']} from the table {want} base {base}")
+sys.exit(0 if ok else 1)
+PY
     grep -q 'bed_sha256' rep/force_fit.json || grep -q '"sha256"' rep/force_fit.json || fail "force_fit.json lacks the bed's checksum"
     run sim simulate --soil fitted.toml "${SHORT[@]}" --out s
     expect_rc 0

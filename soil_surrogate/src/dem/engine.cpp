@@ -22,21 +22,10 @@
 namespace ntsu::soil_surrogate::dem {
 namespace {
 
-// ---- small vector algebra: the shapes' operators (one definition for the engine and the shapes)
-using shapes::cross;
-using shapes::dot;
+// ---- the contact law and, through it, the shapes' vector operators (one definition for the
+// engine, the law and the shapes); norm is the one the law does not bring
+using namespace contact;
 using shapes::norm;
-using shapes::operator+;
-using shapes::operator-;
-using shapes::operator*;
-using shapes::operator+=;
-using shapes::operator-=;
-
-using contact::ContactConstants;
-using contact::ContactForce;
-using contact::hertz_mindlin;
-using contact::make_constants;
-using contact::turn_into_plane;
 
 using shapes::effective_modulus;
 using shapes::effective_shear_modulus;

@@ -353,7 +353,8 @@ ForceCalibrationReport run_force_calibration(const ForceCalibrationOptions& o) {
   std::vector<std::size_t> point_spec;
   for (std::size_t i = 0; i < specs.size(); ++i) {
     if (specs[i].loading_pass) continue;
-    points.push_back({specs[i].part, specs[i].depth_m, specs[i].speed_m_per_s, results[i].vertical_mean_N, results[i].draft_mean_N});
+    points.push_back({specs[i].part, specs[i].depth_m, specs[i].speed_m_per_s, results[i].vertical_mean_N, results[i].draft_mean_N,
+                      results[i].vertical_sd_N});
     point_spec.push_back(i);
   }
   std::vector<ss::LawFit> fits;
@@ -362,6 +363,10 @@ ForceCalibrationReport run_force_calibration(const ForceCalibrationOptions& o) {
   for (const auto& p : points) wheel_points = wheel_points || p.part != ss::SoilPart::opener;
   if (wheel_points) fits.push_back(ss::fit_law("wheel", points, base, bodies));
   ss::SoilCard card = ss::apply_fits(base, fits);
+  // the fluctuation about the steady force: the card's heterogeneity (its correlation length is
+  // kept: a test's travel is too short to measure it)
+  const ss::FluctuationFit fluct = ss::fit_fluctuation(points);
+  if (fluct.tests > 0) card.heterogeneity.coefficient_of_variation = fluct.cv;
   const double wall = seconds_since(t0);
 
   // ---- the report
@@ -451,6 +456,16 @@ ForceCalibrationReport run_force_calibration(const ForceCalibrationOptions& o) {
                          {"draft_r2", std::isfinite(f.draft_r2) ? Json(f.draft_r2) : Json()},
                          {"vertical_depth_exponent_residual", f.vertical_depth_exponent_residual}});
   }
+  if (fluct.tests == 0)
+    text += fmt::format("  opener force fluctuation: no opener test has a positive force; heterogeneity kept from the base card (cv {:.5g})\n",
+                        base.heterogeneity.coefficient_of_variation);
+  else
+    text += fmt::format("  opener force fluctuation: cv {:.4f} (sd = cv x mean force, least squares over {} opener tests, whose own sd / mean "
+                        "run from {:.3f} to {:.3f}; rms {:.1f} N)\n"
+                        "    heterogeneity.coefficient_of_variation = {:.5g} (the base card's: {:.5g}); correlation_length_m = {:g} kept "
+                        "(the tests' {:g} m of travel cannot measure it)\n",
+                        fluct.cv, fluct.tests, fluct.cv_min, fluct.cv_max, fluct.rms_N, fluct.cv,
+                        base.heterogeneity.coefficient_of_variation, base.heterogeneity.correlation_length_m, o.travel_m);
   for (const auto& h : hysteresis)
     text += fmt::format("  loading pass at {:g} mm: {:.1f} N going down, {:.1f} N coming up\n", h["depth_mm"].get<double>(),
                         h["loading_N"].get<double>(), h["unloading_N"].get<double>());
@@ -465,6 +480,10 @@ ForceCalibrationReport run_force_calibration(const ForceCalibrationOptions& o) {
   j["options"] = {{"depths_mm", o.depths_mm}, {"speeds_m_per_s", o.speeds_m_per_s}, {"sinkages_mm", o.wheels ? Json(o.sinkages_mm) : Json()},
                   {"settle_m", o.settle_m}, {"travel_m", o.travel_m}, {"loading_pass", o.loading_pass}};
   j["fits"] = fits_json;
+  j["fluctuation"] = {{"coefficient_of_variation", fluct.tests ? Json(fluct.cv) : Json()}, {"opener_tests", fluct.tests}, {"rms_N", fluct.rms_N},
+                      {"test_cv_min", fluct.cv_min}, {"test_cv_max", fluct.cv_max},
+                      {"base_coefficient_of_variation", base.heterogeneity.coefficient_of_variation},
+                      {"correlation_length_m", base.heterogeneity.correlation_length_m}};
   j["loading_pass"] = hysteresis;
   j["wall_time_s"] = wall;
 
@@ -477,8 +496,10 @@ ForceCalibrationReport run_force_calibration(const ForceCalibrationOptions& o) {
     card.status = "DEM tool tests";
     card.provenance = fmt::format(
         "ntsu {} calibrate --forces: opener{} law coefficients fitted to {} steady tool tests in bed {} (sha256 {}, set {}); "
-        "profile, heterogeneity and other coefficients from {}; report {}",
+        "{}; profile, correlation length and other coefficients from {}; report {}",
         ntsu_version(), wheel_points ? " and wheel" : "", points.size(), o.bed_file->filename().string(), bedf.sha256.substr(0, 16), set,
+        fluct.tests ? fmt::format("heterogeneity cv from the opener's force fluctuation in {} of them", fluct.tests)
+                    : std::string("heterogeneity cv from the base card (no opener test to fit it)"),
         j["base_card"].get<std::string>(), o.report_dir.string());
     if (auto p = card.validate(); !p.empty()) {
       const std::string why = "the fitted card is outside the card's ranges, so it was not written:\n  " + join(p, "\n  ");

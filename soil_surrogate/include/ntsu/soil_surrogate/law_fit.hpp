@@ -34,6 +34,7 @@ struct ToolPoint {
   double speed_m_per_s = 0.0;
   double vertical_N = 0.0;
   double draft_N = 0.0;
+  double vertical_sd_N = 0.0;  ///< the vertical force's standard deviation over the same travel
 };
 
 struct FittedCoefficient {
@@ -63,6 +64,21 @@ struct LawFit {
 /// point (so that nothing can be fitted).
 [[nodiscard]] LawFit fit_law(const std::string& law, const std::vector<ToolPoint>& points, const SoilCard& base,
                              const model::SoilBodies& bodies);
+
+/// The soil's heterogeneity as the opener's tool tests show it. The card's field multiplies the law
+/// at each point by a lognormal factor of mean 1 and coefficient of variation cv, so at a constant
+/// depth the force's sd is cv times its mean. cv is the least-squares slope, through the origin, of
+/// the tests' vertical sd on their mean force (sum sd F / sum F^2), which weights the deep tests,
+/// where the unit works, over the shallow ones. Only the opener's tests count: it carries most of
+/// the unit's weight, and the wheels' sd holds their rolling chatter too.
+struct FluctuationFit {
+  double cv = 0.0;         ///< the fitted coefficient of variation
+  std::size_t tests = 0;   ///< opener tests used
+  double rms_N = 0.0;      ///< rms of sd - cv F over those tests
+  double cv_min = 0.0, cv_max = 0.0;  ///< the tests' own sd / F, smallest and largest
+};
+/// tests == 0 (and cv 0) when no opener test has a positive mean force: nothing to fit.
+[[nodiscard]] FluctuationFit fit_fluctuation(const std::vector<ToolPoint>& points);
 
 /// The base card with each fit's fitted coefficients written in.
 [[nodiscard]] SoilCard apply_fits(const SoilCard& base, const std::vector<LawFit>& fits);
