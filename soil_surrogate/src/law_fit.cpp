@@ -253,24 +253,25 @@ LawFit fit_law(const std::string& law, const std::vector<ToolPoint>& points, con
 }
 
 FluctuationFit fit_fluctuation(const std::vector<ToolPoint>& points) {
+  std::vector<const ToolPoint*> opener;  // the opener's tests with a positive mean force
+  for (const ToolPoint& p : points)
+    if (p.part == SoilPart::opener && p.vertical_N > 0.0) opener.push_back(&p);
+  if (opener.empty()) return FluctuationFit{};
   FluctuationFit out;
-  double sf = 0.0, ff = 0.0;
+  out.tests = opener.size();
   out.cv_min = std::numeric_limits<double>::infinity();
   out.cv_max = 0.0;
-  for (const ToolPoint& p : points) {
-    if (p.part != SoilPart::opener || !(p.vertical_N > 0.0)) continue;
-    sf += p.vertical_sd_N * p.vertical_N;
-    ff += p.vertical_N * p.vertical_N;
-    out.cv_min = std::min(out.cv_min, p.vertical_sd_N / p.vertical_N);
-    out.cv_max = std::max(out.cv_max, p.vertical_sd_N / p.vertical_N);
-    ++out.tests;
+  double sf = 0.0, ff = 0.0;
+  for (const ToolPoint* p : opener) {
+    sf += p->vertical_sd_N * p->vertical_N;
+    ff += p->vertical_N * p->vertical_N;
+    out.cv_min = std::min(out.cv_min, p->vertical_sd_N / p->vertical_N);
+    out.cv_max = std::max(out.cv_max, p->vertical_sd_N / p->vertical_N);
   }
-  if (out.tests == 0) return FluctuationFit{};
   out.cv = sf / ff;
   double ss = 0.0;
-  for (const ToolPoint& p : points) {
-    if (p.part != SoilPart::opener || !(p.vertical_N > 0.0)) continue;
-    const double r = p.vertical_sd_N - out.cv * p.vertical_N;
+  for (const ToolPoint* p : opener) {
+    const double r = p->vertical_sd_N - out.cv * p->vertical_N;
     ss += r * r;
   }
   out.rms_N = std::sqrt(ss / static_cast<double>(out.tests));
