@@ -26,8 +26,9 @@ studies::SimulateOptions short_runs() {
   return o;
 }
 
-/// A reference table made by the simulator itself with known soil coefficients.
-std::vector<studies::ReferenceRun> synthetic_reference(double bearing, double speed) {
+/// A reference table made by the simulator itself with known soil coefficients: each run's
+/// responses on seed 1, or their means over seeds 1..replicates.
+std::vector<studies::ReferenceRun> synthetic_reference(double bearing, double speed, int replicates = 1) {
   const studies::SimulateOptions base = short_runs();
   std::vector<studies::ReferenceRun> runs;
   int test = 1;
@@ -40,8 +41,15 @@ std::vector<studies::ReferenceRun> synthetic_reference(double bearing, double sp
       studies::RunSettings st = base.settings;
       st.velocity_m_per_s = v;
       st.ssc_N_per_mm = 6.0;
-      const auto m = studies::simulate(field_data::builtin_unit(field_data::CardSet::uncalibrated), soil, st).metrics;
-      runs.push_back({test++, v, 6.0, ci, m.seeding_intensity_mm, m.vertical_force_N, m.max_amplitude_mm});
+      studies::ReferenceRun run{test++, v, 6.0, ci, 0.0, 0.0, 0.0};
+      for (int k = 0; k < replicates; ++k) {
+        st.seed = base.settings.seed + static_cast<std::uint64_t>(k);
+        const auto m = studies::simulate(field_data::builtin_unit(field_data::CardSet::uncalibrated), soil, st).metrics;
+        run.seeding_intensity_mm += m.seeding_intensity_mm / replicates;
+        run.vertical_force_N += m.vertical_force_N / replicates;
+        run.max_amplitude_mm += m.max_amplitude_mm / replicates;
+      }
+      runs.push_back(run);
     }
   }
   return runs;
@@ -93,6 +101,49 @@ TEST(Fit, CrossValidationPredictsHeldOutRunsOfAReferenceTheModelMade) {
   o.parameters = {"opener.bearing_coefficient", "opener.speed_coefficient_s2_per_m2", "frame.mass_kg",
                   "opener.damping_N_s_per_m", "wheel.bearing_coefficient", "wheel.damping_N_s_per_m"};
   EXPECT_THROW((void)studies::cross_validate(ref, o, 2), ntsu::InputError);
+}
+
+TEST(Fit, ReplicatesFitEachRunsMeanOverTheSeeds) {
+  // A table of 3-seed means: the fit with replicates = 3 reproduces every run's responses as the
+  // mean of seeds 1, 2 and 3 at the fitted values (simulated here one by one), recovers the
+  // coefficients that made it, and gives the same bits on 1 and 2 threads.
+  const double bearing = 2.45, speed = 0.05;
+  const auto ref = synthetic_reference(bearing, speed, 3);
+  studies::FitOptions o;
+  o.parameters = {"opener.bearing_coefficient", "opener.speed_coefficient_s2_per_m2"};
+  o.base = short_runs();
+  o.replicates = 3;
+  o.jobs = 2;
+  const studies::FitResult r = studies::fit_reference(ref, o);
+  ASSERT_EQ(r.parameters.size(), 2u);
+  EXPECT_NEAR(r.parameters[0].value, bearing, 0.02 * bearing);
+  EXPECT_NEAR(r.parameters[1].value, speed, 0.05 * speed);
+  ASSERT_EQ(r.runs.size(), ref.size());
+  for (std::size_t i = 0; i < ref.size(); ++i) {
+    auto soil = field_data::builtin_soil_for_cone_index(ref[i].cone_index_MPa, field_data::CardSet::uncalibrated);
+    field_data::set_soil_parameter(soil, "opener.bearing_coefficient", r.parameters[0].value);
+    field_data::set_soil_parameter(soil, "opener.speed_coefficient_s2_per_m2", r.parameters[1].value);
+    studies::RunSettings st = o.base.settings;
+    st.velocity_m_per_s = ref[i].velocity_m_per_s;
+    st.ssc_N_per_mm = ref[i].ssc_N_per_mm;
+    double seeding = 0.0, amplitude = 0.0;
+    std::vector<double> amplitudes;
+    for (std::uint64_t seed : {1u, 2u, 3u}) {
+      st.seed = seed;
+      const auto m = studies::simulate(field_data::builtin_unit(field_data::CardSet::uncalibrated), soil, st).metrics;
+      seeding += m.seeding_intensity_mm;
+      amplitude += m.max_amplitude_mm;
+      amplitudes.push_back(m.max_amplitude_mm);
+    }
+    EXPECT_NEAR(r.runs[i].seeding_intensity_mm, seeding / 3.0, 1e-12 * seeding) << "test " << ref[i].test;
+    EXPECT_NEAR(r.runs[i].max_amplitude_mm, amplitude / 3.0, 1e-12 * amplitude) << "test " << ref[i].test;
+    if (i == 0) {
+      EXPECT_NE(amplitudes[0], amplitudes[1]) << "the seeds must differ, or the mean tests nothing";
+    }
+  }
+  o.jobs = 1;
+  const studies::FitResult serial = studies::fit_reference(ref, o);
+  for (std::size_t j = 0; j < 2; ++j) EXPECT_EQ(serial.parameters[j].value, r.parameters[j].value);
 }
 
 TEST(Fit, ResponsesChooseTheObjectiveAndAreChecked) {

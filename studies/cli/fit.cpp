@@ -34,6 +34,11 @@ Command add_fit(CLI::App& app) {
   fit_cmd->add_option("--jobs", fit.jobs, "Threads (0: all cores)")->capture_default_str();
   fit_cmd->add_option("--max-iterations", fit.max_iterations, "Trust-region iterations")
       ->capture_default_str();
+  fit_cmd->add_option("--replicates", fit.replicates,
+                      "Seeds per run (1-1000): each run's simulated responses are their means over seeds "
+                      "--seed .. --seed + R - 1 (the same for every run), in the fit and the cross-validation")
+      ->type_name("R")
+      ->capture_default_str();
   static std::vector<std::string> cv{"loo", "4"};
   fit_cmd->add_option("--cv", cv,
                       "Cross-validation reported next to the fit: loo (leave-one-out) and/or K (K-fold), "

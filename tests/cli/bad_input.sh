@@ -491,6 +491,15 @@ case "$CASE" in
     expect_refused_out check fit --reference "$REF_TABLE" --responses seeding_intensity_mm,furrow_colour
     ;;
 
+  # replicates out of range, or on runs that no seed changes, before any run
+  fit_replicates)
+    RUN_TIMEOUT=20
+    check() { err_has "replicates" "[1, 1000]" "got 0"; }
+    expect_refused_out check fit --reference "$REF_TABLE" --replicates 0
+    check() { err_has "replicates" "--roughness none" "--heterogeneity false" "identical"; }
+    expect_refused_out check fit --reference "$REF_TABLE" --replicates 3 --roughness none --heterogeneity false
+    ;;
+
   # 21. cone: the seed is unsigned, -1 is refused (a small bed stopped after 1000 steps by the test
   # hook, so that a run that is wrongly accepted ends in a second)
   cone_seed_negative)

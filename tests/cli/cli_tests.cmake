@@ -80,6 +80,7 @@ set(NTSU_CLI_BAD_INPUT_CASES
     optimize_rtol
     fit_velocity
     fit_responses
+    fit_replicates
     cone_seed_negative)
 
 set(NTSU_CLI_OUTPUT_CASES

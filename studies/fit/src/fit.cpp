@@ -61,8 +61,9 @@ struct RunFactory {
 
   [[nodiscard]] soil_surrogate::SoilCard soil_for(double ci_MPa) const { return base.soil_for(ci_MPa); }
 
+  /// One run; seed_offset is added to the settings' seed (a replicate's field).
   [[nodiscard]] RunMetrics run(double v, double ssc, double ci, const std::vector<std::string>& keys,
-                               const std::vector<double>& values) const {
+                               const std::vector<double>& values, std::uint64_t seed_offset = 0) const {
     model::UnitParams u = base.unit;
     soil_surrogate::SoilCard s = soil_for(ci);
     for (std::size_t j = 0; j < keys.size(); ++j) {
@@ -72,9 +73,48 @@ struct RunFactory {
     RunSettings st = base.settings;
     st.velocity_m_per_s = v;
     st.ssc_N_per_mm = ssc;
+    st.seed += seed_offset;
     return simulate(u, s, st, Keep::metrics).metrics;
   }
 };
+
+/// A run's three responses, in kResponses' order: seeding intensity, vertical force, amplitude.
+using Responses = std::array<double, 3>;
+
+Responses responses_of(const RunMetrics& m) {
+  return {m.seeding_intensity_mm, m.vertical_force_N, m.max_amplitude_mm};
+}
+
+/// Each run's responses at the parameter values: with replicates R > 1, the mean over the seeds
+/// seed, seed + 1, ..., seed + R - 1, the same for every run (common random numbers, as `ntsu doe
+/// --replicates`), summed in seed order whatever the thread count. ok[i] is 0 where a replicate of
+/// run i failed (an invalid parameter value); its responses are then NaN.
+std::vector<Responses> predict(const RunFactory& f, const std::vector<ReferenceRun>& runs, const FitOptions& o,
+                               const std::vector<double>& values, std::vector<int>& ok) {
+  const std::size_t m = runs.size(), reps = static_cast<std::size_t>(o.replicates);
+  std::vector<Responses> each(m * reps);
+  std::vector<int> each_ok(m * reps, 1);
+  parallel_for(m * reps, o.jobs, [&](std::size_t j) {
+    const ReferenceRun& ref = runs[j / reps];
+    try {
+      each[j] = responses_of(
+          f.run(ref.velocity_m_per_s, ref.ssc_N_per_mm, ref.cone_index_MPa, o.parameters, values, j % reps));
+    } catch (const std::exception&) {
+      each_ok[j] = 0;
+    }
+  });
+  std::vector<Responses> out(m);
+  ok.assign(m, 1);
+  for (std::size_t i = 0; i < m; ++i) {
+    Responses sum{0.0, 0.0, 0.0};
+    for (std::size_t k = 0; k < reps; ++k) {
+      ok[i] &= each_ok[i * reps + k];
+      for (std::size_t r = 0; r < 3; ++r) sum[r] += each[i * reps + k][r];
+    }
+    for (std::size_t r = 0; r < 3; ++r) out[i][r] = ok[i] ? sum[r] / static_cast<double>(reps) : NAN;
+  }
+  return out;
+}
 
 double get_parameter(const RunFactory& f, const std::string& key) {
   if (is_unit_key(key)) return field_data::get_unit_parameter(f.base.unit, key);
@@ -144,14 +184,14 @@ namespace {
 struct ResponseDef {
   const char* name;
   double ReferenceRun::*reference;
-  double RunMetrics::*simulated;
+  std::size_t simulated;  ///< its index in Responses
   const char* unit;
   double fallback_scale;  ///< when the reference has no replicated runs
 };
 constexpr std::array<ResponseDef, 3> kResponses{{
-    {"seeding_intensity_mm", &ReferenceRun::seeding_intensity_mm, &RunMetrics::seeding_intensity_mm, "mm", 1.0},
-    {"vertical_force_N", &ReferenceRun::vertical_force_N, &RunMetrics::vertical_force_N, "N", 10.0},
-    {"max_amplitude_mm", &ReferenceRun::max_amplitude_mm, &RunMetrics::max_amplitude_mm, "mm", 1.0},
+    {"seeding_intensity_mm", &ReferenceRun::seeding_intensity_mm, 0, "mm", 1.0},
+    {"vertical_force_N", &ReferenceRun::vertical_force_N, 1, "N", 10.0},
+    {"max_amplitude_mm", &ReferenceRun::max_amplitude_mm, 2, "mm", 1.0},
 }};
 
 const ResponseDef& response_def(const std::string& name) {
@@ -219,33 +259,23 @@ FitResult fit_reference(const std::vector<ReferenceRun>& runs, const FitOptions&
     const std::vector<double>* x0;
     const std::vector<const ResponseDef*>* defs;
     FitResult* res;
-    std::vector<RunMetrics> last;
-  } ctx{&runs, &o, &factory, &x0, &fitted_defs, &result, {}};
+  } ctx{&runs, &o, &factory, &x0, &fitted_defs, &result};
   auto residuals = [](const gsl_vector* z, void* data, gsl_vector* r) -> int {
     auto* c = static_cast<Ctx*>(data);
     const std::size_t m = c->runs->size();
     std::vector<double> values(c->x0->size());
     for (std::size_t j = 0; j < values.size(); ++j) values[j] = gsl_vector_get(z, j) * (*c->x0)[j];
-    std::vector<RunMetrics> metrics(m);
-    std::vector<int> ok(m, 1);
-    parallel_for(m, c->o->jobs, [&](std::size_t i) {
-      const ReferenceRun& ref = (*c->runs)[i];
-      try {
-        metrics[i] = c->f->run(ref.velocity_m_per_s, ref.ssc_N_per_mm, ref.cone_index_MPa, c->o->parameters, values);
-      } catch (const std::exception&) {
-        ok[i] = 0;  // an invalid parameter value: a large residual steers the fit away
-      }
-    });
+    std::vector<int> ok;  // 0: an invalid parameter value; a large residual steers the fit away
+    const std::vector<Responses> predicted = predict(*c->f, *c->runs, *c->o, values, ok);
     const std::size_t nresp = c->defs->size();
     for (std::size_t i = 0; i < m; ++i) {
       const ReferenceRun& ref = (*c->runs)[i];
       for (std::size_t k = 0; k < nresp; ++k) {
         const ResponseDef& d = *(*c->defs)[k];
-        const double res = ok[i] ? (metrics[i].*d.simulated - ref.*d.reference) / c->res->scales[k] : 1e3;
+        const double res = ok[i] ? (predicted[i][d.simulated] - ref.*d.reference) / c->res->scales[k] : 1e3;
         gsl_vector_set(r, nresp * i + k, res);
       }
     }
-    c->last = std::move(metrics);
     ++c->res->evaluations;
     return GSL_SUCCESS;
   };
@@ -309,14 +339,11 @@ FitResult fit_reference(const std::vector<ReferenceRun>& runs, const FitOptions&
   gsl_multifit_nlinear_free(w);
 
   // The runs at the fitted values (the workspace's last evaluation may be a trial point).
-  std::vector<RunMetrics> fitted(runs.size());
-  parallel_for(runs.size(), o.jobs, [&](std::size_t i) {
-    fitted[i] = factory.run(runs[i].velocity_m_per_s, runs[i].ssc_N_per_mm, runs[i].cone_index_MPa,
-                            o.parameters, values);
-  });
+  std::vector<int> ok;
+  const std::vector<Responses> fitted = predict(factory, runs, o, values, ok);
   for (std::size_t i = 0; i < runs.size(); ++i) {
-    result.runs.push_back({runs[i], fitted[i].seeding_intensity_mm, fitted[i].vertical_force_N,
-                           fitted[i].max_amplitude_mm});
+    if (!ok[i]) throw std::runtime_error(fmt::format("fit: test {} fails at the fitted parameters", runs[i].test));
+    result.runs.push_back({runs[i], fitted[i][0], fitted[i][1], fitted[i][2]});
   }
   return result;
 }
@@ -348,11 +375,13 @@ CrossValidation cross_validate(const std::vector<ReferenceRun>& runs, const FitO
       const FitResult r = fit_reference(train, o);
       std::vector<double> values;
       for (const auto& p : r.parameters) values.push_back(p.value);
-      for (std::size_t i : held) {
-        const ReferenceRun& ref = runs[i];
-        const RunMetrics m =
-            factory.run(ref.velocity_m_per_s, ref.ssc_N_per_mm, ref.cone_index_MPa, o.parameters, values);
-        cv.predictions[i] = {m.seeding_intensity_mm, m.vertical_force_N, m.max_amplitude_mm};
+      std::vector<ReferenceRun> held_runs;
+      for (std::size_t i : held) held_runs.push_back(runs[i]);
+      std::vector<int> ok;
+      const std::vector<Responses> predicted = predict(factory, held_runs, o, values, ok);
+      for (std::size_t h = 0; h < held.size(); ++h) {
+        if (!ok[h]) throw std::runtime_error("a held-out run fails at the fold's parameters");
+        cv.predictions[held[h]] = predicted[h];
       }
     } catch (const std::exception&) {
       ++cv.failed_fits;  // its runs stay NaN and are not counted
@@ -396,6 +425,12 @@ std::string run_fit(const FitOptions& o) {
   if (o.jobs < 0 || o.jobs > 4096) problems.push_back(fmt::format("jobs: must be in [0, 4096], 0 = all cores (got {})", o.jobs));
   if (o.max_iterations < 1 || o.max_iterations > 1000)
     problems.push_back(fmt::format("max-iterations: must be in [1, 1000] (got {})", o.max_iterations));
+  if (o.replicates < 1 || o.replicates > 1000)
+    problems.push_back(fmt::format("replicates: must be in [1, 1000] (got {})", o.replicates));
+  if (o.replicates > 1 && !o.base.settings.heterogeneity && o.base.settings.roughness == "none")
+    problems.push_back(fmt::format("replicates: {} seeds with --roughness none and --heterogeneity false would "
+                                   "give {} identical runs (the seed draws only those two fields)",
+                                   o.replicates, o.replicates));
   if (!problems.empty()) throw InputError(fmt::format("{}", fmt::join(problems, "\n")));
   (void)resolve_run_base(fit_start(o.base));
   const auto runs = read_reference_runs(o.reference);
@@ -414,12 +449,20 @@ std::string run_fit(const FitOptions& o) {
   for (std::size_t k = 0; k < r.responses.size(); ++k)
     terms.push_back(fmt::format("(({} sim - ref) / {:.4g} {})^2", r.responses[k], r.scales[k],
                                 response_def(r.responses[k]).unit));
+  const std::uint64_t seed = o.base.settings.seed;
+  const std::string seeds =
+      o.replicates > 1
+          ? fmt::format("each run's responses are its means over {} seeds, {}-{} (the same for every run)",
+                        o.replicates, seed, seed + static_cast<std::uint64_t>(o.replicates) - 1)
+          : fmt::format("each run on seed {} (one draw of the random fields; --replicates R fits the mean over R)",
+                        seed);
   std::string txt = fmt::format(
       "ntsu {} fit: {} reference runs from {}\n"
+      "{}\n"
       "objective: sum of {} (scales: pure-error sd of the replicated runs)\n"
       "chi2 {:.6g} -> {:.6g} after {} iterations, {} evaluations ({})\n\n"
       "{:<40} {:>12} {:>12} {:>12} {:>26}\n",
-      ntsu_version(), runs.size(), o.reference.string(), fmt::join(terms, " + "), r.chi2_initial, r.chi2,
+      ntsu_version(), runs.size(), o.reference.string(), seeds, fmt::join(terms, " + "), r.chi2_initial, r.chi2,
       r.iterations, r.evaluations, r.stop_reason, "parameter", "initial", "fitted", "std error",
       "95% confidence interval");
   Json j;
@@ -427,7 +470,9 @@ std::string run_fit(const FitOptions& o) {
   j["command"] = "fit";
   j["reference"] = o.reference.string();
   j["inputs"] = settings_json(o.base.settings);
-  j["seed"] = o.base.settings.seed;
+  j["seed"] = seed;
+  j["replicates"] = o.replicates;
+  j["seeds"] = {seed, seed + static_cast<std::uint64_t>(o.replicates) - 1};
   j["responses"] = r.responses;
   for (std::size_t k = 0; k < r.responses.size(); ++k) j["objective_scales"][r.responses[k]] = r.scales[k];
   j["chi2_initial"] = r.chi2_initial;
@@ -494,8 +539,10 @@ std::string run_fit(const FitOptions& o) {
 
   // Calibrated cards: the fitted soil keys into each shipped soil card, unit keys into the unit.
   std::vector<std::pair<std::string, std::string>> files{{"fit.txt", txt}, {"fit.json", j.dump(2) + "\n"}};
-  std::string provenance = fmt::format("calibrated by ntsu {} fit on {} ({} runs):", ntsu_version(),
-                                       o.reference.filename().string(), runs.size());
+  std::string provenance = fmt::format(
+      "calibrated by ntsu {} fit on {} ({} runs, {}):", ntsu_version(), o.reference.filename().string(), runs.size(),
+      o.replicates > 1 ? fmt::format("each the mean over seeds {}-{}", seed, seed + static_cast<std::uint64_t>(o.replicates) - 1)
+                       : fmt::format("seed {}", seed));
   for (const auto& p : r.parameters) {
     provenance += p.identified ? fmt::format(" {} = {:.6g} +- {:.3g} (95%);", p.key, p.value, p.ci95_high - p.value)
                                : fmt::format(" {} = {:.6g} (not identified: no run responds to it);", p.key, p.value);

@@ -62,6 +62,11 @@ struct FitOptions {
   /// Responses in the objective, each scaled by the pure-error sd of the reference's replicated
   /// runs: any of seeding_intensity_mm, vertical_force_N, max_amplitude_mm.
   std::vector<std::string> responses{"seeding_intensity_mm", "vertical_force_N"};
+  /// Seeds per run (1-1000): each run's simulated responses, in the fit and in the held-out
+  /// predictions, are the means over the seeds seed .. seed + replicates - 1, the same for every
+  /// run (common random numbers, as `ntsu doe --replicates`). One seed is one draw of the random
+  /// fields; the mean is the run's expected response, which a noisy one (the amplitude) needs.
+  int replicates = 1;
 };
 
 /// Prediction error of one response on runs left out of the fit.
@@ -113,7 +118,7 @@ struct FitResult {
   double chi2_initial = 0.0;
   double chi2 = 0.0;
   int iterations = 0;
-  long evaluations = 0;            ///< residual evaluations (each = one run per reference row)
+  long evaluations = 0;            ///< residual evaluations (each = replicates runs per reference row)
   std::string stop_reason;
 };
 
