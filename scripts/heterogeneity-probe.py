@@ -18,6 +18,7 @@ import statistics
 import subprocess
 import sys
 import tempfile
+import tomllib
 
 ROOT = pathlib.Path(__file__).resolve().parent.parent
 LEVELS = {0.12: ("loam_ci012", "scaled_1"), 0.18: ("loam_ci018", "calibrated"), 0.25: ("loam_ci025", "scaled_2")}
@@ -29,10 +30,10 @@ def rows_of(path):
 
 
 def card_cv(text):
-    for line in text.splitlines():
-        if line.startswith("coefficient_of_variation"):
-            return float(line.split("=")[1])
-    raise SystemExit("heterogeneity-probe.py: a card without heterogeneity.coefficient_of_variation")
+    try:
+        return float(tomllib.loads(text)["heterogeneity"]["coefficient_of_variation"])
+    except (KeyError, tomllib.TOMLDecodeError) as e:
+        raise SystemExit("heterogeneity-probe.py: a card without heterogeneity.coefficient_of_variation (%s)" % e)
 
 
 def main():

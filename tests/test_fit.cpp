@@ -2,6 +2,7 @@
 #include <gtest/gtest.h>
 #include <fmt/format.h>
 
+#include <algorithm>
 #include <cmath>
 #include <filesystem>
 #include <fstream>
@@ -252,9 +253,14 @@ TEST(Fit, ShippedCalibratedCardsAreWhatTheFitGives) {
   std::ifstream in(NTSU_SOURCE_DIR "/field_data/calibrated/fit.json");
   ASSERT_TRUE(in.good());
   const auto shipped = nlohmann::json::parse(in);
+  // the fit scripts/calibrate-cards.sh ran, as its fit.json records it
   studies::FitOptions o;
-  o.parameters = {"opener.bearing_coefficient", "opener.speed_coefficient_s2_per_m2", "frame.mass_kg",
-                  "spring.free_length_m"};
+  o.parameters.clear();
+  for (const auto& p : shipped["parameters"]) o.parameters.push_back(p["key"]);
+  o.responses = shipped["responses"].get<std::vector<std::string>>();
+  o.replicates = shipped["replicates"];
+  o.base.settings.seed = shipped["seed"];
+  ASSERT_EQ(o.replicates, 10) << "the shipped cards are fitted to 10-seed means (scripts/calibrate-cards.sh)";
   o.jobs = 2;
   const auto r = studies::fit_reference(
       studies::read_reference_runs(NTSU_SOURCE_DIR "/field_data/reference/doe_results_calibration.csv"), o);
@@ -264,9 +270,15 @@ TEST(Fit, ShippedCalibratedCardsAreWhatTheFitGives) {
     const double v = shipped["parameters"][j]["value"];
     EXPECT_NEAR(r.parameters[j].value, v, 1e-9 * std::abs(v)) << r.parameters[j].key;
   }
-  const auto card = field_data::load_soil_card(NTSU_SOURCE_DIR "/field_data/calibrated/loam_ci018.toml");
-  EXPECT_EQ(card.status, "calibrated");
-  EXPECT_NEAR(card.opener.bearing_coefficient, r.parameters[0].value, 1e-8 * r.parameters[0].value);
+  for (const char* file : {"loam_ci012.toml", "loam_ci018.toml", "loam_ci025.toml"}) {
+    const auto card = field_data::load_soil_card(fs::path(NTSU_SOURCE_DIR "/field_data/calibrated") / file);
+    EXPECT_EQ(card.status, "calibrated") << file;
+    for (const auto& p : r.parameters) {
+      const auto& soil_keys = field_data::soil_parameter_keys();
+      if (std::find(soil_keys.begin(), soil_keys.end(), p.key) == soil_keys.end()) continue;  // a unit key
+      EXPECT_NEAR(field_data::get_soil_parameter(card, p.key), p.value, 1e-8 * std::abs(p.value)) << file << " " << p.key;
+    }
+  }
 }
 
 TEST(Fit, AParameterNoRunRespondsToIsReportedNotIdentified) {
@@ -290,29 +302,41 @@ TEST(Fit, AParameterNoRunRespondsToIsReportedNotIdentified) {
   EXPECT_TRUE(std::isnan(r.parameters[1].ci95_low) && std::isnan(r.parameters[1].ci95_high));
 }
 
-TEST(Fit, TheDefaultCardsMeetTheSeedingAndForceGoalsOnThePublishedRuns) {
+TEST(Fit, TheDefaultCardsMeetTheGoalsOnThePublishedRunsAsTenSeedMeans) {
   // The built-in defaults (field_data/calibrated/) on the 12 published runs, at the runs' full
-  // length and the default seed, against issue 11's goals: seeding intensity within 3 mm and
-  // vertical force within 20 N (MAE). These runs are the ones the cards were fitted on, so this is
-  // the fit's own error, not a prediction (README, validation: the cross-validated figures); it
-  // fails when the defaults stop being the fitted cards or the model moves away from them. The
-  // amplitude goal (3 mm) is not met (README) and is not asserted.
+  // length, against issue 11's goals: seeding intensity within 3 mm, vertical force within 20 N
+  // and maximum amplitude within 3 mm (MAE). The cards were fitted to each run's mean over seeds
+  // 1-10 (scripts/calibrate-cards.sh), so this takes the same means: one seed is one draw of the
+  // random fields (seed 1 alone misses the seeding goal, README). These runs are the ones the cards
+  // were fitted on, so this is the fit's own error, not a prediction (README, validation: the
+  // cross-validated figures); it fails when the defaults stop being the fitted cards or the model
+  // moves away from them.
   const auto runs =
       studies::read_reference_runs(NTSU_SOURCE_DIR "/field_data/reference/doe_results_calibration.csv");
   ASSERT_EQ(runs.size(), 12u);
-  double seeding = 0.0, force = 0.0;
+  constexpr int seeds = 10;
+  double seeding = 0.0, force = 0.0, amplitude = 0.0;
   for (const auto& ref : runs) {
     studies::RunSettings st;
     st.velocity_m_per_s = ref.velocity_m_per_s;
     st.ssc_N_per_mm = ref.ssc_N_per_mm;
-    const auto m =
-        studies::simulate(field_data::builtin_unit(), field_data::builtin_soil_for_cone_index(ref.cone_index_MPa), st)
-            .metrics;
-    seeding += std::abs(m.seeding_intensity_mm - ref.seeding_intensity_mm) / 12.0;
-    force += std::abs(m.vertical_force_N - ref.vertical_force_N) / 12.0;
+    double y1 = 0.0, y2 = 0.0, y3 = 0.0;
+    for (int k = 0; k < seeds; ++k) {
+      st.seed = 1 + static_cast<std::uint64_t>(k);
+      const auto m = studies::simulate(field_data::builtin_unit(),
+                                       field_data::builtin_soil_for_cone_index(ref.cone_index_MPa), st, studies::Keep::metrics)
+                         .metrics;
+      y1 += m.seeding_intensity_mm / seeds;
+      y2 += m.vertical_force_N / seeds;
+      y3 += m.max_amplitude_mm / seeds;
+    }
+    seeding += std::abs(y1 - ref.seeding_intensity_mm) / 12.0;
+    force += std::abs(y2 - ref.vertical_force_N) / 12.0;
+    amplitude += std::abs(y3 - ref.max_amplitude_mm) / 12.0;
   }
   EXPECT_LE(seeding, 3.0);
   EXPECT_LE(force, 20.0);
+  EXPECT_LE(amplitude, 3.0);
 }
 
 TEST(ValidateAgainstDem, RecoversKnownOffsetsFromATableTheSurrogateMade) {

@@ -81,32 +81,51 @@ TEST(Simulate, EquilibriumVerticalForceIsCarriedWeightPlusSpring) {
   }
 }
 
+/// A run's metrics as the means over seeds 1-10: the default cards are fitted to such means
+/// (scripts/calibrate-cards.sh), and one seed is one draw of the random fields.
+struct MeanMetrics {
+  double seeding_intensity_mm = 0.0, furrow_depth_mm = 0.0, vertical_force_N = 0.0, main_frequency_Hz = 0.0;
+};
+MeanMetrics ten_seed_mean(RunSettings s, double ci) {
+  MeanMetrics out;
+  for (std::uint64_t seed = 1; seed <= 10; ++seed) {
+    s.seed = seed;
+    const auto m = run(s, ci).metrics;
+    out.seeding_intensity_mm += m.seeding_intensity_mm / 10.0;
+    out.furrow_depth_mm += m.furrow_depth_mm / 10.0;
+    out.vertical_force_N += m.vertical_force_N / 10.0;
+    out.main_frequency_Hz += m.main_frequency_Hz / 10.0;
+  }
+  return out;
+}
+
 TEST(Simulate, SoilLawBehaviourOnTheDefaultCards) {
   RunSettings s;
-  const auto soft = run(s, 0.12);
+  const auto soft = ten_seed_mean(s, 0.12);
   const double set_mm = field_data::builtin_unit().handle.set_depth_m * 1e3;
   // 0.12 MPa: close to the set depth; the study's two runs at this level (Table 6, in
   // doe_results_calibration.csv) have 52.9 and 55.6 mm
-  EXPECT_GT(soft.metrics.seeding_intensity_mm, 50.0);
-  EXPECT_LT(soft.metrics.seeding_intensity_mm, set_mm);
-  const auto stiff = run(s, 0.25);
-  EXPECT_LT(stiff.metrics.seeding_intensity_mm, 0.5 * set_mm);
-  const auto centre = run(s, 0.18);
-  EXPECT_GT(centre.metrics.vertical_force_N, 900.0);
-  EXPECT_LT(centre.metrics.vertical_force_N, 1100.0);
-  EXPECT_GE(centre.metrics.main_frequency_Hz, 1.0);
-  EXPECT_LE(centre.metrics.main_frequency_Hz, 15.0);
+  EXPECT_GT(soft.seeding_intensity_mm, 50.0);
+  EXPECT_LT(soft.seeding_intensity_mm, set_mm);
+  const auto stiff = ten_seed_mean(s, 0.25);
+  EXPECT_LT(stiff.seeding_intensity_mm, 0.5 * set_mm);
+  const auto centre = ten_seed_mean(s, 0.18);
+  EXPECT_GT(centre.vertical_force_N, 900.0);
+  EXPECT_LT(centre.vertical_force_N, 1100.0);
+  EXPECT_GE(centre.main_frequency_Hz, 1.0);
+  EXPECT_LE(centre.main_frequency_Hz, 15.0);
   // MODEL.md's sanity check: a ~1000 N unit works near 37 mm at 0.18 MPa, 17-22 mm at 0.25 MPa.
   // The DEM-made default cards meet the first and miss the second: their graded profile is soft
-  // near the surface, so at 0.25 MPa the unit runs deeper (28.9 mm furrow, 26.3 mm seeding
-  // intensity against the study's 17.3 and 21.6 mm; README, limits). Pinned here, so that a
-  // change of the cards or the law shows.
-  EXPECT_NEAR(centre.metrics.furrow_depth_mm, 37.0, 6.0);
-  EXPECT_GT(stiff.metrics.furrow_depth_mm, 15.0);
-  EXPECT_LT(stiff.metrics.furrow_depth_mm, 30.0);
+  // near the surface, so at 0.25 MPa the unit runs deeper (10-seed means: 26.9 mm furrow, 24.3 mm
+  // seeding intensity against the study's 17.3 and 21.6 mm; README, limits). Pinned here, so that
+  // a change of the cards or the law shows. Means over seeds 1-10, as the cards were fitted: at
+  // seed 1 alone the centre point's furrow is 44.1 mm (README, "What it gives").
+  EXPECT_NEAR(centre.furrow_depth_mm, 37.0, 6.0);
+  EXPECT_GT(stiff.furrow_depth_mm, 15.0);
+  EXPECT_LT(stiff.furrow_depth_mm, 30.0);
   // deeper in softer soil
-  EXPECT_GT(soft.metrics.furrow_depth_mm, centre.metrics.furrow_depth_mm);
-  EXPECT_GT(centre.metrics.furrow_depth_mm, stiff.metrics.furrow_depth_mm);
+  EXPECT_GT(soft.furrow_depth_mm, centre.furrow_depth_mm);
+  EXPECT_GT(centre.furrow_depth_mm, stiff.furrow_depth_mm);
 }
 
 TEST(Simulate, DeterministicForASeedAndChangedByAnother) {
