@@ -20,6 +20,7 @@
 
 #include "ntsu/errors.hpp"
 #include "ntsu/field_data/files.hpp"
+#include "ntsu/support/checkpoint.hpp"
 #include "ntsu/support/jobs.hpp"
 #include "ntsu/support/progress.hpp"
 
@@ -363,4 +364,37 @@ TEST(JobPool, ABackgroundTaskRunsBesideTheCallerAndWaitRethrowsItsException) {
   {  // destroyed without wait(): it waits and keeps the exception to itself, never terminates
     ntsu::studies::BackgroundTask unwaited([] { throw std::runtime_error("nobody asks"); });
   }
+}
+
+TEST(Checkpoint, AKillBetweenTheTwoRenamesResumesFromTheEarlierStateAndADamagedOneIsRefused) {
+  // save_checkpoint renames the record first, then the state: a process killed between the two
+  // leaves the new record beside the previous state. That pair is the earlier checkpoint, whole,
+  // and must resume; a state matching neither checksum must not.
+  const fs::path dir = fs::temp_directory_path() / ("ntsu-checkpoint-" + std::to_string(::getpid()));
+  fs::remove_all(dir);
+  fs::create_directories(dir);
+  const ntsu::studies::CheckpointFiles f{dir / "checkpoint.bin", dir / "checkpoint.json"};
+  const nlohmann::json inputs = {{"seed", 3}};
+  ntsu::studies::save_checkpoint(f, inputs, "state one");
+  EXPECT_EQ(ntsu::studies::load_checkpoint(f, inputs), "state one");
+  ntsu::studies::save_checkpoint(f, inputs, "state two");
+  EXPECT_EQ(ntsu::studies::load_checkpoint(f, inputs), "state two");
+  // the interleaving of a kill: the new record, the old state
+  { std::ofstream(f.state, std::ios::binary | std::ios::trunc) << "state one"; }
+  EXPECT_EQ(ntsu::studies::load_checkpoint(f, inputs), "state one");
+  // a third save from there records the state on disk as its previous one
+  ntsu::studies::save_checkpoint(f, inputs, "state three");
+  { std::ofstream(f.state, std::ios::binary | std::ios::trunc) << "state one"; }
+  EXPECT_EQ(ntsu::studies::load_checkpoint(f, inputs), "state one");
+  // a state older than that, or damaged, is refused naming the file
+  { std::ofstream(f.state, std::ios::binary | std::ios::trunc) << "state two"; }
+  try {
+    (void)ntsu::studies::load_checkpoint(f, inputs);
+    ADD_FAILURE() << "a state matching neither checksum was accepted";
+  } catch (const InputError& e) {
+    EXPECT_NE(std::string(e.what()).find("damaged"), std::string::npos) << e.what();
+    EXPECT_NE(std::string(e.what()).find(f.state.string()), std::string::npos) << e.what();
+  }
+  EXPECT_THROW((void)ntsu::studies::load_checkpoint(f, {{"seed", 4}}), InputError);  // other inputs
+  fs::remove_all(dir);
 }

@@ -57,6 +57,17 @@ void save_checkpoint(const CheckpointFiles& f, const nlohmann::json& inputs, std
   nlohmann::json record;
   record["inputs"] = inputs;
   record["checkpoint_bin_sha256"] = field_data::sha256_hex(state_bytes);
+  // The two files are renamed one after the other, the record first: a process killed between
+  // the renames leaves the new record beside the state before it. The record names that state's
+  // checksum too, so a resume continues from it (an earlier checkpoint of the same job) instead
+  // of refusing the pair.
+  std::error_code ec;
+  if (fs::exists(f.state, ec)) {
+    try {
+      record["previous_checkpoint_bin_sha256"] = field_data::sha256_hex(field_data::read_text_file(f.state, "checkpoint"));
+    } catch (const std::exception&) {  // unreadable: no earlier state to fall back on
+    }
+  }
   const fs::path dir = f.state.parent_path().empty() ? fs::path(".") : f.state.parent_path();
   field_data::write_files_atomically(dir, {{f.record.filename().string(), record.dump(1) + "\n"},
                                            {f.state.filename().string(), std::move(state_bytes)}});
@@ -78,7 +89,10 @@ std::string load_checkpoint(const CheckpointFiles& f, const nlohmann::json& inpu
     throw InputError(fmt::format("--resume: the checkpoint {} was made with other inputs:{}", f.state.string(),
                                  input_differences(saved["inputs"], inputs)));
   std::string bytes = field_data::read_text_file(f.state, "checkpoint");
-  if (field_data::sha256_hex(bytes) != saved["checkpoint_bin_sha256"].get<std::string>())
+  const std::string sha = field_data::sha256_hex(bytes);
+  const auto previous = saved.find("previous_checkpoint_bin_sha256");
+  const bool earlier = previous != saved.end() && previous->is_string() && sha == previous->get<std::string>();
+  if (sha != saved["checkpoint_bin_sha256"].get<std::string>() && !earlier)
     throw InputError(fmt::format("{}: damaged: its SHA-256 differs from the one {} recorded (delete both to start again)",
                                  f.state.string(), f.record.filename().string()));
   return bytes;

@@ -2,10 +2,13 @@
 /// The one checkpoint of ntsu's long jobs (cone test, bed, co-simulation): the job's state as a binary
 /// file, and beside it (same directory) a JSON record of the inputs it was made with and the state's
 /// SHA-256:
-///   record = {"inputs": {...}, "checkpoint_bin_sha256": "<hex>"}
-/// Both are written atomically together (field_data's one atomic writer). A resume is refused, never
-/// trusted, when the record is unreadable, the inputs differ or the state's checksum does not match;
-/// every refusal is an InputError naming the file.
+///   record = {"inputs": {...}, "checkpoint_bin_sha256": "<hex>", "previous_checkpoint_bin_sha256": "<hex>"}
+/// Both are written by field_data's one atomic writer, each file whole or not at all, the record
+/// renamed first. A process killed between the two renames (SIGKILL, the OOM killer) leaves the new
+/// record beside the previous state, whose checksum the record also holds: the resume continues
+/// from that earlier checkpoint. A resume is refused, never trusted, when the record is unreadable,
+/// the inputs differ or the state's checksum matches neither; every refusal is an InputError naming
+/// the file.
 
 #include <filesystem>
 #include <string>
