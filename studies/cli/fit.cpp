@@ -39,6 +39,7 @@ Command add_fit(CLI::App& app) {
                       "--seed .. --seed + R - 1 (the same for every run), in the fit and the cross-validation")
       ->type_name("R")
       ->capture_default_str();
+  fit_cmd->add_flag("!--no-progress", fit.progress, "No progress bar");
   static std::vector<std::string> cv{"loo", "4"};
   fit_cmd->add_option("--cv", cv,
                       "Cross-validation reported next to the fit: loo (leave-one-out) and/or K (K-fold), "
@@ -48,6 +49,8 @@ Command add_fit(CLI::App& app) {
       ->capture_default_str();
   return {fit_cmd, [=]() -> int {
     record_given(*fit_cmd, fit.base);
+    // --no-progress is the fit's own (its bar), not the DEM mode's option of that name
+    std::erase(fit.base.given, std::string("--no-progress"));
     fit.cross_validation.clear();
     for (const std::string& scheme : cv) {
       if (scheme == "none") continue;

@@ -115,6 +115,7 @@ set(NTSU_CLI_STUDY_CASES
     rsm_non_numeric
     fit_unknown_key
     fit_missing_column
+    fit_replicates_small
     compare_self
     validate_dem_fixture
     dem_table_keep

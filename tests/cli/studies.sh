@@ -37,6 +37,27 @@ case "$CASE" in
     expect_rc 2; err_is_error; err_has "short.csv" "seeding_intensity_mm"
     [ ! -e "$W/fit" ] || fail "output directory created by a failing run"
     ;;
+  # a small fit on 2-seed means: the seeds named in fit.txt, fit.json and the cards' provenance;
+  # the progress bar drawn on a terminal (script(1) gives one) and not with --no-progress
+  fit_replicates_small)
+    head -4 "$REF_TABLE" >"$W/three.csv"
+    FIT=(fit --reference "$W/three.csv" --parameters opener.bearing_coefficient --replicates 2 --cv none
+         --max-iterations 2 --duration 1.2 --settle 0.6)
+    run fit "${FIT[@]}" --no-progress --out "$W/fit"
+    expect_rc 0
+    grep -q "each run's responses are its means over 2 seeds, 1-2" "$W/fit/fit.txt" || fail "fit.txt does not name the seeds"
+    python3 -c 'import json,sys; d=json.load(open(sys.argv[1])); assert d["replicates"] == 2 and d["seeds"] == [1, 2], d' \
+      "$W/fit/fit.json" || fail "fit.json does not record the replicates and seeds"
+    grep -q "each the mean over seeds 1-2" "$W/fit/loam_ci018.toml" || fail "the card's provenance does not name the seeds"
+    [ ! -s "$ERR_FILE" ] || fail "--no-progress (or no terminal) still wrote to stderr"
+    if command -v script >/dev/null; then
+      script -qec "$(printf '%q ' "$NTSU" "${FIT[@]}" --out "$W/fit_tty")" /dev/null >"$L/tty.out" 2>&1 || fail "the fit on a terminal failed"
+      tr '\r' '\n' <"$L/tty.out" | grep -q "ntsu fit \[=*\] 100%" || fail "no progress bar on a terminal"
+      script -qec "$(printf '%q ' "$NTSU" "${FIT[@]}" --no-progress --out "$W/fit_tty2")" /dev/null >"$L/tty2.out" 2>&1 ||
+        fail "the fit with --no-progress on a terminal failed"
+      ! grep -q "ntsu fit \[" "$L/tty2.out" || fail "--no-progress drew a bar"
+    fi
+    ;;
   compare_self)
     run cmp compare --reference "$REF_TABLE" --results "$REF_TABLE" --out "$W/cmp"
     expect_rc 0

@@ -27,6 +27,7 @@
 #include "ntsu/field_data/files.hpp"
 #include "ntsu/field_data/parameter_keys.hpp"
 #include "ntsu/support/jobs.hpp"
+#include "ntsu/support/progress.hpp"
 #include "ntsu/run/outputs.hpp"
 #include "ntsu/rsm/rsm.hpp"
 #include "ntsu/doe/sweep.hpp"
@@ -277,6 +278,7 @@ FitResult fit_reference(const std::vector<ReferenceRun>& runs, const FitOptions&
       }
     }
     ++c->res->evaluations;
+    if (c->o->on_evaluation) c->o->on_evaluation();
     return GSL_SUCCESS;
   };
 
@@ -441,9 +443,33 @@ std::string run_fit(const FitOptions& o) {
   }
   (void)fitted_responses(runs, o);
   check_output_directory(o.out_dir);
-  const FitResult r = fit_reference(runs, o);
+
+  // The bar counts fits: the fit itself, then one per fold of each cross-validation.
+  std::size_t fits = 1, fits_done = 0;
+  for (int k : o.cross_validation) fits += k == 0 ? runs.size() : static_cast<std::size_t>(k);
+  ProgressBar bar("ntsu fit", o.progress);
+  long evaluations = 0;
+  std::string stage = "the fit";
+  FitOptions run_options = o;
+  if (bar.enabled()) {
+    run_options.on_evaluation = [&] {
+      ++evaluations;
+      bar.update(static_cast<double>(fits_done) / static_cast<double>(fits),
+                 fmt::format("{}, fit {} of {}, {} evaluations of {} runs", stage, fits_done + 1, fits, evaluations,
+                             runs.size() * static_cast<std::size_t>(o.replicates)));
+    };
+  }
+  const FitResult r = fit_reference(runs, run_options);
+  ++fits_done;
   std::vector<CrossValidation> cvs;
-  for (int k : o.cross_validation) cvs.push_back(cross_validate(runs, o, k == 0 ? static_cast<int>(runs.size()) : k));
+  for (int k : o.cross_validation) {
+    const int folds = k == 0 ? static_cast<int>(runs.size()) : k;
+    stage = k == 0 ? "leave-one-out" : fmt::format("{}-fold", k);
+    cvs.push_back(cross_validate(runs, run_options, folds));
+    fits_done += static_cast<std::size_t>(folds);
+  }
+  bar.update(1.0, fmt::format("{} fits, {} evaluations", fits, evaluations));
+  bar.finish();
 
   std::vector<std::string> terms;
   for (std::size_t k = 0; k < r.responses.size(); ++k)

@@ -12,6 +12,7 @@
 
 #include <array>
 #include <filesystem>
+#include <functional>
 #include <optional>
 #include <string>
 #include <vector>
@@ -67,6 +68,10 @@ struct FitOptions {
   /// run (common random numbers, as `ntsu doe --replicates`). One seed is one draw of the random
   /// fields; the mean is the run's expected response, which a noisy one (the amplitude) needs.
   int replicates = 1;
+  /// A progress bar on stderr while the fit and its cross-validation run (a terminal only).
+  bool progress = true;
+  /// Called after each residual evaluation of any fit (the progress bar's hook); may be empty.
+  std::function<void()> on_evaluation;
 };
 
 /// Prediction error of one response on runs left out of the fit.
