@@ -41,6 +41,11 @@ Command add_validate(CLI::App& app) {
                       "0.18, scaled_2 0.25 MPa); a bed made with --params needs LEVEL= (MPa). Repeatable")
       ->type_name("[LEVEL=]FILE");
   val_cmd->add_option("--jobs", dem.jobs, "--against dem: threads of the surrogate runs (0: all cores)")->capture_default_str();
+  val_cmd->add_option("--replicates", dem.replicates,
+                      "--against dem: seeds per surrogate run (1-1000); its metrics are the means over seeds --seed .. "
+                      "--seed + R - 1 (the DEM runs are one bed each)")
+      ->type_name("R")
+      ->capture_default_str();
   add_run_options(*val_cmd, dem.base);
   add_dem_mode_options(*val_cmd, dem.base.dem, false, false);
   val_cmd->add_flag("!--no-progress", dem.progress, "--against dem --design: no progress bar");

@@ -118,6 +118,7 @@ set(NTSU_CLI_STUDY_CASES
     fit_replicates_small
     compare_self
     validate_dem_fixture
+    validate_dem_replicates
     dem_table_keep
     sensitivity_small
     sensitivity_morris_small

@@ -93,6 +93,33 @@ PY
       [ -s "$W/val/plots/main_effects_seeding_intensity_mm.svg" ] || fail "no main-effect plot"
     fi
     ;;
+  # --replicates 3: each surrogate value is the mean of seeds 1-3, each simulated here alone
+  validate_dem_replicates)
+    run val validate --against dem --results "$SRC/tests/cli/dem_results_fixture.csv" --replicates 3 --jobs 2 --out "$W/val"
+    expect_rc 0
+    grep -q "means over seeds 1-3 (--replicates 3)" "$OUT_FILE" || fail "the report does not name the seeds"
+    head -1 "$W/val/validation_dem.csv" | grep -q "means over seeds 1-3" || fail "validation_dem.csv does not name the seeds"
+    for seed in 1 2 3; do
+      run "s$seed" simulate --velocity 1.94 --ssc 6 --cone-index 0.18 --seed "$seed" --out "$W/s$seed"
+      expect_rc 0
+    done
+    python3 - "$W" <<'PY' || fail "the surrogate's values are not the 3-seed means"
+import csv, json, sys
+w = sys.argv[1]
+j = json.load(open(f"{w}/val/validation_dem.json"))
+assert j["replicates"] == 3 and j["seeds"] == [1, 3], (j["replicates"], j["seeds"])
+rows = {(r["test"], r["metric"]): r for r in csv.DictReader(l for l in open(f"{w}/val/validation_dem.csv") if not l.startswith("#"))}
+singles = [json.load(open(f"{w}/s{k}/summary.json")) for k in (1, 2, 3)]
+for m in ("seeding_intensity_mm", "vertical_force_N", "max_amplitude_mm"):
+    mean = sum(s[m] for s in singles) / 3
+    got = float(rows[("1", m)]["surrogate"])
+    assert abs(got - mean) <= 1e-9 * abs(mean), (m, got, mean)
+assert singles[0]["max_amplitude_mm"] != singles[1]["max_amplitude_mm"], "the seeds must differ"
+PY
+    run bad validate --against dem --results "$SRC/tests/cli/dem_results_fixture.csv" --replicates 0 --out "$W/bad"
+    expect_rc 2; err_is_error; err_has "replicates" "[1, 1000]" "got 0"
+    [ ! -e "$W/bad" ] || fail "output directory created by a refused run"
+    ;;
   dem_table_keep)
     # scripts/dem_mode_table.py: a table grows run by run (--keep an earlier one, whose run
     # directories may be gone); validate --against dem reads what it wrote

@@ -427,12 +427,7 @@ std::string run_fit(const FitOptions& o) {
   if (o.jobs < 0 || o.jobs > 4096) problems.push_back(fmt::format("jobs: must be in [0, 4096], 0 = all cores (got {})", o.jobs));
   if (o.max_iterations < 1 || o.max_iterations > 1000)
     problems.push_back(fmt::format("max-iterations: must be in [1, 1000] (got {})", o.max_iterations));
-  if (o.replicates < 1 || o.replicates > 1000)
-    problems.push_back(fmt::format("replicates: must be in [1, 1000] (got {})", o.replicates));
-  if (o.replicates > 1 && !o.base.settings.heterogeneity && o.base.settings.roughness == "none")
-    problems.push_back(fmt::format("replicates: {} seeds with --roughness none and --heterogeneity false would "
-                                   "give {} identical runs (the seed draws only those two fields)",
-                                   o.replicates, o.replicates));
+  if (auto p = replicates_problem(o.replicates, o.base.settings, "replicates"); !p.empty()) problems.push_back(p);
   if (!problems.empty()) throw InputError(fmt::format("{}", fmt::join(problems, "\n")));
   (void)resolve_run_base(fit_start(o.base));
   const auto runs = read_reference_runs(o.reference);

@@ -284,6 +284,7 @@ DemValidationReport run_validate_against_dem(const DemValidationOptions& o) {
     throw InputError("--soil-model: validate --against dem runs the surrogate beside the DEM table's runs; "
                      "the DEM side is --results (allowed: surrogate)");
   if (o.jobs < 0 || o.jobs > 4096) throw InputError(fmt::format("--jobs: must be in [0, 4096], 0 = all cores (got {})", o.jobs));
+  if (auto p = replicates_problem(o.replicates, o.base.settings, "--replicates"); !p.empty()) throw InputError(p);
   if (o.design && !o.results.empty())
     throw InputError("--design: give either --results (a table of DEM-mode runs) or --design (runs of the DEM mode), "
                      "not both");
@@ -405,6 +406,7 @@ DemValidationReport run_validate_against_dem(const DemValidationOptions& o) {
     d.base = surrogate;
     d.out_dir = o.out_dir / "surrogate";
     d.jobs = o.jobs;
+    d.replicates = o.replicates;
     d.progress = false;
     d.handle_signals = false;
     sweep = run_doe(d);
@@ -424,6 +426,13 @@ DemValidationReport run_validate_against_dem(const DemValidationOptions& o) {
   if (used.size() < dem.rows())
     txt += fmt::format("{} of {} DEM runs have status ok and are compared\n", used.size(), dem.rows());
   if (sweep.failed > 0) txt += fmt::format("{} surrogate runs failed (see {})\n", sweep.failed, sweep.results_csv.string());
+  if (sweep.partial > 0)
+    txt += fmt::format("{} surrogate runs lost some replicates (see {}): their means are over the others\n",
+                       sweep.partial, sweep.results_csv.string());
+  if (o.replicates > 1)
+    txt += fmt::format("the surrogate's metrics are each run's means over seeds {}-{} (--replicates {})\n",
+                       base.settings.seed, base.settings.seed + static_cast<std::uint64_t>(o.replicates) - 1,
+                       o.replicates);
   txt += c.text;
   Json j;
   j["ntsu_version"] = ntsu_version();
@@ -432,12 +441,17 @@ DemValidationReport run_validate_against_dem(const DemValidationOptions& o) {
   j["dem_results"] = results.string();
   j["inputs"] = base.json;
   j["seed"] = base.settings.seed;
+  j["replicates"] = o.replicates;
+  j["seeds"] = {base.settings.seed, base.settings.seed + static_cast<std::uint64_t>(o.replicates) - 1};
   for (const auto& [k, v] : c.json.items()) j[k] = v;
 
   // per run and metric: both values, their difference, the goal
-  std::string long_csv = fmt::format("# ntsu {} validate --against dem; DEM table {}; surrogate {}; seed {}\n",
-                                     ntsu_version(), results.string(), sweep.results_csv.string(),
-                                     base.settings.seed);
+  const std::string seeds =
+      o.replicates > 1 ? fmt::format("surrogate metrics the means over seeds {}-{}", base.settings.seed,
+                                     base.settings.seed + static_cast<std::uint64_t>(o.replicates) - 1)
+                       : fmt::format("seed {}", base.settings.seed);
+  std::string long_csv = fmt::format("# ntsu {} validate --against dem; DEM table {}; surrogate {}; {}\n",
+                                     ntsu_version(), results.string(), sweep.results_csv.string(), seeds);
   long_csv += "test,metric,dem,surrogate,difference,goal,within_goal\n";
   txt += "\ngoals (issue 11, per run: |surrogate - DEM| within the tolerance; every main effect's sign agrees):\n";
   for (const ResponseComparison& r : c.responses) {

@@ -21,6 +21,15 @@ void check_cone_index(double ci, const std::string& key) {
   if (auto p = cone_index_problem(ci, key); !p.empty()) throw InputError(p);
 }
 
+std::string replicates_problem(int replicates, const RunSettings& s, const std::string& key) {
+  if (replicates < 1 || replicates > 1000) return fmt::format("{}: must be in [1, 1000] (got {})", key, replicates);
+  if (replicates > 1 && !s.heterogeneity && s.roughness == "none")
+    return fmt::format("{}: {} seeds with --roughness none and --heterogeneity false would give {} identical runs (the "
+                       "seed draws only those two fields)",
+                       key, replicates, replicates);
+  return {};
+}
+
 soil_surrogate::SoilCard RunBase::soil_for(double ci) const {
   if (!soil_card) return field_data::builtin_soil_for_cone_index(ci, cards);
   return field_data::scaled_to_cone_index(*soil_card, ci);

@@ -201,6 +201,9 @@ struct DemValidationOptions {
   SimulateOptions base{};
   std::filesystem::path out_dir = "ntsu-validate";
   int jobs = 0;            ///< threads of the surrogate runs (0: all cores)
+  /// Seeds per surrogate run (1-1000): its metrics are the means over seeds seed .. seed + R - 1
+  /// (ntsu doe --replicates, common random numbers); the DEM side's runs are one bed each.
+  int replicates = 1;
   bool progress = true;        ///< the DEM runs' progress bar (on a terminal)
   bool handle_signals = true;  ///< Ctrl-C / SIGTERM stop the DEM runs at a checkpoint
 };

@@ -78,4 +78,8 @@ void refuse_options(const SimulateOptions& options,
 /// Throws InputError with cone_index_problem() unless the cone index is in range.
 void check_cone_index(double cone_index_MPa, const std::string& key);
 
+/// The check of a surrogate's seeds per run (fit, validate --against dem): empty when 1 <= R <= 1000
+/// and, for R > 1, the run has a random field for the seed to draw; else the problem, named by `key`.
+[[nodiscard]] std::string replicates_problem(int replicates, const RunSettings& settings, const std::string& key);
+
 }  // namespace ntsu::studies
