@@ -331,6 +331,43 @@ dem::DemParams bond_params() {
 }
 }  // namespace
 
+TEST(DemNeighbours, AFastParticleIsListedTwoCellsOutSoItNeitherMissesAContactNorForcesRebuilds) {
+  // A particle at 15 m/s (as bonded soil springs back behind the discs) towards one at rest, 5 mm
+  // apart: its half skin at the first rebuild is 8 steps of travel (6 mm), so the pair is listed
+  // although the two sit two cells apart (the cells are 14.3 mm in this 100 mm box: 2 x 6.3 mm of
+  // contact reach plus the 1 mm skin). The lists must then hold until the spheres touch, and the
+  // contact must be there at the first step they overlap. Before the two-cell search a half skin
+  // was capped at 1.55 mm, and the approach took four rebuilds.
+  for (bool fast_first : {false, true}) {
+    dem::DemParams p = free_params();
+    p.soil_soil = {0.5, 0.0, 0.0};
+    dem::Engine e(p, free_box(), 1);
+    const double cell = 0.1 / 7.0;
+    const Vec3 rest{-0.05 + 3.0 * cell - 0.0005, 0, 0}, fast{rest.x + 2 * kR + 0.005, 0, 0};
+    const std::uint32_t f = fast_first ? e.add_particle(fast, kR) : 1;
+    const std::uint32_t r = e.add_particle(rest, kR);
+    if (!fast_first) {
+      ASSERT_EQ(e.add_particle(fast, kR), f);
+    }
+    e.set_velocity(f, {-15.0, 0, 0});
+    std::uint64_t rebuilds_before_contact = 0;
+    bool touched = false;
+    for (int n = 0; n < 40; ++n) {
+      e.step();
+      const double overlap = 2 * kR - (e.positions()[f].x - e.positions()[r].x);
+      if (overlap > 0 && !touched) {
+        touched = true;
+        rebuilds_before_contact = e.counters().neighbour_rebuilds;
+      }
+      ASSERT_EQ(e.contacts().size(), overlap > 0 ? 1u : 0u) << "step " << n << ", overlap " << overlap;
+    }
+    EXPECT_TRUE(touched);
+    EXPECT_LT(e.velocities()[f].x, 0.0);  // the collision passed momentum on: they separate
+    EXPECT_GT(e.velocities()[f].x, e.velocities()[r].x);
+    EXPECT_EQ(rebuilds_before_contact, 1u) << (fast_first ? "fast particle first" : "fast particle second");
+  }
+}
+
 TEST(DemBond, StretchedBondHasStiffnessSnAAndBreaksAtCriticalStress) {
   const dem::DemParams p = bond_params();
   dem::Engine e(p, free_box(), 1);

@@ -421,37 +421,43 @@ void Engine::rebuild_neighbours() {
   }
 
   // Each particle's half skin: the base skin / 2, widened for a fast particle to cover about
-  // kSkinSteps steps at its present speed, up to what the cells hold (r_i + r_j + h_i + h_j <= cell).
-  // A few fast particles (thrown by the opener) then no longer force a rebuild every step or two.
+  // kSkinSteps steps at its present speed. A pair of particles whose half skins are both within
+  // h_near is within one cell of each other (r_i + r_j + h_i + h_j <= cell) while it can touch; a
+  // fast particle, whose half skin goes beyond h_near, has its partners searched two cells out,
+  // which holds a half skin up to h_far = cell - r_max (the reach is then at most two cells). So
+  // the few fast particles (bonded soil springing back behind the discs at 10-16 m/s, 0.5-0.8 mm
+  // a step) get their kSkinSteps steps and no longer force a rebuild every second or third step.
   // Which pairs are listed beyond the touching ones, and when the lists are rebuilt, change no
   // force: a listed pair that does not touch contributes nothing and has no history.
   constexpr double kSkinSteps = 8.0;
   const double h_base = 0.5 * skin_m_;
-  const double h_max = std::max(h_base, 0.5 * (cell_m_ - 2.0 * max_radius_m_));
+  const double h_near = std::max(h_base, 0.5 * (cell_m_ - 2.0 * max_radius_m_));
+  const double h_far = std::max(h_near, cell_m_ - max_radius_m_);
   const double step_reach = kSkinSteps * params_.time_step_s;
   half_skin_.resize(n);
 #pragma omp parallel for num_threads(threads_) schedule(static)
-  for (std::size_t i = 0; i < n; ++i) half_skin_[i] = std::clamp(step_reach * norm(v_[i]), h_base, h_max);
+  for (std::size_t i = 0; i < n; ++i) half_skin_[i] = std::clamp(step_reach * norm(v_[i]), h_base, h_far);
+  const auto fast = [&](std::size_t i) { return half_skin_[i] > h_near; };
 
-  // candidate partners j > i within r_i + r_j (or the contact radii, for bonding) + h_i + h_j
-  const auto for_partners = [&](std::size_t i, auto&& visit) {
+  // candidate partners j within r_i + r_j + h_i + h_j, those with `keep(j)`; `span` cells out
+  const auto for_partners = [&](std::size_t i, int span, auto&& keep, auto&& visit) {
     const Vec3 p = x_[i];
     const bool fixed_i = kinematic_[i] == kFixed;  // two fixed particles cannot move each other
     const int c = cell[i];
     const int cx = c % nx_, cy = (c / nx_) % ny_, cz = c / (nx_ * ny_);
-    for (int dz = -1; dz <= 1; ++dz) {
+    for (int dz = -span; dz <= span; ++dz) {
       const int z = cz + dz;
       if (z < 0 || z >= nz_) continue;
-      for (int dy = -1; dy <= 1; ++dy) {
+      for (int dy = -span; dy <= span; ++dy) {
         const int y = cy + dy;
         if (y < 0 || y >= ny_) continue;
-        for (int dx = -1; dx <= 1; ++dx) {
+        for (int dx = -span; dx <= span; ++dx) {
           const int x = cx + dx;
           if (x < 0 || x >= nx_) continue;
           const int cc = (z * ny_ + y) * nx_ + x;
           for (std::uint32_t k = cell_begin_[cc]; k < cell_begin_[cc + 1]; ++k) {
             const std::uint32_t j = cell_items_[k];
-            if (j <= i || (fixed_i && kinematic_[j] == kFixed)) continue;
+            if (!keep(j) || (fixed_i && kinematic_[j] == kFixed)) continue;
             const Vec3 d = p - x_[j];
             const double reach = radius_[i] + radius_[j] + half_skin_[i] + half_skin_[j];
             if (dot(d, d) < reach * reach) visit(j);
@@ -460,6 +466,16 @@ void Engine::rebuild_neighbours() {
       }
     }
   };
+  // the pairs (j, f), j < f, of each fast particle f with the partners that its own two-cell
+  // search finds below it: a row j searches one cell out and may not reach f (sorted; few)
+  std::vector<std::pair<std::uint32_t, std::uint32_t>>& below_fast = scratch_below_fast_;
+  below_fast.clear();
+  for (std::size_t f = 0; f < n; ++f) {
+    if (!fast(f)) continue;
+    for_partners(f, 2, [&](std::uint32_t j) { return j < f; },
+                 [&](std::uint32_t j) { below_fast.emplace_back(j, static_cast<std::uint32_t>(f)); });
+  }
+  std::sort(below_fast.begin(), below_fast.end());
 
   // one search: each thread lists the partners of a contiguous range of particles (each row
   // sorted by j), then the rows are laid end to end in particle order (the same list whatever
@@ -478,10 +494,17 @@ void Engine::rebuild_neighbours() {
     chunk_begin[t] = lo;  // threads beyond the team keep n and an empty chunk
     std::vector<std::uint32_t>& rows = chunk[t];
     rows.reserve(pair_j_.size() / parts + 1024);  // about the last list's share
+    auto extra = std::lower_bound(below_fast.begin(), below_fast.end(),
+                                  std::pair<std::uint32_t, std::uint32_t>(static_cast<std::uint32_t>(lo), 0));
     for (std::size_t i = lo; i < hi; ++i) {
       const std::size_t first = rows.size();
-      for_partners(i, [&](std::uint32_t j) { rows.push_back(j); });
-      std::sort(rows.begin() + static_cast<std::ptrdiff_t>(first), rows.end());
+      for_partners(i, fast(i) ? 2 : 1, [&](std::uint32_t j) { return j > i; },
+                   [&](std::uint32_t j) { rows.push_back(j); });
+      bool merged = false;
+      for (; extra != below_fast.end() && extra->first == i; ++extra, merged = true) rows.push_back(extra->second);
+      const auto row = rows.begin() + static_cast<std::ptrdiff_t>(first);
+      std::sort(row, rows.end());
+      if (merged) rows.erase(std::unique(row, rows.end()), rows.end());  // a fast partner found from both sides
       count[i + 1] = static_cast<std::uint32_t>(rows.size() - first);
     }
   }

@@ -3,7 +3,8 @@
 /// on a shaft) and rigid bodies made of analytic shapes (discs, cylinders; shapes.hpp) that the
 /// caller moves, Hertz-Mindlin contacts with rolling friction, parallel bonds (see params.hpp for
 /// the laws). Velocity-Verlet at a fixed step; Verlet neighbour lists from a cell grid, rebuilt when
-/// a particle has moved half the skin; OpenMP threads.
+/// a particle has moved its own half skin (about 8 steps of its speed at the last rebuild; a fast
+/// particle's partners are searched two cells out); OpenMP threads.
 ///
 /// Deterministic whatever the thread count: every pair writes its own force, torque and history,
 /// and each particle sums the pairs it belongs to in a fixed order; the loads on the penetrometer
@@ -340,6 +341,7 @@ class Engine {
   std::vector<std::uint32_t> scratch_fill_, scratch_count_, scratch_j_;
   std::vector<Vec3> scratch_slip_, scratch_roll_;
   std::vector<std::vector<std::uint32_t>> scratch_rows_;
+  std::vector<std::pair<std::uint32_t, std::uint32_t>> scratch_below_fast_;  ///< rebuild: (j, f) of the fast particles f
 };
 
 }  // namespace ntsu::soil_surrogate::dem
