@@ -11,12 +11,17 @@
 #   weakbond  bonds that break: critical stresses 3e3 Pa instead of 3e5 (a bed and a cone test of
 #             its own, since the cone index changes with them);
 #   disc12    bond discs as wide as the contact radius (disc_radius_factor 1.2 instead of 1.0: the
-#             study gives no value; 6 mm / 5 mm), a bed and a cone test of its own as weakbond's.
+#             study gives no value; 6 mm / 5 mm), a bed and a cone test of its own as weakbond's;
+#   cdt       rolling friction as a constant torque mu_r R* F_n against the relative rolling (EDEM's
+#             standard rolling friction) instead of the EPSD2 spring: [simulation] rolling_model =
+#             "constant_torque", a bed and a cone test of its own as weakbond's;
+#   cdt24     the same with the bonds 2.4 times as stiff and strong (bond scale 2.4: the cone index
+#             grows about as the square root of the scale, and cdt's is 0.64 times the base's).
 # The variant files are made from the shipped ones with sed, into OUT. Each tool test is a record
 # that a rerun reuses. About 15 min on 2 cores for the first four; base and disc12 alone, 7 min.
 #
 #   scripts/dem-opener-probes.sh [OUT]     (default OUT: dem-opener-probes)
-#   NTSU=path/to/ntsu THREADS=N PROBES="base thick8 angle20 weakbond disc12" (the default: all)
+#   NTSU=path/to/ntsu THREADS=N PROBES="base thick8 angle20 weakbond disc12 cdt cdt24" (the default: all)
 # ---------------------------------------------------------------------------
 set -euo pipefail
 ROOT=$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)
@@ -43,9 +48,12 @@ variant "$OUT/weakbond.toml" "$PARAMS" \
 
 variant "$OUT/disc12.toml" "$PARAMS" 's/^disc_radius_factor = 1.0 /disc_radius_factor = 1.2 /' \
   '^disc_radius_factor = 1.2 '
-PROBES=${PROBES:-base thick8 angle20 weakbond disc12}
+variant "$OUT/cdt.toml" "$PARAMS" 's/^gravity_m_per_s2 = 9.81/&\nrolling_model = "constant_torque"/' \
+  '^rolling_model = "constant_torque"'
+variant "$OUT/cdt24.toml" "$OUT/cdt.toml" 's/^scale = 1.0 /scale = 2.4 /' '^scale = 2.4 '
+PROBES=${PROBES:-base thick8 angle20 weakbond disc12 cdt cdt24}
 for v in $PROBES; do
-  case $v in base|thick8|angle20|weakbond|disc12) ;; *) echo "dem-opener-probes.sh: unknown probe $v" >&2; exit 2 ;; esac
+  case $v in base|thick8|angle20|weakbond|disc12|cdt|cdt24) ;; *) echo "dem-opener-probes.sh: unknown probe $v" >&2; exit 2 ;; esac
 done
 want() { [[ " $PROBES " == *" $1 "* ]]; }
 
@@ -75,6 +83,8 @@ want thick8 && unit_probe thick8 "$OUT/thick8.toml"
 want angle20 && unit_probe angle20 "$OUT/angle20.toml"
 want weakbond && params_probe weakbond "$OUT/weakbond.toml"
 want disc12 && params_probe disc12 "$OUT/disc12.toml"
+want cdt && params_probe cdt "$OUT/cdt.toml"
+want cdt24 && params_probe cdt24 "$OUT/cdt24.toml"
 
 echo "opener at 1.94 m/s (vertical +- sd / draft, N); the calibrated set's cone index is in field_data/dem/runs/scale_calibrated"
 for v in $PROBES; do

@@ -195,7 +195,8 @@ TEST(DemContact, RollingTorqueIsCappedAtMuRTimesRTimesNormal) {
 // The engine's pair pass computes two or four contacts at once in SSE2 or AVX lanes
 // (contact_law.hpp); each lane must give pair_contact's result bit for bit, whatever the other
 // lanes do: sticking, sliding, capped by the damping, separating (the normal force clipped at
-// zero), with or without rolling friction, fresh or loaded histories, and signed zeros.
+// zero), with or without rolling friction (EPSD2 or the constant torque), fresh or loaded histories,
+// and signed zeros.
 TEST(DemContact, LanedPairContactsAreBitIdenticalToTheScalarOne) {
 #if NTSU_DEM_PAIR_LANES
   namespace contact = dem::contact;
@@ -237,9 +238,11 @@ TEST(DemContact, LanedPairContactsAreBitIdenticalToTheScalarOne) {
     c.roll = vec(hist * 1e-3);
     return c;
   };
-  for (const double mu_r : {0.0, 0.2}) {
+  using dem::RollingModel;
+  for (const auto& [mu_r, rolling] : {std::pair{0.0, RollingModel::epsd2}, std::pair{0.2, RollingModel::epsd2},
+                                      std::pair{0.2, RollingModel::constant_torque}}) {
     const contact::ContactConstants law =
-        contact::make_constants(1e8, 3.8e7, 0.3, dem::Interaction{0.5, 0.268, mu_r});
+        contact::make_constants(1e8, 3.8e7, 0.3, dem::Interaction{0.5, 0.268, mu_r}, rolling);
     const double dt = 5e-5;
     int tested = 0, clipped = 0, at_limit = 0, below = 0;
     for (int round = 0; round < 3000; ++round) {
@@ -300,7 +303,8 @@ TEST(DemContact, LanedPairContactsAreBitIdenticalToTheScalarOne) {
             const bool ok = same(got[l].f_i, want[w].f_i) && same(got[l].t_i, want[w].t_i) &&
                             same(got[l].f_j, want[w].f_j) && same(got[l].t_j, want[w].t_j) &&
                             same(mine[l].slip, want_slip[w]) && same(mine[l].roll, want_roll[w]);
-            ASSERT_TRUE(ok) << lanes << " lanes, round " << round << ", lane " << l << ", mu_r " << mu_r;
+            ASSERT_TRUE(ok) << lanes << " lanes, round " << round << ", lane " << l << ", mu_r " << mu_r << ", "
+                            << dem::rolling_model_name(rolling);
             ++tested;
           }
         }
@@ -319,6 +323,43 @@ TEST(DemContact, LanedPairContactsAreBitIdenticalToTheScalarOne) {
 #else
   GTEST_SKIP() << "no SSE2 lanes on this processor: the engine uses the scalar contact only";
 #endif
+}
+
+// The constant rolling torque (EDEM's standard rolling friction, LIGGGHTS' cdt): mu_r R* F_n against
+// the relative rolling velocity whatever its size, none without rolling or twist only, and no
+// history; EPSD2 on the same contact starts from zero and builds up over steps.
+TEST(DemContact, TheConstantRollingTorqueIsMuRRStarFnAgainstTheRelativeRolling) {
+  namespace contact = dem::contact;
+  using dem::RollingModel;
+  const double mu_r = 0.3, r_eff = 2.5e-3, m_eff = 1e-3, dt = 5e-5, overlap = 1e-5;
+  const Vec3 n{0.0, 0.0, 1.0};
+  const auto law = [&](RollingModel m) { return contact::make_constants(1e8, 3.8e7, 0.3, dem::Interaction{0.5, 0.268, mu_r}, m); };
+  for (const double w : {1e-6, 1.0, 100.0}) {
+    const Vec3 wrel{0.6 * w, -0.8 * w, 7.0};  // the twist (along n) does not count
+    Vec3 slip{}, roll{};
+    const contact::ContactForce cf =
+        contact::hertz_mindlin(law(RollingModel::constant_torque), n, overlap, Vec3{}, wrel, r_eff, m_eff, dt, slip, roll);
+    const double want = mu_r * r_eff * cf.normal;
+    EXPECT_GT(cf.normal, 0.0);
+    EXPECT_NEAR(cf.rolling.x, -0.6 * want, 1e-12 * want) << w;
+    EXPECT_NEAR(cf.rolling.y, 0.8 * want, 1e-12 * want) << w;
+    EXPECT_EQ(cf.rolling.z, 0.0);
+    EXPECT_EQ(roll.x, 0.0);  // no history
+    EXPECT_EQ(roll.y, 0.0);
+    // EPSD2 from rest: a spring, far below the limit after one step at small rates
+    Vec3 slip2{}, roll2{};
+    const contact::ContactForce e =
+        contact::hertz_mindlin(law(RollingModel::epsd2), n, overlap, Vec3{}, wrel, r_eff, m_eff, dt, slip2, roll2);
+    if (w == 1e-6) {
+      EXPECT_LT(std::sqrt(dem::shapes::dot(e.rolling, e.rolling)), 1e-3 * want);
+    }
+  }
+  Vec3 slip{}, roll{};
+  const contact::ContactForce twist = contact::hertz_mindlin(law(RollingModel::constant_torque), n, overlap, Vec3{},
+                                                             Vec3{0.0, 0.0, 5.0}, r_eff, m_eff, dt, slip, roll);
+  EXPECT_EQ(twist.rolling.x, 0.0);
+  EXPECT_EQ(twist.rolling.y, 0.0);
+  EXPECT_EQ(twist.rolling.z, 0.0);
 }
 
 namespace {
@@ -578,6 +619,45 @@ TEST(DemParams, ParameterFilesAreCheckedWithFileLineAndKey) {
     FAIL() << "accepted 900000 particles";
   } catch (const ntsu::field_data::CardError& e) {
     EXPECT_NE(std::string(e.what()).find("test.particles: more particles than fit"), std::string::npos) << e.what();
+  }
+}
+
+TEST(DemParams, TheRollingModelIsOptionalInAParameterFileAndReadBackAsWritten) {
+  namespace fd = ntsu::field_data;
+  dem::DemParams p;
+  const std::string plain = fd::format_dem_params(p, "test");
+  EXPECT_EQ(plain.find("rolling_model"), std::string::npos);  // the default is not written
+  EXPECT_EQ(fd::parse_dem_params(plain, "plain.toml").params.rolling_model, dem::RollingModel::epsd2);
+  p.rolling_model = dem::RollingModel::constant_torque;
+  const std::string cdt = fd::format_dem_params(p, "test");
+  EXPECT_NE(cdt.find("rolling_model = \"constant_torque\""), std::string::npos) << cdt;
+  EXPECT_EQ(fd::parse_dem_params(cdt, "cdt.toml").params.rolling_model, dem::RollingModel::constant_torque);
+  std::string bad = cdt;
+  bad.replace(bad.find("constant_torque"), 15, "viscous");
+  try {
+    (void)fd::parse_dem_params(bad, "bad.toml");
+    FAIL() << "accepted rolling_model = \"viscous\"";
+  } catch (const fd::CardError& e) {
+    const std::string m = e.what();
+    EXPECT_NE(m.find("bad.toml:"), std::string::npos) << m;
+    EXPECT_NE(m.find("simulation.rolling_model: must be \"epsd2\" or \"constant_torque\" (got \"viscous\")"), std::string::npos)
+        << m;
+  }
+  std::string number = cdt;
+  number.replace(number.find("\"constant_torque\""), 17, "1");
+  EXPECT_THROW((void)fd::parse_dem_params(number, "number.toml"), fd::CardError);
+}
+
+TEST(DemParams, ACheckpointKeepsTheRollingModel) {
+  for (const auto m : {dem::RollingModel::epsd2, dem::RollingModel::constant_torque}) {
+    dem::DemParams p = free_params();
+    p.rolling_model = m;
+    dem::Engine e(p, dem::Box{}, 1);
+    (void)e.add_particle({0.0, 0.0, 0.1}, kR);
+    e.step(3);
+    std::stringstream buf;
+    e.save(buf);
+    EXPECT_EQ(dem::Engine::load(buf, 1).params().rolling_model, m);
   }
 }
 

@@ -300,6 +300,14 @@ TEST(DemBed, ABedOfAnotherSetIsRefusedNamingEveryDifferingKey) {
                         "bond.shear_stiffness_per_area_N_per_m3", "bond.critical_normal_stress_Pa", "bond.critical_shear_stress_Pa"})
     EXPECT_NE(e.find(s), std::string::npos) << s << " in: " << e;
   EXPECT_EQ(e.find("soil.shear_modulus_Pa"), std::string::npos) << e;
+
+  // the rolling model is part of the bed's record: read back, and a bed of the other refused
+  dem::DemParams cdt = fd::study_dem_params("calibrated");
+  cdt.rolling_model = dem::RollingModel::constant_torque;
+  EXPECT_EQ(fd::dem_params_json(fd::study_dem_params("calibrated")).at("simulation").count("rolling_model"), 0u);
+  EXPECT_EQ(fd::dem_params_from_json(fd::dem_params_json(cdt), "j").rolling_model, dem::RollingModel::constant_torque);
+  const std::string r = input_error([&] { fd::check_bed_params(bed, cdt, "cdt", f); });
+  EXPECT_NE(r.find("simulation.rolling_model: the bed's epsd2, asked constant_torque"), std::string::npos) << r;
 }
 
 TEST(DemBed, BuilderContinuesBitIdenticallyAcrossACheckpointAndThreadCounts) {

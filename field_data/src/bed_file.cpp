@@ -74,6 +74,8 @@ nlohmann::json dem_params_json(const dem::DemParams& p) {
     const auto dot = key.find('.');
     j[key.substr(0, dot)][key.substr(dot + 1)] = value;
   }
+  // the rolling law only when it is not the default: a bed of EPSD2 has the header it always had
+  if (p.rolling_model != dem::RollingModel::epsd2) j["simulation"]["rolling_model"] = dem::rolling_model_name(p.rolling_model);
   return j;
 }
 
@@ -89,6 +91,14 @@ dem::DemParams dem_params_from_json(const nlohmann::json& j, const std::string& 
     const auto& v = j[section][name];
     if (!v.is_number()) throw InputError(source + ": params." + key + ": not a number (got " + v.dump() + ")");
     dem::set_param_value(p, key, v.get<double>());
+    ++found;
+  }
+  if (j.contains("simulation") && j["simulation"].is_object() && j["simulation"].contains("rolling_model")) {
+    const auto& v = j["simulation"]["rolling_model"];
+    const auto m = v.is_string() ? dem::parse_rolling_model(v.get<std::string>()) : std::nullopt;
+    if (!m)
+      throw InputError(source + ": params.simulation.rolling_model: " + dem::kRollingModelRule + " (got " + v.dump() + ")");
+    p.rolling_model = *m;
     ++found;
   }
   std::size_t given = 0;
@@ -224,6 +234,9 @@ void check_bed_params(const BedFile& bed, const dem::DemParams& expected, const 
   if (keys.empty()) return;
   const auto have = dem::param_values(bed.bed.params), want = dem::param_values(expected);
   std::string list;
+  if (bed.bed.params.rolling_model != expected.rolling_model)
+    list += fmt::format("\n  simulation.rolling_model: the bed's {}, asked {}", dem::rolling_model_name(bed.bed.params.rolling_model),
+                        dem::rolling_model_name(expected.rolling_model));
   for (const auto& k : keys)
     for (std::size_t i = 0; i < have.size(); ++i)
       if (have[i].first == k) list += fmt::format("\n  {}: the bed's {}, asked {}", k, have[i].second, want[i].second);

@@ -67,6 +67,15 @@ DemParamsFile parse_dem_params(std::string_view text, const std::string& source)
   p.bond.scale = r.number("bond", "scale");
   p.time_step_s = r.number("simulation", "time_step_s");
   p.gravity_m_per_s2 = r.number("simulation", "gravity_m_per_s2");
+  // optional: the rolling friction's law (EPSD2 when absent)
+  if (root.at_path("simulation.rolling_model")) {
+    const std::string name = r.string("simulation", "rolling_model");
+    if (const auto m = dem::parse_rolling_model(name)) {
+      p.rolling_model = *m;
+    } else if (root.at_path("simulation.rolling_model").is_string()) {  // (another type is reported already)
+      problems.push_back(r.locate(std::string("simulation.rolling_model: ") + dem::kRollingModelRule + " (got \"" + name + "\")"));
+    }
+  }
 
   std::vector<std::string> validation = p.validate();
   if (root.contains("test")) {
@@ -124,6 +133,8 @@ std::string format_dem_params(const dem::DemParams& p, const std::string& header
     << "\ncritical_shear_stress_Pa = " << g(p.bond.critical_shear_stress_Pa)
     << "\ndisc_radius_factor = " << g(p.bond.disc_radius_factor) << "\nscale = " << g(p.bond.scale) << "\n";
   o << "\n[simulation]\ntime_step_s = " << g(p.time_step_s) << "\ngravity_m_per_s2 = " << g(p.gravity_m_per_s2) << "\n";
+  if (p.rolling_model != dem::RollingModel::epsd2)  // the default is not written: files as before
+    o << "rolling_model = \"" << dem::rolling_model_name(p.rolling_model) << "\"\n";
   return o.str();
 }
 

@@ -64,6 +64,7 @@ std::vector<std::string> differing(const DemParams& a, const DemParams& b, bool 
   std::vector<std::string> out;
   for (const auto& e : kParams)
     if ((with_bond || !e.bond) && !(e.ref(x) == e.ref(y))) out.emplace_back(e.key);
+  if (a.rolling_model != b.rolling_model) out.emplace_back("simulation.rolling_model");
   return out;
 }
 

@@ -8,6 +8,7 @@
 #include <algorithm>
 #include <array>
 #include <cmath>
+#include <cstddef>
 #include <cstring>
 #include <istream>
 #include <limits>
@@ -15,6 +16,7 @@
 #include <ostream>
 #include <stdexcept>
 #include <string>
+#include <type_traits>
 #include <utility>
 
 #include <omp.h>
@@ -38,7 +40,8 @@ using detail::write_vec;
 double sphere_mass(double density, double r) { return density * 4.0 / 3.0 * std::numbers::pi * r * r * r; }
 
 constexpr std::uint64_t kStateMagic = 0x6e7473752d64656dULL;  // "ntsu-dem"
-constexpr std::uint32_t kStateVersion = 4;  // 2: rigid bodies, fixed particles; 3: wedge parts; 4: per-particle skins
+constexpr std::uint32_t kStateVersion = 5;  // 2: rigid bodies, fixed particles; 3: wedge parts; 4: per-particle skins;
+                                            // 5: the rolling model
 constexpr int kWalls = 5;
 
 /// Effective radius of a sphere of radius r on a body feature: the flats (and a sharp rim, whose
@@ -761,7 +764,7 @@ std::vector<std::uint32_t> Engine::remove_particles(const std::vector<std::uint8
 
 void Engine::pair_forces() {
   const std::size_t n = radius_.size();
-  const ContactConstants c = make_constants(e_ss_, g_ss_, gamma_ss_, params_.soil_soil);
+  const ContactConstants c = make_constants(e_ss_, g_ss_, gamma_ss_, params_.soil_soil, params_.rolling_model);
   const double dt = params_.time_step_s;
   const int nt = threads_;
   const auto input = [&](std::uint32_t i, std::uint32_t j, Vec3 d, double dist2, double rsum) {
@@ -942,7 +945,7 @@ void Engine::particle_forces_and_kick() {
   const std::size_t n = radius_.size();
   const double dt = params_.time_step_s;
   const double g = params_.gravity_m_per_s2;
-  const ContactConstants cw = make_constants(e_sw_, g_sw_, gamma_sw_, params_.soil_steel);
+  const ContactConstants cw = make_constants(e_sw_, g_sw_, gamma_sw_, params_.soil_steel, params_.rolling_model);
   // walls: a point on the plane and the normal into the bin
   const Vec3 wall_point[kWalls] = {{box_.x_min_m, 0, 0}, {box_.x_max_m, 0, 0}, {0, box_.y_min_m, 0},
                                    {0, box_.y_max_m, 0}, {0, 0, box_.z_min_m}};
@@ -962,7 +965,8 @@ void Engine::particle_forces_and_kick() {
   const std::size_t nb = bodies_.size(), np = parts_.size();
   std::vector<ContactConstants> body_law(nb);
   for (std::size_t b = 0; b < nb; ++b)
-    body_law[b] = make_constants(body_law_[b].e_star, body_law_[b].g_star, body_law_[b].gamma, bodies_[b].interaction);
+    body_law[b] = make_constants(body_law_[b].e_star, body_law_[b].g_star, body_law_[b].gamma, bodies_[b].interaction,
+                                 params_.rolling_model);
 
 #pragma omp parallel for num_threads(nt) schedule(static)
   for (std::size_t i = 0; i < n; ++i) {
@@ -1319,11 +1323,19 @@ Engine Engine::load(std::istream& in, int threads) {
   read_pod(in, version);
   // version 3 (before the per-particle skins) is read too: its lists were made with every half skin
   // at the base value, which is what it then gets
-  if (magic != kStateMagic || (version != kStateVersion && version != 3))
+  if (magic != kStateMagic || version < 3 || version > kStateVersion)
     throw std::runtime_error("checkpoint: not an ntsu DEM state (or another version)");
   DemParams params;
   Box box;
-  read_pod(in, params);
+  if (version >= 5) {
+    read_pod(in, params);
+  } else {
+    // before version 5 the parameters ended where the rolling model begins (EPSD2, the default)
+    static_assert(std::is_standard_layout_v<DemParams>);
+    in.read(reinterpret_cast<char*>(&params), static_cast<std::streamsize>(offsetof(DemParams, rolling_model)));
+    if (!in) throw std::runtime_error("checkpoint: truncated state");
+    params.rolling_model = RollingModel::epsd2;
+  }
   read_pod(in, box);
   Engine e(params, box, threads);
   read_pod(in, e.time_s_);

@@ -48,6 +48,16 @@ double accel(double x, double v, double c) {
 
 }  // namespace
 
+const char* rolling_model_name(RollingModel m) {
+  return m == RollingModel::constant_torque ? "constant_torque" : "epsd2";
+}
+
+std::optional<RollingModel> parse_rolling_model(std::string_view name) {
+  if (name == "epsd2") return RollingModel::epsd2;
+  if (name == "constant_torque") return RollingModel::constant_torque;
+  return std::nullopt;
+}
+
 std::vector<std::string> DemParams::validate() const {
   std::vector<std::string> out;
   require(out, std::isfinite(particle_radius_m) && particle_radius_m > 0.0, "particles.radius_mm",
@@ -74,6 +84,8 @@ std::vector<std::string> DemParams::validate() const {
   require(out, std::isfinite(bond.scale) && bond.scale > 0.0, "bond.scale", "must be > 0", bond.scale);
   require(out, std::isfinite(gravity_m_per_s2) && gravity_m_per_s2 >= 0.0,
           "simulation.gravity_m_per_s2", "must be >= 0", gravity_m_per_s2);
+  if (rolling_model != RollingModel::epsd2 && rolling_model != RollingModel::constant_torque)
+    out.push_back(std::string("simulation.rolling_model: ") + kRollingModelRule);
   require(out, std::isfinite(time_step_s) && time_step_s > 0.0, "simulation.time_step_s",
           "must be > 0", time_step_s);
   if (!out.empty()) return out;  // the step limits need valid materials

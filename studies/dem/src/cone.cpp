@@ -55,6 +55,7 @@ Json params_json(const dem::DemParams& p) {
                {"scale", p.bond.scale}};
   j["time_step_s"] = p.time_step_s;
   j["gravity_m_per_s2"] = p.gravity_m_per_s2;
+  if (p.rolling_model != dem::RollingModel::epsd2) j["rolling_model"] = dem::rolling_model_name(p.rolling_model);
   return j;
 }
 

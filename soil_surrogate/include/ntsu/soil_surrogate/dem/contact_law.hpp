@@ -1,6 +1,7 @@
 #pragma once
 /// The engine's contact law (MODEL.md section 8): Hertz-Mindlin without slip, with restitution
-/// damping, a Coulomb limit and EPSD2 rolling friction, and the soil-soil pair contact built on it.
+/// damping, a Coulomb limit and rolling friction (EPSD2, or a constant torque), and the soil-soil
+/// pair contact built on it.
 ///
 /// The pair contact comes twice: `pair_contact` for one pair, and `lanes2::pair_contacts` and
 /// `lanes4::pair_contacts` for two or four pairs at once in the lanes of an SSE2 or AVX register
@@ -47,11 +48,14 @@ inline Vec3 turn_into_plane(Vec3 a, Vec3 n) { return a - dot(a, n) * n; }
 struct ContactConstants {
   double e_star, g_star, gamma, mu, mu_r;
   double st_per_sn, sqrt_st_per_sn;  ///< tangential over normal stiffness, and its root
+  bool constant_rolling;             ///< RollingModel::constant_torque instead of EPSD2
 };
 
-inline ContactConstants make_constants(double e_star, double g_star, double gamma, const Interaction& i) {
+inline ContactConstants make_constants(double e_star, double g_star, double gamma, const Interaction& i,
+                                       RollingModel rolling = RollingModel::epsd2) {
   const double st_per_sn = 4.0 * g_star / e_star;  // 8 G* sqrt(R d) / (2 E* sqrt(R d))
-  return {e_star, g_star, gamma, i.static_friction, i.rolling_friction, st_per_sn, std::sqrt(st_per_sn)};
+  return {e_star,    g_star, gamma, i.static_friction, i.rolling_friction, st_per_sn, std::sqrt(st_per_sn),
+          rolling == RollingModel::constant_torque};
 }
 
 /// Result of one Hertz-Mindlin contact on the first body.
@@ -62,10 +66,11 @@ struct ContactForce {
   double normal;
 };
 
-/// Hertz-Mindlin (no slip) with restitution damping, Coulomb limit and EPSD2 rolling friction.
+/// Hertz-Mindlin (no slip) with restitution damping, Coulomb limit and rolling friction: EPSD2, or
+/// with c.constant_rolling a constant torque mu_r R* F_n against the relative rolling velocity.
 /// n points from the second body to the first, vc is the velocity of the first body's contact
 /// point relative to the second's, wrel the relative angular velocity; slip and roll are the
-/// contact's history, updated here.
+/// contact's history, updated here (roll only by EPSD2: the constant torque has none).
 inline ContactForce hertz_mindlin(const ContactConstants& c, Vec3 n, double overlap, Vec3 vc, Vec3 wrel,
                                   double r_eff, double m_eff, double dt, Vec3& slip, Vec3& roll) {
   ContactForce out{};
@@ -95,8 +100,14 @@ inline ContactForce hertz_mindlin(const ContactConstants& c, Vec3 n, double over
   out.tangential = ft;
   out.force = fn * n + ft;
 
-  // rolling resistance: elastic-plastic spring on the relative rolling (twist removed)
-  if (c.mu_r > 0.0) {
+  if (c.mu_r > 0.0 && c.constant_rolling) {
+    // rolling resistance: a constant torque against the relative rolling (twist removed); none
+    // while the two do not roll on each other
+    const Vec3 wr = wrel - dot(wrel, n) * n;
+    const double w2 = dot(wr, wr);
+    if (w2 > 0.0) out.rolling = (-(c.mu_r * r_eff * fn) / std::sqrt(w2)) * wr;
+  } else if (c.mu_r > 0.0) {
+    // rolling resistance: elastic-plastic spring on the relative rolling (twist removed)
     const Vec3 wr = wrel - dot(wrel, n) * n;
     const double kr = 2.25 * sn * c.mu_r * c.mu_r * r_eff * r_eff;
     roll = turn_into_plane(roll, n) - (kr * dt) * wr;

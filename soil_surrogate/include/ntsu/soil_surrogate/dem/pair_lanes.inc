@@ -90,7 +90,15 @@ inline void pair_contacts(const ContactConstants& c, double dt, Pairs& pairs) {
   const V force = fn * nrm + ft;
 
   V rolling{zero, zero, zero};
-  if (c.mu_r > 0.0) {
+  if (c.mu_r > 0.0 && c.constant_rolling) {
+    const V wr = wrel - dot(wrel, nrm) * nrm;
+    const D w2 = dot(wr, wr);
+    const D turning = greater(w2, zero);
+    if (any(turning)) {
+      const D s = neg(splat(c.mu_r) * r_eff * fn) / sqrt(w2);
+      rolling = select(turning, s * wr, rolling);
+    }
+  } else if (c.mu_r > 0.0) {
     const V wr = wrel - dot(wrel, nrm) * nrm;
     const D mu_r = splat(c.mu_r);
     const D kr = splat(2.25) * sn * mu_r * mu_r * r_eff * r_eff;

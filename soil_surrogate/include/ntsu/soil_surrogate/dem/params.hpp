@@ -6,7 +6,9 @@
 ///            c_n = gamma(e) sqrt(m* S_n)                     (F_n >= 0: the damper never pulls)
 ///   tangent  F_t = -S_t s - c_t v_t,  S_t = 8 G* sqrt(R* d), c_t = gamma(e) sqrt(m* S_t),
 ///            |F_t| <= mu F_n (s is the tangential spring, rescaled when sliding)
-///   rolling  M_r += -k_r w_rel dt, k_r = 2.25 S_n mu_r^2 R*^2, |M_r| <= mu_r R* F_n  (EPSD2)
+///   rolling  M_r += -k_r w_rel dt, k_r = 2.25 S_n mu_r^2 R*^2, |M_r| <= mu_r R* F_n  (EPSD2, the default)
+///            or M_r = -mu_r R* F_n w_r / |w_r|, w_r the relative rolling velocity (a constant torque:
+///            EDEM's standard rolling friction, LIGGGHTS' cdt), chosen by DemParams::rolling_model
 /// gamma(e) is the damping ratio for which a Hertzian collision restitutes exactly e (the equation of
 /// a Hertz-Tsuji collision is scale free, so gamma depends on e only; it is found numerically).
 ///
@@ -14,7 +16,10 @@
 ///   dF_n = -S_bn A v_n dt   dF_t = -S_bt A v_t dt   dM_n = -S_bt J w_n dt   dM_t = -S_bn J/2 w_t dt
 ///   broken, for good, when  -F_n/A + 2 |M_t| R_b / J > sigma_c  or  |F_t|/A + |M_n| R_b / J > tau_c
 
+#include <cstdint>
+#include <optional>
 #include <string>
+#include <string_view>
 #include <vector>
 
 namespace ntsu::soil_surrogate::dem {
@@ -31,6 +36,18 @@ struct Interaction {
   double static_friction = 0.268;
   double rolling_friction = 0.2;
 };
+
+/// The rolling resistance of every contact (soil-soil, soil-steel, bodies).
+enum class RollingModel : std::uint8_t {
+  epsd2 = 0,            ///< an elastic-plastic spring on the relative rolling, capped at mu_r R* F_n
+  constant_torque = 1,  ///< mu_r R* F_n against the relative rolling velocity, no history
+};
+/// "epsd2" or "constant_torque", as the parameter files spell it.
+[[nodiscard]] const char* rolling_model_name(RollingModel m);
+/// The rule a parameter file's simulation.rolling_model must follow, for its error messages.
+inline constexpr const char* kRollingModelRule = "must be \"epsd2\" or \"constant_torque\"";
+/// The model of that name; none for another text.
+[[nodiscard]] std::optional<RollingModel> parse_rolling_model(std::string_view name);
 
 struct BondParams {
   double normal_stiffness_per_area_N_per_m3 = 9e5;
@@ -60,6 +77,8 @@ struct DemParams {
   BondParams bond{};
   double time_step_s = 5e-5;
   double gravity_m_per_s2 = 9.81;
+  /// The last member: checkpoints of state version 4 and before end where it begins.
+  RollingModel rolling_model = RollingModel::epsd2;
 
   /// Every problem as "key: rule (got value)"; keys as in the parameter file. Includes the
   /// time-step checks against rayleigh_time_step_s() and bond_time_step_s().
