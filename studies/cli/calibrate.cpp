@@ -1,5 +1,7 @@
 // ntsu calibrate: its options and what it runs.
+#include <cmath>
 #include <iostream>
+#include <string>
 
 #include "commands.hpp"
 #include "ntsu/dem_studies/cone.hpp"
@@ -29,13 +31,21 @@ Command add_calibrate(CLI::App& app) {
   cal_cmd->add_option("--name", cal.card_name, "Name of the soil in the card (default: the file's stem)");
   cal_cmd->add_option("--base-card", cal.base_card, "Soil card whose force-law coefficients the new card keeps "
                                                    "(default: the built-in 0.18 MPa card)")->type_name("FILE.toml");
-  cal_cmd->add_option("--report", cal.report_dir, "Also write DIR/calibration.json and DIR/profiles.csv")->type_name("DIR");
+  cal_cmd->add_option("--report", cal.report_dir, "Also write DIR/calibration.json and DIR/profiles.csv; the bond-scale "
+                      "search keeps each finished cone test in DIR/cone_tests, and the same command continues an "
+                      "interrupted search from them")->type_name("DIR");
   cal_cmd->add_option("--tolerance", cal.search.tolerance, "Converged when the level is within this of the target")
       ->capture_default_str()->check(CLI::Range(1e-4, 0.5));
   cal_cmd->add_option("--max-evaluations", cal.search.max_evaluations, "Most scales tried")->capture_default_str()
       ->check(CLI::Range(1, 100));
   cal_cmd->add_option("--scale", cal_fixed_scale, "Evaluate this scale only (no search): how far it lands from the target")
       ->type_name("S");
+  cal_cmd->add_option("--checkpoint-every", cal.checkpoint_every_s,
+                      "With --report: save the cone test under way every S seconds of wall time")
+      ->type_name("S")
+      ->capture_default_str();
+  cal_cmd->add_option("--stop-after-steps", cal.stop_after_steps, "Stop (as Ctrl-C would) after N DEM steps")
+      ->group("");  // for tests
   cal_cmd->add_flag("--normalize", cal.normalize_profile,
                     "Scale the card's profile to the target's mean (the DEM gives its shape; the factor is recorded)");
   // --forces: the force laws from tool tests in a prepared bed (issue 11, item 1)
@@ -58,7 +68,7 @@ Command add_calibrate(CLI::App& app) {
   return {cal_cmd, [=]() -> int {
     if (forces) {
       // the cone test's own options mean nothing here
-      for (const char* opt : {"--target", "--seeds", "--name", "--tolerance", "--max-evaluations", "--scale", "--normalize", "--params",
+      for (const char* opt : {"--target", "--seeds", "--checkpoint-every", "--stop-after-steps", "--name", "--tolerance", "--max-evaluations", "--scale", "--normalize", "--params",
                               "--bond-scale", "--particles", "--bed-height", "--bin", "--max-depth"})
         if (cal_cmd->count(opt) > 0)
           throw ntsu::InputError(std::string(opt) + ": not accepted with --forces (it belongs to the bond-scale search)");
@@ -84,8 +94,13 @@ Command add_calibrate(CLI::App& app) {
       cal.search.max_evaluations = 1;
       cal.fixed_scale = true;
     }
-    std::cout << studies::run_calibrate(cal);
-    return 0;
+    if (cal_cmd->count("--checkpoint-every") > 0 && !cal.report_dir)
+      throw ntsu::InputError("--checkpoint-every: needs --report DIR, where the checkpoint is kept");
+    if (!(std::isfinite(cal.checkpoint_every_s) && cal.checkpoint_every_s > 0.0))
+      throw ntsu::InputError("--checkpoint-every: must be > 0 s (got " + std::to_string(cal.checkpoint_every_s) + ")");
+    const studies::CalibrateReport rep = studies::run_calibrate(cal);
+    std::cout << rep.text;
+    return rep.interrupted ? static_cast<int>(ntsu::ExitCode::interrupted) : 0;
   }};
 }
 

@@ -152,6 +152,7 @@ set(NTSU_CLI_DEM_CASES
     cone_resume
     cone_sigint
     calibrate_card
+    calibrate_resume
     calibrate_bad_target)
 foreach(case IN LISTS NTSU_CLI_DEM_CASES)
   add_test(NAME cli.dem.${case}

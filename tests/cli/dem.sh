@@ -114,6 +114,38 @@ case "$CASE" in
     expect_rc 0
     grep -q '"seeding_intensity_mm"' simout/summary.json || fail "the card does not simulate"
     ;;
+  calibrate_resume)
+    # the bond-scale search interrupted mid-test and mid-search continues to the same files: one
+    # packing, two evaluations (scales 1 and the next one the search picks)
+    printf 'depth_mm,ci_MPa\n0,0.1\n10,0.1\n20,0.1\n' >t.csv
+    CAL=(calibrate "${SMALL[@]}" --seeds 1 --max-evaluations 2 --target t.csv)
+    run whole "${CAL[@]}" --threads 2 --report whole
+    expect_rc 0
+    [ -s whole/calibration.json ] || fail "no calibration.json"
+    run part "${CAL[@]}" --threads 2 --report part --stop-after-steps 25000
+    expect_rc 130
+    grep -q "continue with the same command" "$OUT_FILE" || fail "the interruption message does not say how to continue"
+    [ -s part/cone_tests/running.bin ] || fail "no checkpoint of the cone test under way"
+    [ ! -e part/calibration.json ] || fail "an interrupted search wrote its report"
+    run rest "${CAL[@]}" --threads 1 --report part
+    expect_rc 0
+    grep -q "1 continued from its checkpoint" "$OUT_FILE" || fail "the cone test under way was not continued"
+    cmp -s whole/calibration.json part/calibration.json || fail "the continued search's calibration.json differs"
+    cmp -s whole/profiles.csv part/profiles.csv || fail "the continued search's profiles.csv differs"
+    [ ! -e part/cone_tests/running.bin ] || fail "the checkpoint of a finished test was left behind"
+    [ "$(ls part/cone_tests/scale_*_seed_1.json | wc -l)" -eq 2 ] || fail "expected a record per scale"
+    run again "${CAL[@]}" --report part
+    expect_rc 0
+    grep -q "2 cone test(s) read from the records" "$OUT_FILE" || fail "a rerun did not reuse both records"
+    # a damaged record is run again, not trusted
+    echo '{"inputs": 1' >part/cone_tests/scale_1_seed_1.json
+    run damaged "${CAL[@]}" --threads 2 --report part
+    expect_rc 0
+    grep -q "1 cone test(s) read from the records" "$OUT_FILE" || fail "the damaged record was trusted"
+    cmp -s whole/calibration.json part/calibration.json || fail "the rerun after a damaged record differs"
+    check() { err_has "--checkpoint-every" "--report"; }
+    expect_refused check "${CAL[@]}" --checkpoint-every 10
+    ;;
   calibrate_bad_target)
     printf 'depth,ci\n0,0.1\n' >bad.csv
     check() { err_has "bad.csv" "depth_mm and ci_MPa"; }

@@ -188,10 +188,12 @@ ConeTest::ConeTest(const ConeTest& settled, const BondParams& bond) : engine_(se
   finish_settling();
 }
 
-double ConeTest::cone_base_area_m2() const {
-  const double r = 0.5 * setup_.cone_base_diameter_m;
+double cone_base_area_m2(const ConeTestSetup& setup) {
+  const double r = 0.5 * setup.cone_base_diameter_m;
   return std::numbers::pi * r * r;
 }
+
+double ConeTest::cone_base_area_m2() const { return dem::cone_base_area_m2(setup_); }
 
 double ConeTest::current_depth_m() const {
   const auto& c = *engine_.penetrometer();

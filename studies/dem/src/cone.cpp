@@ -172,6 +172,37 @@ std::string cone_csv(const dem::ConeIndexCurve& c, const std::vector<dem::ConeSa
 
 std::string reading_key(double depth_mm) { return fmt::format("ci_{}mm_MPa", static_cast<int>(std::lround(depth_mm))); }
 
+/// A finished cone test of `ntsu calibrate`, kept with its inputs: its samples, or none when the
+/// record is missing, damaged or made with other inputs (the test is then run again).
+std::optional<std::vector<dem::ConeSample>> reuse_cone_record(const fs::path& file, const Json& inputs) {
+  const std::optional<Json> j = read_finished_record(file, inputs, "cone-test record");
+  if (!j) return std::nullopt;
+  try {
+    std::vector<dem::ConeSample> samples;
+    for (const auto& x : j->at("samples")) samples.push_back({x.at(0).get<double>(), x.at(1).get<double>(), x.at(2).get<double>()});
+    if (samples.empty()) return std::nullopt;
+    return samples;
+  } catch (const std::exception&) {
+    return std::nullopt;
+  }
+}
+
+/// The cone test under way that an interrupted `ntsu calibrate` left, when it is this one; none
+/// when there is none, or it is another test's or damaged (this one then starts afresh).
+std::optional<dem::ConeTest> resume_cone_checkpoint(const CheckpointFiles& f, const Json& inputs, int threads) {
+  std::error_code ec;
+  if (!fs::exists(f.record, ec)) return std::nullopt;
+  try {
+    const std::string bytes = load_checkpoint(f, nlohmann::json(inputs));
+    std::istringstream bi(bytes, std::ios::binary);
+    dem::ConeTest t = dem::ConeTest::load(bi, threads);
+    if (bi.peek() != std::char_traits<char>::eof()) return std::nullopt;
+    return t;
+  } catch (const std::exception&) {
+    return std::nullopt;
+  }
+}
+
 struct ConeRun {
   bool finished = false;
   std::uint64_t steps_run = 0;
@@ -309,7 +340,7 @@ ConeReport run_cone(const ConeOptions& o) {
 
 // ---- calibrate -----------------------------------------------------------------------------
 
-std::string run_calibrate(const CalibrateOptions& o) {
+CalibrateReport run_calibrate(const CalibrateOptions& o) {
   if (o.seeds < 1 || o.seeds > 100) throw InputError(fmt::format("--seeds: must be in [1, 100] (got {})", o.seeds));
   const dem::CalibrationTarget target = field_data::load_cone_target(o.target);
   DemInputs in = resolve(o.dem, o.first_seed);
@@ -340,55 +371,120 @@ std::string run_calibrate(const CalibrateOptions& o) {
     search.initial_scale = std::clamp(in.params.bond.scale, search.min_scale, search.max_scale);
   }
 
-  // one settled, unbonded packing per seed, reused for every scale
+  // one settled, unbonded packing per seed, reused for every scale; made when a cone test first needs it
   const SignalGuard signals(o.handle_signals);
   ProgressBar bar("ntsu calibrate", o.progress);
   const auto t0 = Clock::now();
   dem::DemParams unbonded = in.params;
   unbonded.bond.normal_stiffness_per_area_N_per_m3 = unbonded.bond.shear_stiffness_per_area_N_per_m3 = 0.0;
-  std::vector<dem::ConeTest> beds;
-  for (std::uint64_t k = 0; k < o.seeds; ++k) {
-    dem::ConeTestSetup s = in.setup;
-    s.seed = o.first_seed + k;
-    beds.emplace_back(unbonded, s, in.threads);
-    while (beds.back().phase() == dem::ConePhase::settling) {
-      beds.back().advance(200);
-      if (bar.enabled()) bar.update(0.0, fmt::format("packing {} of {}: {}", k + 1, o.seeds, phase_label(beds.back())));
-      if (signals.triggered()) throw std::runtime_error("interrupted while packing; nothing was written");
+  std::vector<std::optional<dem::ConeTest>> beds(o.seeds);
+  std::uint64_t steps_run = 0;  // DEM steps of this process (--stop-after-steps)
+  const auto stop_now = [&] { return signals.triggered() || (o.stop_after_steps && steps_run >= *o.stop_after_steps); };
+  const auto packing = [&](std::uint64_t k) -> const dem::ConeTest* {
+    if (!beds[k]) {
+      dem::ConeTestSetup s = in.setup;
+      s.seed = o.first_seed + k;
+      dem::ConeTest& b = beds[k].emplace(unbonded, s, in.threads);
+      while (b.phase() == dem::ConePhase::settling) {
+        steps_run += b.advance(200);
+        if (bar.enabled()) bar.update(0.0, fmt::format("packing {} of {}: {}", k + 1, o.seeds, phase_label(b)));
+        if (stop_now()) return nullptr;
+      }
     }
-  }
+    return &*beds[k];
+  };
+  // the records of finished cone tests, and the checkpoint of the one under way (with --report)
+  const std::optional<fs::path> records = o.report_dir ? std::optional(*o.report_dir / "cone_tests") : std::nullopt;
+  const std::optional<CheckpointFiles> running =
+      records ? std::optional(CheckpointFiles{*records / "running.bin", *records / "running.json"}) : std::nullopt;
+  const auto test_inputs = [&](double scale, std::uint64_t seed) {
+    dem::DemParams p = in.params;
+    p.bond.scale = scale;
+    dem::ConeTestSetup s = in.setup;
+    s.seed = seed;
+    return Json{{"params", params_json(p)}, {"test", setup_json(s)}};
+  };
   int evaluation = 0;
-  bool interrupted = false;
+  std::size_t reused = 0, resumed = 0;
+  std::string stopped_in;  // the test under way when interrupted
+  bool test_saved = false;  // ... and its checkpoint saved
   const auto profiles = [&](double scale) -> std::vector<dem::ConeIndexCurve> {
     ++evaluation;
     std::vector<dem::ConeIndexCurve> curves;
     dem::BondParams bond = in.params.bond;
     bond.scale = scale;
-    for (std::size_t k = 0; k < beds.size(); ++k) {
-      dem::ConeTest t(beds[k], bond);
-      while (t.phase() != dem::ConePhase::done) {
-        t.advance(200);
-        if (bar.enabled()) {
-          const double frac = (static_cast<double>(evaluation - 1) + (static_cast<double>(k) + t.progress()) / static_cast<double>(beds.size())) /
-                              static_cast<double>(search.max_evaluations);
-          bar.update(std::min(1.0, frac), fmt::format("evaluation {} (scale {:.4g}), seed {}: {}", evaluation, scale,
-                                                      t.setup().seed, phase_label(t)));
+    for (std::uint64_t k = 0; k < o.seeds; ++k) {
+      const std::uint64_t seed = o.first_seed + k;
+      const Json inputs = test_inputs(scale, seed);
+      const std::string name = fmt::format("scale_{}_seed_{}.json", scale, seed);
+      std::optional<std::vector<dem::ConeSample>> samples;
+      if (records) samples = reuse_cone_record(*records / name, inputs);
+      if (samples) {
+        ++reused;
+      } else {
+        std::optional<dem::ConeTest> test;
+        if (running) test = resume_cone_checkpoint(*running, inputs, in.threads);
+        if (test) {
+          ++resumed;
+        } else {
+          const dem::ConeTest* bed = packing(k);
+          if (!bed) {
+            stopped_in = fmt::format("packing {} of {}", k + 1, o.seeds);
+            return {};
+          }
+          test.emplace(*bed, bond);
         }
-        if (signals.triggered()) {
-          interrupted = true;
-          return {};
+        dem::ConeTest& t = *test;
+        auto last_checkpoint = Clock::now();
+        while (t.phase() != dem::ConePhase::done) {
+          std::uint64_t chunk = 200;
+          if (o.stop_after_steps) chunk = std::min(chunk, *o.stop_after_steps - std::min(steps_run, *o.stop_after_steps));
+          if (chunk > 0) steps_run += t.advance(chunk);
+          if (bar.enabled()) {
+            const double frac = (static_cast<double>(evaluation - 1) + (static_cast<double>(k) + t.progress()) / static_cast<double>(o.seeds)) /
+                                static_cast<double>(search.max_evaluations);
+            bar.update(std::min(1.0, frac), fmt::format("evaluation {} (scale {:.4g}), seed {}: {}", evaluation, scale, seed, phase_label(t)));
+          }
+          if (t.phase() == dem::ConePhase::done) break;
+          if (stop_now()) {
+            if (running) save_checkpoint(*running, nlohmann::json(inputs), checkpoint_bytes(t));
+            test_saved = running.has_value();
+            stopped_in = fmt::format("evaluation {} (scale {:.5g}), seed {}, {}", evaluation, scale, seed, phase_label(t));
+            return {};
+          }
+          if (running && seconds_since(last_checkpoint) >= o.checkpoint_every_s) {
+            save_checkpoint(*running, nlohmann::json(inputs), checkpoint_bytes(t));
+            last_checkpoint = Clock::now();
+          }
+        }
+        samples = t.samples();
+        if (records) {
+          Json rec = {{"ntsu_version", ntsu_version()}, {"inputs", inputs}, {"status", "ok"}, {"samples", Json::array()}};
+          for (const auto& x : *samples) rec["samples"].push_back({x.depth_m, x.tip_force_N, x.shaft_force_N});
+          write_files_atomically(*records, {{name, rec.dump() + "\n"}});
+          remove_checkpoint(*running);
         }
       }
-      curves.push_back(dem::cone_index_curve(t.samples(), t.cone_base_area_m2(), t.setup().smoothing_window_m,
-                                             t.setup().max_depth_m));
+      curves.push_back(dem::cone_index_curve(*samples, dem::cone_base_area_m2(in.setup), in.setup.smoothing_window_m,
+                                             in.setup.max_depth_m));
     }
     return curves;
   };
   const dem::CalibrationResult r = dem::calibrate_bond_scale(target, profiles, search);
-  bar.update(1.0, "done");
+  bar.update(1.0, r.stopped ? "interrupted" : "done");
   bar.finish();
-  if (interrupted || r.evaluations.empty())
-    throw std::runtime_error(fmt::format("interrupted after {} evaluations; nothing was written", r.evaluations.size()));
+  if (r.stopped) {
+    CalibrateReport rep;
+    rep.interrupted = true;
+    rep.text = records ? fmt::format("ntsu calibrate: interrupted in {}, after {} finished evaluation(s); the finished cone tests are "
+                                     "kept in {}{}\n  continue with the same command\n",
+                                     stopped_in, r.evaluations.size(), records->string(),
+                                     test_saved ? ", the one under way as a checkpoint there" : " (a packing is made again)")
+                       : fmt::format("ntsu calibrate: interrupted in {}, after {} finished evaluation(s); nothing was kept "
+                                     "(--report DIR keeps every finished cone test and the one under way, for the same command to continue)\n",
+                                     stopped_in, r.evaluations.size());
+    return rep;
+  }
 
   const auto& best = r.best_evaluation();
   // the card's profile: the mean over seeds every 10 mm
@@ -434,7 +530,11 @@ std::string run_calibrate(const CalibrateOptions& o) {
     text += fmt::format("  {:9.1f}  {:.4f}  {:.4f}  {:.4f}\n", target.depth_mm[k], target.ci_MPa[k], best.ci_mean_MPa[k], best.ci_sd_MPa[k]);
   text += fmt::format("  between-seed cv of the 0-{:.0f} mm mean {:.3f}; raw cone-force fluctuation cv {:.2f}, correlation {:.1f} mm\n",
                       in.setup.max_depth_m * 1e3, cv_seed, fluct_cv, fluct_corr);
-  text += fmt::format("  {:.0f} s\n", seconds_since(t0));
+  text += fmt::format("  {:.0f} s", seconds_since(t0));
+  if (reused + resumed > 0)
+    text += fmt::format("; {} cone test(s) read from the records in {}{}", reused, records->string(),
+                        resumed > 0 ? fmt::format(", {} continued from its checkpoint", resumed) : std::string());
+  text += "\n";
 
   Json j;
   j["ntsu_version"] = ntsu_version();
@@ -518,7 +618,7 @@ std::string run_calibrate(const CalibrateOptions& o) {
     write_files_atomically(dir, {{o.out_card->filename().string(), field_data::format_soil_card(card, header)}});
     text += fmt::format("  wrote the soil card {}\n", o.out_card->string());
   }
-  return text;
+  return {text, false};
 }
 
 // ---- bench ---------------------------------------------------------------------------------

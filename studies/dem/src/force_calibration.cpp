@@ -19,6 +19,7 @@
 #include "ntsu/run/outputs.hpp"
 #include "ntsu/soil_surrogate/dem/dem_soil.hpp"
 #include "ntsu/soil_surrogate/law_fit.hpp"
+#include "ntsu/support/checkpoint.hpp"
 #include "ntsu/support/interrupt.hpp"
 #include "ntsu/support/jobs.hpp"
 #include "ntsu/support/progress.hpp"
@@ -180,12 +181,10 @@ Json result_json(const ToolResult& r, bool with_series) {
 }
 
 std::optional<ToolResult> reuse(const fs::path& file, const Json& inputs) {
-  std::error_code ec;
-  if (!fs::exists(file, ec)) return std::nullopt;
+  const std::optional<Json> j = read_finished_record(file, inputs, "tool-test record");
+  if (!j) return std::nullopt;
   try {
-    const Json j = Json::parse(field_data::read_text_file(file, "tool-test record"));
-    if (j.at("inputs") != inputs || j.at("status") != "ok") return std::nullopt;
-    const Json& x = j.at("result");
+    const Json& x = j->at("result");
     ToolResult r;
     r.vertical_mean_N = x.at("vertical_mean_N").get<double>();
     r.vertical_sd_N = x.at("vertical_sd_N").get<double>();

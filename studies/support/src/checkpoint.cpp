@@ -104,4 +104,17 @@ void remove_checkpoint(const CheckpointFiles& f) {
   fs::remove(f.record, ec);
 }
 
+std::optional<nlohmann::ordered_json> read_finished_record(const fs::path& file, const nlohmann::ordered_json& inputs,
+                                                         const std::string& what) {
+  std::error_code ec;
+  if (!fs::exists(file, ec)) return std::nullopt;
+  try {
+    nlohmann::ordered_json j = nlohmann::ordered_json::parse(field_data::read_text_file(file, what));
+    if (j.at("inputs") != inputs || j.at("status") != "ok") return std::nullopt;
+    return j;
+  } catch (const std::exception&) {
+    return std::nullopt;
+  }
+}
+
 }  // namespace ntsu::studies

@@ -78,9 +78,22 @@ struct CalibrateOptions {
   bool normalize_profile = false;
   bool progress = true;
   bool handle_signals = true;
+  double checkpoint_every_s = 60.0;  ///< wall time between checkpoints of the cone test under way
+  std::optional<std::uint64_t> stop_after_steps;  ///< DEM steps, then acts as an interruption (tests)
 };
 
-[[nodiscard]] std::string run_calibrate(const CalibrateOptions& o);
+struct CalibrateReport {
+  std::string text;
+  bool interrupted = false;
+};
+
+/// With report_dir, every finished cone test (one scale, one packing) is kept as a record in
+/// report_dir/cone_tests/, and the test under way as a checkpoint there (every checkpoint_every_s,
+/// and on Ctrl-C / SIGTERM): the same command run again reuses the records, continues the
+/// checkpoint, and so makes the same search and the same files as an uninterrupted run. A record
+/// is keyed by the DEM parameters (at its scale) and the test set-up (at its seed), not by the
+/// target or the search, so another target's search reuses the scales it shares.
+[[nodiscard]] CalibrateReport run_calibrate(const CalibrateOptions& o);
 
 struct DemBenchOptions {
   std::uint64_t particles = 15500;

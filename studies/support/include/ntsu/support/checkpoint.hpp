@@ -11,6 +11,7 @@
 /// the file.
 
 #include <filesystem>
+#include <optional>
 #include <string>
 
 #include <nlohmann/json.hpp>
@@ -27,5 +28,13 @@ void save_checkpoint(const CheckpointFiles& f, const nlohmann::json& inputs, std
 /// The inputs that differ are listed by JSON pointer, "  /setup/seed: saved 1, now 2".
 [[nodiscard]] std::string load_checkpoint(const CheckpointFiles& f, const nlohmann::json& inputs);
 void remove_checkpoint(const CheckpointFiles& f);
+
+/// A finished piece of a long job (a tool test, a cone test of a calibration) kept as a JSON record
+/// {"inputs": {...}, "status": "ok", ...}: the record, when the file exists, parses and holds these
+/// inputs and "ok"; none otherwise, and the piece is then done again (a damaged or foreign record
+/// is never trusted). `what` names the record in a read error.
+[[nodiscard]] std::optional<nlohmann::ordered_json> read_finished_record(const std::filesystem::path& file,
+                                                                       const nlohmann::ordered_json& inputs,
+                                                                       const std::string& what);
 
 }  // namespace ntsu::studies
