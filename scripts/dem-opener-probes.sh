@@ -17,11 +17,16 @@
 #             "constant_torque", a bed and a cone test of its own as weakbond's;
 #   cdt24     the same with the bonds 2.4 times as stiff and strong (bond scale 2.4: the cone index
 #             grows about as the square root of the scale, and cdt's is 0.64 times the base's).
+#   cdt_scaled_1, cdt_calibrated, cdt_scaled_2
+#             the three sets with the constant torque, each at the bond scale at which its cone
+#             test reads its level (scripts/calibrate-cdt-scales.sh, whose reports give the scale
+#             and the cone index: field_data/dem/runs/cdt/scale_SET), a bed of its own each.
 # The variant files are made from the shipped ones with sed, into OUT. Each tool test is a record
 # that a rerun reuses. About 15 min on 2 cores for the first four; base and disc12 alone, 7 min.
 #
 #   scripts/dem-opener-probes.sh [OUT]     (default OUT: dem-opener-probes)
-#   NTSU=path/to/ntsu THREADS=N PROBES="base thick8 angle20 weakbond disc12 cdt cdt24" (the default: all)
+#   NTSU=path/to/ntsu THREADS=N PROBES="base thick8 angle20 weakbond disc12 cdt cdt24 cdt_scaled_1
+#   cdt_calibrated cdt_scaled_2" (the default: all)
 # ---------------------------------------------------------------------------
 set -euo pipefail
 ROOT=$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)
@@ -51,9 +56,9 @@ variant "$OUT/disc12.toml" "$PARAMS" 's/^disc_radius_factor = 1.0 /disc_radius_f
 variant "$OUT/cdt.toml" "$PARAMS" 's/^gravity_m_per_s2 = 9.81/&\nrolling_model = "constant_torque"/' \
   '^rolling_model = "constant_torque"'
 variant "$OUT/cdt24.toml" "$OUT/cdt.toml" 's/^scale = 1.0 /scale = 2.4 /' '^scale = 2.4 '
-PROBES=${PROBES:-base thick8 angle20 weakbond disc12 cdt cdt24}
+PROBES=${PROBES:-base thick8 angle20 weakbond disc12 cdt cdt24 cdt_scaled_1 cdt_calibrated cdt_scaled_2}
 for v in $PROBES; do
-  case $v in base|thick8|angle20|weakbond|disc12|cdt|cdt24) ;; *) echo "dem-opener-probes.sh: unknown probe $v" >&2; exit 2 ;; esac
+  case $v in base|thick8|angle20|weakbond|disc12|cdt|cdt24|cdt_scaled_1|cdt_calibrated|cdt_scaled_2) ;; *) echo "dem-opener-probes.sh: unknown probe $v" >&2; exit 2 ;; esac
 done
 want() { [[ " $PROBES " == *" $1 "* ]]; }
 
@@ -85,6 +90,20 @@ want weakbond && params_probe weakbond "$OUT/weakbond.toml"
 want disc12 && params_probe disc12 "$OUT/disc12.toml"
 want cdt && params_probe cdt "$OUT/cdt.toml"
 want cdt24 && params_probe cdt24 "$OUT/cdt24.toml"
+# the constant-torque sets at their calibrated scales: a bed and the tool tests (the cone test is the calibration's)
+for set in scaled_1 calibrated scaled_2; do
+  want "cdt_$set" || continue
+  report=$ROOT/field_data/dem/runs/cdt/scale_$set/calibration.json
+  [ -s "$report" ] || { echo "dem-opener-probes.sh: no $report (scripts/calibrate-cdt-scales.sh first)" >&2; exit 1; }
+  read -r scale level mean < <(python3 -c 'import json, sys
+j = json.load(open(sys.argv[1])); b = [e for e in j["evaluations"] if e["scale"] == j["best_scale"]][0]
+print(repr(j["best_scale"]), b["level"], sum(b["seed_mean_0_100mm_MPa"]) / len(b["seed_mean_0_100mm_MPa"]))' "$report")
+  variant "$OUT/cdt_$set.toml" "$ROOT/field_data/dem/runs/cdt/params_$set.toml" "s/^scale = 1.0 /scale = $scale /" "^scale = $scale "
+  [ -s "$OUT/cdt_$set.bed" ] || "$NTSU" bed --params "$OUT/cdt_$set.toml" "${BED[@]}" --out "$OUT/cdt_$set.bed"
+  "$NTSU" calibrate --forces --bed "$OUT/cdt_$set.bed" --base-card "$ROOT/field_data/soils/loam_ci018.toml" "${TESTS[@]}" \
+    --report "$OUT/cdt_$set" --out "$OUT/cdt_$set/card.toml" > "$OUT/cdt_$set.txt"
+  printf '  mean 0-100 mm %.4f MPa at bond scale %s (level %.4f; %s)\n' "$mean" "$scale" "$level" "$report" > "$OUT/cone_cdt_$set.txt"
+done
 
 echo "opener at 1.94 m/s (vertical +- sd / draft, N); the calibrated set's cone index is in field_data/dem/runs/scale_calibrated"
 for v in $PROBES; do
