@@ -134,11 +134,11 @@ class ConeTest {
 /// particle top in each (m); the bin floor when empty.
 [[nodiscard]] double bed_surface_height_m(const Engine& engine);
 
-/// Cone-index profile from the samples: raw and smoothed CI per sample (MPa), readings at 0, 25,
-/// 50, 75, 100 mm from the smoothed curve, and the fluctuation of the raw signal about it.
 /// The cone's base area (m^2), from which its force reads as a cone index.
 [[nodiscard]] double cone_base_area_m2(const ConeTestSetup& setup);
 
+/// Cone-index profile from the samples: raw and smoothed CI per sample (MPa), readings at 0, 25,
+/// 50, 75, 100 mm from the smoothed curve, and the fluctuation of the raw signal about it.
 struct ConeIndexCurve {
   std::vector<double> depth_mm, ci_MPa, ci_smoothed_MPa;
   std::vector<double> reading_depth_mm, reading_ci_MPa;
