@@ -35,8 +35,21 @@ namespace serial {
 inline double* data(N_Vector v) { return NV_DATA_S(v); }
 inline sunindextype length(N_Vector v) { return NV_LENGTH_S(v); }
 
+/// A vector's length: K when the kernels are compiled for vectors of K entries (K > 0; the
+/// compiler then unrolls their loops), else read from the vector.
+template <sunindextype K>
+inline sunindextype size(N_Vector v) {
+  if constexpr (K > 0) {
+    return K;
+  } else {
+    return length(v);
+  }
+}
+
 /// y += a x, with a = 1 and a = -1 as an addition and a subtraction.
+template <sunindextype K>
 void axpy(double a, const double* x, double* y, sunindextype n) {
+  if constexpr (K > 0) n = K;
   if (a == 1.0) {
     for (sunindextype i = 0; i < n; ++i) y[i] += x[i];
   } else if (a == -1.0) {
@@ -46,13 +59,14 @@ void axpy(double a, const double* x, double* y, sunindextype n) {
   }
 }
 
+template <sunindextype K>
 void linear_sum(realtype a, N_Vector x, realtype b, N_Vector y, N_Vector z) {
-  const sunindextype n = length(x);
+  const sunindextype n = size<K>(x);
   double* xd = data(x);
   double* yd = data(y);
   double* zd = data(z);
-  if (b == 1.0 && z == y) return axpy(a, xd, yd, n);
-  if (a == 1.0 && z == x) return axpy(b, yd, xd, n);
+  if (b == 1.0 && z == y) return axpy<K>(a, xd, yd, n);
+  if (a == 1.0 && z == x) return axpy<K>(b, yd, xd, n);
   if (a == 1.0 && b == 1.0) {
     for (sunindextype i = 0; i < n; ++i) zd[i] = xd[i] + yd[i];
   } else if (a == 1.0 && b == -1.0) {
@@ -76,47 +90,55 @@ void linear_sum(realtype a, N_Vector x, realtype b, N_Vector y, N_Vector z) {
   }
 }
 
+template <sunindextype K>
 void scale(realtype c, N_Vector x, N_Vector z) {
   // z = x, z = -x and x *= c: the same values as c x for c = 1 and -1
-  const sunindextype n = length(x);
+  const sunindextype n = size<K>(x);
   const double* xd = data(x);
   double* zd = data(z);
   for (sunindextype i = 0; i < n; ++i) zd[i] = c * xd[i];
 }
 
+template <sunindextype K>
 void constant(realtype c, N_Vector z) {
-  const sunindextype n = length(z);
+  const sunindextype n = size<K>(z);
   double* zd = data(z);
   for (sunindextype i = 0; i < n; ++i) zd[i] = c;
 }
 
+template <sunindextype K>
 void product(N_Vector x, N_Vector y, N_Vector z) {
-  const sunindextype n = length(x);
+  const sunindextype n = size<K>(x);
   for (sunindextype i = 0; i < n; ++i) data(z)[i] = data(x)[i] * data(y)[i];
 }
 
+template <sunindextype K>
 void quotient(N_Vector x, N_Vector y, N_Vector z) {
-  const sunindextype n = length(x);
+  const sunindextype n = size<K>(x);
   for (sunindextype i = 0; i < n; ++i) data(z)[i] = data(x)[i] / data(y)[i];
 }
 
+template <sunindextype K>
 void absolute(N_Vector x, N_Vector z) {
-  const sunindextype n = length(x);
+  const sunindextype n = size<K>(x);
   for (sunindextype i = 0; i < n; ++i) data(z)[i] = std::abs(data(x)[i]);
 }
 
+template <sunindextype K>
 void inverse(N_Vector x, N_Vector z) {
-  const sunindextype n = length(x);
+  const sunindextype n = size<K>(x);
   for (sunindextype i = 0; i < n; ++i) data(z)[i] = 1.0 / data(x)[i];
 }
 
+template <sunindextype K>
 void add_constant(N_Vector x, realtype b, N_Vector z) {
-  const sunindextype n = length(x);
+  const sunindextype n = size<K>(x);
   for (sunindextype i = 0; i < n; ++i) data(z)[i] = data(x)[i] + b;
 }
 
+template <sunindextype K>
 realtype max_norm(N_Vector x) {
-  const sunindextype n = length(x);
+  const sunindextype n = size<K>(x);
   double m = 0.0;
   for (sunindextype i = 0; i < n; ++i) {
     if (std::abs(data(x)[i]) > m) m = std::abs(data(x)[i]);
@@ -124,8 +146,9 @@ realtype max_norm(N_Vector x) {
   return m;
 }
 
+template <sunindextype K>
 realtype weighted_square_sum(N_Vector x, N_Vector w) {
-  const sunindextype n = length(x);
+  const sunindextype n = size<K>(x);
   const double* xd = data(x);
   const double* wd = data(w);
   double sum = 0.0;
@@ -136,41 +159,53 @@ realtype weighted_square_sum(N_Vector x, N_Vector w) {
   return sum;
 }
 
+template <sunindextype K>
 realtype weighted_rms_norm(N_Vector x, N_Vector w) {
-  return std::sqrt(weighted_square_sum(x, w) / static_cast<double>(length(x)));
+  return std::sqrt(weighted_square_sum<K>(x, w) / static_cast<double>(size<K>(x)));
 }
 
 /// z = sum c_i X_i, as SUNDIALS computes it for a vector without this operation: z = c_0 X_0, then
 /// z += c_i X_i for i = 1, 2, ... in turn.
+template <sunindextype K>
 int linear_combination(int nvec, realtype* c, N_Vector* X, N_Vector z) {
-  scale(c[0], X[0], z);
-  for (int i = 1; i < nvec; ++i) linear_sum(c[i], X[i], 1.0, z, z);
+  scale<K>(c[0], X[0], z);
+  for (int i = 1; i < nvec; ++i) linear_sum<K>(c[i], X[i], 1.0, z, z);
   return 0;
 }
 
 /// Z_i = a_i x + Y_i, as SUNDIALS computes it for a vector without this operation.
+template <sunindextype K>
 int scale_add_multi(int nvec, realtype* a, N_Vector x, N_Vector* Y, N_Vector* Z) {
-  for (int i = 0; i < nvec; ++i) linear_sum(a[i], x, 1.0, Y[i], Z[i]);
+  for (int i = 0; i < nvec; ++i) linear_sum<K>(a[i], x, 1.0, Y[i], Z[i]);
   return 0;
 }
 
 /// Installs the operations above in v's table (N_VClone copies the table, so CVODE's own vectors,
-/// cloned from the state, have them too).
-void install(N_Vector v) {
+/// cloned from the state, have them too): for the unit's 6 states compiled for that length.
+template <sunindextype K>
+void install_kernels(N_Vector v) {
   N_Vector_Ops ops = v->ops;
-  ops->nvlinearsum = linear_sum;
-  ops->nvscale = scale;
-  ops->nvconst = constant;
-  ops->nvprod = product;
-  ops->nvdiv = quotient;
-  ops->nvabs = absolute;
-  ops->nvinv = inverse;
-  ops->nvaddconst = add_constant;
-  ops->nvmaxnorm = max_norm;
-  ops->nvwrmsnorm = weighted_rms_norm;
-  ops->nvwsqrsumlocal = weighted_square_sum;
-  ops->nvlinearcombination = linear_combination;
-  ops->nvscaleaddmulti = scale_add_multi;
+  ops->nvlinearsum = linear_sum<K>;
+  ops->nvscale = scale<K>;
+  ops->nvconst = constant<K>;
+  ops->nvprod = product<K>;
+  ops->nvdiv = quotient<K>;
+  ops->nvabs = absolute<K>;
+  ops->nvinv = inverse<K>;
+  ops->nvaddconst = add_constant<K>;
+  ops->nvmaxnorm = max_norm<K>;
+  ops->nvwrmsnorm = weighted_rms_norm<K>;
+  ops->nvwsqrsumlocal = weighted_square_sum<K>;
+  ops->nvlinearcombination = linear_combination<K>;
+  ops->nvscaleaddmulti = scale_add_multi<K>;
+}
+
+void install(N_Vector v) {
+  if (length(v) == 6) {
+    install_kernels<6>(v);
+  } else {
+    install_kernels<0>(v);
+  }
 }
 
 /// The dense matrix's copy and A = c A + I, element by element as SUNDIALS does them.
