@@ -775,8 +775,8 @@ TEST(DemPatch, NothingIsComputedBetweenFixedParticlesAndTheFreeOnesMoveTheSame) 
   // The same bonded bed twice, its lower half held at rest: fixed in one engine, prescribed at zero
   // velocity in the other (where the held particles' pairs and bonds among themselves are all
   // computed). A plate pushed into both: every free particle and the plate's load are
-  // bit-identical, since two held particles cannot move each other; only the first engine leaves
-  // their pairs unlisted.
+  // bit-identical, since two held particles cannot move each other; only the first engine passes
+  // their pairs over.
   dem::Engine a = settled_bed();
   ASSERT_GT(a.form_bonds(), 0u);
   dem::Engine b = a;
@@ -816,6 +816,35 @@ TEST(DemPatch, NothingIsComputedBetweenFixedParticlesAndTheFreeOnesMoveTheSame) 
   };
   EXPECT_EQ(held_pairs(a), 0u);
   EXPECT_GT(held_pairs(b), 0u);
+}
+
+TEST(DemPatch, FreedParticlesFeelEachOtherAtOnceWithoutARebuild) {
+  // A moving patch fixes and frees particles every coupling interval. The pairs of two fixed
+  // particles stay listed (passed over while both are fixed), so freeing them needs no new lists:
+  // at the first step after, the freed particles press on each other again.
+  dem::Engine e = settled_bed();
+  std::vector<std::uint8_t> held(e.particle_count(), 0);
+  const double top = local_top(e, 0.0, 0.0, 0.015);
+  for (std::uint32_t i = 0; i < e.particle_count(); ++i) {
+    if (e.positions()[i].z > 0.5 * top) continue;
+    e.set_fixed(i, true);
+    held[i] = 1;
+  }
+  const auto held_pairs = [&] {
+    std::size_t n = 0;
+    for (const dem::ContactReport& c : e.contacts()) n += held[c.i] && held[c.j] && c.normal_force_N > 0.0 ? 1 : 0;
+    return n;
+  };
+  (void)e.add_particle({0.0, 0.0, 0.25}, kR);  // far above: the lists are made again at the next step
+  held.push_back(0);
+  e.step(20);
+  EXPECT_EQ(held_pairs(), 0u);  // nothing is computed between them while they are held
+  const std::uint64_t rebuilds = e.counters().neighbour_rebuilds;
+  for (std::uint32_t i = 0; i < held.size(); ++i)
+    if (held[i]) e.set_fixed(i, false);
+  e.step();
+  EXPECT_EQ(e.counters().neighbour_rebuilds, rebuilds);  // a bed at rest: its lists hold
+  EXPECT_GT(held_pairs(), 100u);  // freed, they press on each other from the first step
 }
 
 TEST(DemPatch, AddedBondsHoldAtTheBondStiffnessAndArePairedOnce) {

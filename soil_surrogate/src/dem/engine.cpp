@@ -40,8 +40,8 @@ using detail::write_vec;
 double sphere_mass(double density, double r) { return density * 4.0 / 3.0 * std::numbers::pi * r * r * r; }
 
 constexpr std::uint64_t kStateMagic = 0x6e7473752d64656dULL;  // "ntsu-dem"
-constexpr std::uint32_t kStateVersion = 5;  // 2: rigid bodies, fixed particles; 3: wedge parts; 4: per-particle skins;
-                                            // 5: the rolling model
+constexpr std::uint32_t kStateVersion = 6;  // 2: rigid bodies, fixed particles; 3: wedge parts; 4: per-particle skins;
+                                            // 5: the rolling model; 6: the pairs of two fixed particles listed
 constexpr int kWalls = 5;
 
 /// Effective radius of a sphere of radius r on a body feature: the flats (and a sharp rim, whose
@@ -172,10 +172,7 @@ std::uint32_t Engine::add_particle(const Vec3& position_m, double radius_m) {
 }
 
 void Engine::set_kinematic(std::uint32_t i, const Vec3& velocity) {
-  if (kinematic_.at(i) == kFixed) {  // no longer fixed: its pairs and bonds count again
-    lists_valid_ = false;
-    moving_bonds_valid_ = false;
-  }
+  if (kinematic_.at(i) == kFixed) moving_bonds_valid_ = false;  // no longer fixed: its bonds count again
   kinematic_[i] = kPrescribed;
   v_[i] = velocity;
   w_[i] = Vec3{};  // kinematic particles keep their mass for the contact laws
@@ -196,8 +193,8 @@ void Engine::set_fixed(std::uint32_t i, bool fixed) {
   v_[i] = Vec3{};
   w_[i] = Vec3{};
   if (was_fixed == fixed) return;
-  // two fixed particles are not listed as a pair, nor their bond as moving: the lists change
-  lists_valid_ = false;
+  // the bond of two fixed particles is not visited: the moving bonds change. Their pair stays
+  // listed (and is passed over while both are fixed), so the neighbour lists hold as they are.
   moving_bonds_valid_ = false;
   if (!fixed) {
     // its last force lacked the pairs with fixed neighbours; freed at rest in a bed at rest, its
@@ -445,7 +442,6 @@ void Engine::rebuild_neighbours() {
   // candidate partners j within r_i + r_j + h_i + h_j, those with `keep(j)`; `span` cells out
   const auto for_partners = [&](std::size_t i, int span, auto&& keep, auto&& visit) {
     const Vec3 p = x_[i];
-    const bool fixed_i = kinematic_[i] == kFixed;  // two fixed particles cannot move each other
     const int c = cell[i];
     const int cx = c % nx_, cy = (c / nx_) % ny_, cz = c / (nx_ * ny_);
     for (int dz = -span; dz <= span; ++dz) {
@@ -460,7 +456,7 @@ void Engine::rebuild_neighbours() {
           const int cc = (z * ny_ + y) * nx_ + x;
           for (std::uint32_t k = cell_begin_[cc]; k < cell_begin_[cc + 1]; ++k) {
             const std::uint32_t j = cell_items_[k];
-            if (!keep(j) || (fixed_i && kinematic_[j] == kFixed)) continue;
+            if (!keep(j)) continue;
             const Vec3 d = p - x_[j];
             const double reach = radius_[i] + radius_[j] + half_skin_[i] + half_skin_[j];
             if (dot(d, d) < reach * reach) visit(j);
@@ -838,12 +834,15 @@ void Engine::pair_forces() {
     for (std::size_t i = 0; i < n; ++i) {
       const Vec3 xi = x_[i];
       const double ri = radius_[i];
+      // two fixed particles cannot move each other: their pair is passed over as if apart (a
+      // moving patch fixes and frees particles without a rebuild, and holds many such pairs)
+      const bool fixed_i = kinematic_[i] == kFixed;
       for (std::uint32_t k = pair_begin_[i]; k < pair_begin_[i + 1]; ++k) {
         const std::uint32_t j = pair_j_[k];
         const Vec3 d = xi - x_[j];
         const double rsum = ri + radius_[j];
         const double dist2 = dot(d, d);
-        const bool touching = !(dist2 >= rsum * rsum);
+        const bool touching = !(dist2 >= rsum * rsum) && !(fixed_i && kinematic_[j] == kFixed);
         const bool ended = pair_touch_[k] && !touching;
         pair_touch_[k] = touching;
         if (ended) {  // the contact just ended: forget its history
@@ -971,7 +970,7 @@ void Engine::particle_forces_and_kick() {
 #pragma omp parallel for num_threads(nt) schedule(static)
   for (std::size_t i = 0; i < n; ++i) {
     // gather the pair and bond forces in a fixed order (a fixed particle's are not needed: it
-    // does not move, and its pairs with other fixed ones are not listed)
+    // does not move, and its pairs with other fixed ones are not computed)
     Vec3 f{}, t{};
     const bool fixed = kinematic_[i] == kFixed;
     if (!fixed) {
@@ -1233,6 +1232,7 @@ std::vector<ContactReport> Engine::contacts() const {
   for (std::size_t i = 0; i + 1 < pair_begin_.size(); ++i)
     for (std::uint32_t k = pair_begin_[i]; k < pair_begin_[i + 1]; ++k) {
       const std::uint32_t j = pair_j_[k];
+      if (kinematic_[i] == kFixed && kinematic_[j] == kFixed) continue;  // passed over, as in pair_forces
       const Vec3 d = x_[i] - x_[j];
       const double overlap = radius_[i] + radius_[j] - norm(d);
       if (overlap <= 0.0) continue;
@@ -1432,7 +1432,9 @@ Engine Engine::load(std::istream& in, int threads) {
     e.counters_.bonds_formed = formed;
   }
   e.index_reverse_pairs();
-  e.lists_valid_ = valid != 0;
+  // before version 6 the lists left out the pairs of two fixed particles, which a particle freed
+  // later needs: they are made again at the next step (a rebuild changes no force)
+  e.lists_valid_ = valid != 0 && version >= 6;
   return e;
 }
 

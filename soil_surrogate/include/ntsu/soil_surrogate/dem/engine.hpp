@@ -157,9 +157,10 @@ class Engine {
   /// Fixes particle i at rest (kinematic, zero velocity and spin) or frees it again (at rest). A
   /// fixed particle does not move but exerts forces on the free ones (pairs, bonds) and feels the
   /// bodies'. Nothing is computed between two fixed particles (they cannot move each other: such
-  /// pairs are not listed, such bonds keep their state), nor between a fixed particle and the
-  /// walls. Freed, a particle's first half kick is unforced (it is freed at rest, as from a bed at
-  /// rest); a change of state rebuilds the neighbour lists at the next step.
+  /// pairs are listed but passed over as if apart, with no history; such bonds keep their state),
+  /// nor between a fixed particle and the walls. Freed, a particle's first half kick is unforced
+  /// (it is freed at rest, as from a bed at rest). The neighbour lists hold across a change of
+  /// state: its pairs with fixed particles are listed already.
   void set_fixed(std::uint32_t i, bool fixed);
   [[nodiscard]] bool is_fixed(std::uint32_t i) const { return kinematic_.at(i) == kFixed; }
   /// Removes every particle with keep[i] == 0 (keep.size() == particle_count()), with its bonds and
@@ -208,6 +209,7 @@ class Engine {
   /// Force on the penetrometer in the last step.
   [[nodiscard]] const PenetrometerForce& penetrometer_force() const { return cone_force_; }
 
+  /// The touching pairs of particles, but those of two fixed ones (nothing is computed there).
   [[nodiscard]] std::vector<ContactReport> contacts() const;
   [[nodiscard]] std::vector<BondReport> bonds() const;
 
