@@ -4,15 +4,19 @@
 # runs: each level's runs with its own card, through `ntsu validate --against dem --results` (the
 # published table read as the runs to compare with), then the per-run values and the MAE and bias
 # over all 12 runs. Milliseconds of surrogate time; writes OUT/ (default dem-cards-vs-published).
+# CARDS names each level's card, SET and CARD standing for the set and the card's name (default
+# field_data/dem/forces/SET/CARD.toml; the constant-torque series: CARDS=field_data/dem/runs/cdt/forces_SET/card.toml).
 set -euo pipefail
 cd "$(dirname "$0")/.."
 NTSU=${NTSU:-build/studies/ntsu}
 OUT=${OUT:-dem-cards-vs-published}
 REF=field_data/reference/doe_results_calibration.csv
+CARDS=${CARDS:-field_data/dem/forces/SET/CARD.toml}
 mkdir -p "$OUT"
 for spec in "0.12 scaled_1 loam_ci012" "0.18 calibrated loam_ci018" "0.25 scaled_2 loam_ci025"; do
   read -r level set card <<<"$spec"
-  cardfile=field_data/dem/forces/$set/$card.toml
+  cardfile=${CARDS//SET/$set}
+  cardfile=${cardfile//CARD/$card}
   [ -s "$cardfile" ] || { echo "no DEM-derived card $cardfile (run scripts/dem-force-laws.sh)" >&2; exit 2; }
   awk -F, -v l="$level" '/^#/ { print; next } !h { print; h = 1; for (i = 1; i <= NF; i++) if ($i == "cone_index_MPa") c = i; next }
                          $c == l' "$REF" >"$OUT/published_$set.csv"
