@@ -374,7 +374,8 @@ dem::DemParams bond_params() {
 
 TEST(DemNeighbours, AFastParticleIsListedTwoCellsOutSoItNeitherMissesAContactNorForcesRebuilds) {
   // A particle at 15 m/s (as bonded soil springs back behind the discs) towards one at rest, 5 mm
-  // apart: its half skin at the first rebuild is 8 steps of travel (6 mm), so the pair is listed
+  // apart: its half skin at the first rebuild is 32 steps of travel, capped at the two cells' 9.3 mm
+  // (8 steps, 6 mm, before), so the pair is listed
   // although the two sit two cells apart (the cells are 14.3 mm in this 100 mm box: 2 x 6.3 mm of
   // contact reach plus the 1 mm skin). The lists must then hold until the spheres touch, and the
   // contact must be there at the first step they overlap. Before the two-cell search a half skin

@@ -429,7 +429,10 @@ void Engine::rebuild_neighbours() {
   // a step) get their kSkinSteps steps and no longer force a rebuild every second or third step.
   // Which pairs are listed beyond the touching ones, and when the lists are rebuilt, change no
   // force: a listed pair that does not touch contributes nothing and has no history.
-  constexpr double kSkinSteps = 8.0;
+  // 32 steps rather than 8: in the running unit the rebuilds were set off by soil that the discs
+  // were speeding up (1.3-2.9 m/s when it left a skin made for 0.5-1.9 m/s), every 7 steps; soil
+  // above about 0.3 m/s is a few thousand of the 150,000 particles, so its longer rows cost little.
+  constexpr double kSkinSteps = 32.0;
   const double h_base = 0.5 * skin_m_;
   const double h_near = std::max(h_base, 0.5 * (cell_m_ - 2.0 * max_radius_m_));
   const double h_far = std::max(h_near, cell_m_ - max_radius_m_);

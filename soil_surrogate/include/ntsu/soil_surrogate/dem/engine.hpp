@@ -3,7 +3,7 @@
 /// on a shaft) and rigid bodies made of analytic shapes (discs, cylinders; shapes.hpp) that the
 /// caller moves, Hertz-Mindlin contacts with rolling friction, parallel bonds (see params.hpp for
 /// the laws). Velocity-Verlet at a fixed step; Verlet neighbour lists from a cell grid, rebuilt when
-/// a particle has moved its own half skin (about 8 steps of its speed at the last rebuild; a fast
+/// a particle has moved its own half skin (about 32 steps of its speed at the last rebuild; a fast
 /// particle's partners are searched two cells out); OpenMP threads.
 ///
 /// Deterministic whatever the thread count: every pair writes its own force, torque and history,
