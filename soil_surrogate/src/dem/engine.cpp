@@ -430,8 +430,9 @@ void Engine::rebuild_neighbours() {
   // Which pairs are listed beyond the touching ones, and when the lists are rebuilt, change no
   // force: a listed pair that does not touch contributes nothing and has no history.
   // 32 steps rather than 8: in the running unit the rebuilds were set off by soil that the discs
-  // were speeding up (1.3-2.9 m/s when it left a skin made for 0.5-1.9 m/s), every 7 steps; soil
-  // above about 0.3 m/s is a few thousand of the 150,000 particles, so its longer rows cost little.
+  // were speeding up (1.3-2.9 m/s when it left a skin made for 0.5-1.9 m/s), every 7 steps. Soil
+  // above about 0.3 m/s gets more than the base skin: 13,000-20,000 of the 151,000 moving particles
+  // there, 400-2,600 of them searched two cells out; the pair pass did not slow down measurably.
   constexpr double kSkinSteps = 32.0;
   const double h_base = 0.5 * skin_m_;
   const double h_near = std::max(h_base, 0.5 * (cell_m_ - 2.0 * max_radius_m_));
