@@ -432,7 +432,7 @@ void Engine::rebuild_neighbours() {
   // 32 steps rather than 8: in the running unit the rebuilds were set off by soil that the discs
   // were speeding up (1.3-2.9 m/s when it left a skin made for 0.5-1.9 m/s), every 7 steps. Soil
   // above about 0.3 m/s gets more than the base skin: 13,000-20,000 of the 151,000 moving particles
-  // there, 400-2,600 of them searched two cells out; the pair pass did not slow down measurably.
+  // there, 380-2,600 of them searched two cells out; the pair pass did not slow down measurably.
   constexpr double kSkinSteps = 32.0;
   const double h_base = 0.5 * skin_m_;
   const double h_near = std::max(h_base, 0.5 * (cell_m_ - 2.0 * max_radius_m_));
