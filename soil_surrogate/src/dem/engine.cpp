@@ -33,6 +33,7 @@ using shapes::effective_modulus;
 using shapes::effective_shear_modulus;
 
 using detail::read_pod;
+using detail::read_n;
 using detail::read_vec;
 using detail::write_pod;
 using detail::write_vec;
@@ -43,6 +44,19 @@ constexpr std::uint64_t kStateMagic = 0x6e7473752d64656dULL;  // "ntsu-dem"
 constexpr std::uint32_t kStateVersion = 6;  // 2: rigid bodies, fixed particles; 3: wedge parts; 4: per-particle skins;
                                             // 5: the rolling model; 6: the pairs of two fixed particles listed
 constexpr int kWalls = 5;
+
+/// A bond as a checkpoint stores it (the engine's layout until the bonds shrank to 72 bytes; the
+/// format is unchanged): the disc radius and a whole byte for the broken flag, 7 bytes of padding
+/// written as zeros.
+struct StoredBond {
+  std::uint32_t i, j;
+  double radius_m, fn, mn;
+  Vec3 ft, mt;
+  bool broken;
+};
+static_assert(sizeof(StoredBond) == 88, "the checkpoint's bond record");
+/// Bond::j holds 31 bits (add_particle keeps every index below 2^31).
+constexpr std::uint32_t kBondIndexMask = 0x7fffffffu;
 
 /// Effective radius of a sphere of radius r on a body feature: the flats (and a sharp rim, whose
 /// edge radius is zero) take the sphere's own; a curved surface of radius Rc gives r Rc / (r + Rc)
@@ -135,6 +149,7 @@ void Engine::set_threads(int threads) {
 
 std::uint32_t Engine::add_particle(const Vec3& position_m, double radius_m) {
   if (!(radius_m > 0.0)) throw InputError("particle radius must be > 0");
+  if (radius_.size() >= (std::size_t{1} << 31)) throw InputError("the engine holds at most 2^31 particles");
   const double m = sphere_mass(params_.soil.density_kg_per_m3, radius_m);
   x_.push_back(position_m);
   v_.emplace_back();
@@ -623,8 +638,7 @@ std::size_t Engine::form_bonds() {
         continue;
       Bond b;
       b.i = static_cast<std::uint32_t>(i);
-      b.j = j;
-      b.radius_m = params_.bond.disc_radius_factor * std::min(radius_[i], radius_[j]);
+      b.j = j & kBondIndexMask;
       bonds_.push_back(b);
       ++formed;
     }
@@ -665,8 +679,7 @@ std::size_t Engine::add_bonds(const std::vector<std::pair<std::uint32_t, std::ui
   for (auto [i, j] : fresh) {
     Bond b;
     b.i = i;
-    b.j = j;
-    b.radius_m = params_.bond.disc_radius_factor * std::min(radius_[i], radius_[j]);
+    b.j = j & kBondIndexMask;
     bonds_.push_back(b);
   }
   std::inplace_merge(bonds_.begin(), bonds_.begin() + static_cast<std::ptrdiff_t>(old_count), bonds_.end(),
@@ -752,7 +765,7 @@ std::vector<std::uint32_t> Engine::remove_particles(const std::vector<std::uint8
   for (Bond b : bonds_) {
     if (!keep[b.i] || !keep[b.j]) continue;
     b.i = map[b.i];
-    b.j = map[b.j];
+    b.j = map[b.j] & kBondIndexMask;
     bonds.push_back(b);
   }
   bonds_ = std::move(bonds);
@@ -775,6 +788,12 @@ void Engine::pair_forces() {
     pair_out_[k] = SideOut{o.f_i, o.t_i};
     rev_out_[pair_rev_slot_[k]] = SideOut{o.f_j, o.t_j};
   };
+  // The second particle of the pair 16 ahead in the list, and its reverse slot, are fetched
+  // into the cache while this one is computed: the lists are in the order of the first particle,
+  // the second's data lie scattered (measured on the running unit: the pair pass's share of a
+  // step 0.36 against 0.38-0.40 without; 32 ahead gained no more). A prefetch changes no result.
+  constexpr std::size_t kPairPrefetch = 16;
+  const std::size_t listed = pair_j_.size();
 #pragma omp parallel num_threads(nt)
   {
 #if NTSU_DEM_PAIR_LANES
@@ -842,6 +861,13 @@ void Engine::pair_forces() {
       // moving patch fixes and frees particles without a rebuild, and holds many such pairs)
       const bool fixed_i = kinematic_[i] == kFixed;
       for (std::uint32_t k = pair_begin_[i]; k < pair_begin_[i + 1]; ++k) {
+        if (k + kPairPrefetch < listed) {  // see kPairPrefetch
+          const std::uint32_t jp = pair_j_[k + kPairPrefetch];
+          __builtin_prefetch(&x_[jp]);
+          __builtin_prefetch(&v_[jp]);
+          __builtin_prefetch(&w_[jp]);
+          __builtin_prefetch(&rev_out_[pair_rev_slot_[k + kPairPrefetch]], 1);
+        }
         const std::uint32_t j = pair_j_[k];
         const Vec3 d = xi - x_[j];
         const double rsum = ri + radius_[j];
@@ -894,9 +920,22 @@ void Engine::bond_forces() {
     moving_bonds_valid_ = true;
   }
   const std::size_t nb = moving_bonds_.size();
+  // As in the pair pass: the second particle of the bond 16 ahead, and its side's slot, are
+  // fetched while this bond is computed (the bond pass's share of a step 0.32 against 0.38
+  // without; 12 and 24 ahead gained less).
+  constexpr std::size_t kBondPrefetch = 16;
   std::uint64_t broken_now = 0;
 #pragma omp parallel for num_threads(nt) schedule(static) reduction(+ : broken_now)
   for (std::size_t q = 0; q < nb; ++q) {
+    if (q + kBondPrefetch < nb) {
+      // the second particle of a bond a few ahead, and where its side goes: neither is in order
+      const std::uint32_t kp = moving_bonds_[q + kBondPrefetch];
+      const std::uint32_t jp = bonds_[kp].j;
+      __builtin_prefetch(&x_[jp]);
+      __builtin_prefetch(&v_[jp]);
+      __builtin_prefetch(&w_[jp]);
+      __builtin_prefetch(&bond_out_[bond_slot_[2 * kp + 1]], 1);
+    }
     const std::uint32_t k = moving_bonds_[q];
     Bond& b = bonds_[k];
     if (b.broken) continue;
@@ -910,8 +949,9 @@ void Engine::bond_forces() {
     const Vec3 wrel = w_[b.i] - w_[b.j];
     const double wn = dot(wrel, nrm);
     const Vec3 wt = wrel - wn * nrm;
-    const double area = std::numbers::pi * b.radius_m * b.radius_m;
-    const double j_polar = 0.5 * std::numbers::pi * b.radius_m * b.radius_m * b.radius_m * b.radius_m;
+    const double rb = bond_radius_m(b.i, b.j);
+    const double area = std::numbers::pi * rb * rb;
+    const double j_polar = 0.5 * std::numbers::pi * rb * rb * rb * rb;
     // incremental forces and moments, the stored vectors turned with the bond axis
     b.fn -= kn * area * vn * dt;
     b.ft = turn_into_plane(b.ft, nrm) - (kt * area * dt) * vt;
@@ -919,7 +959,7 @@ void Engine::bond_forces() {
     b.mt = turn_into_plane(b.mt, nrm) - (kn * 0.5 * j_polar * dt) * wt;
     // the largest normal and shear stresses on the bond disc; the lengths are bounded above by
     // their L1 norms first, so that the square roots are only taken near failure
-    const double inv_a = 1.0 / area, lever = b.radius_m / j_polar;
+    const double inv_a = 1.0 / area, lever = rb / j_polar;
     const auto l1 = [](Vec3 a) { return std::abs(a.x) + std::abs(a.y) + std::abs(a.z); };
     bool fails = false;
     if (-b.fn * inv_a + 2.0 * l1(b.mt) * lever > sig_c)
@@ -1259,7 +1299,10 @@ std::vector<BondReport> Engine::bonds() const {
   std::vector<BondReport> out;
   out.reserve(bonds_.size());
   for (const auto& b : bonds_)
-    out.push_back({b.i, b.j, b.broken, b.fn, norm(b.ft), std::numbers::pi * b.radius_m * b.radius_m});
+  {
+    const double rb = bond_radius_m(b.i, b.j);
+    out.push_back({b.i, b.j, b.broken != 0, b.fn, norm(b.ft), std::numbers::pi * rb * rb});
+  }
   return out;
 }
 
@@ -1294,7 +1337,29 @@ void Engine::save(std::ostream& out) const {
   write_vec(out, wall_roll_);
   write_vec(out, cone_slip_);
   write_vec(out, cone_roll_);
-  write_vec(out, bonds_);
+  {
+    // as write_vec would write a vector of StoredBond, 4096 at a time (no second copy of them all)
+    const std::uint64_t count = bonds_.size();
+    write_pod(out, count);
+    std::vector<StoredBond> chunk(4096);
+    for (std::size_t first = 0; first < bonds_.size(); first += chunk.size()) {
+      const std::size_t m = std::min(chunk.size(), bonds_.size() - first);
+      std::memset(static_cast<void*>(chunk.data()), 0, m * sizeof(StoredBond));
+      for (std::size_t k = 0; k < m; ++k) {
+        const Bond& b = bonds_[first + k];
+        StoredBond& o = chunk[k];
+        o.i = b.i;
+        o.j = b.j;
+        o.radius_m = bond_radius_m(b.i, b.j);
+        o.fn = b.fn;
+        o.mn = b.mn;
+        o.ft = b.ft;
+        o.mt = b.mt;
+        o.broken = b.broken != 0;
+      }
+      out.write(reinterpret_cast<const char*>(chunk.data()), static_cast<std::streamsize>(m * sizeof(StoredBond)));
+    }
+  }
   const std::uint8_t valid = lists_valid_;
   write_pod(out, valid);
   write_pod(out, cone_force_);
@@ -1374,8 +1439,30 @@ Engine Engine::load(std::istream& in, int threads) {
   read_vec(in, e.wall_roll_);
   read_vec(in, e.cone_slip_);
   read_vec(in, e.cone_roll_);
+  // the bonds, 4096 records at a time into the engine's layout: their indices in range (i < j < n),
+  // and each disc radius the one made from its two particles' radii
   std::vector<Bond> bonds;
-  read_vec(in, bonds);
+  {
+    std::uint64_t count = 0;
+    read_pod(in, count);
+    std::vector<StoredBond> chunk;
+    while (bonds.size() < count) {
+      read_n(in, chunk, std::min<std::uint64_t>(4096, count - bonds.size()));
+      for (const StoredBond& o : chunk) {
+        if (!(o.i < o.j && o.j < e.radius_.size()) || o.radius_m != e.bond_radius_m(o.i, o.j))
+          throw std::runtime_error("checkpoint: inconsistent engine state (bonds)");
+        Bond b;
+        b.i = o.i;
+        b.j = o.j & kBondIndexMask;
+        b.broken = o.broken ? 1u : 0u;
+        b.fn = o.fn;
+        b.mn = o.mn;
+        b.ft = o.ft;
+        b.mt = o.mt;
+        bonds.push_back(b);
+      }
+    }
+  }
   std::uint8_t valid = 0;
   read_pod(in, valid);
   read_pod(in, e.cone_force_);
@@ -1418,9 +1505,6 @@ Engine Engine::load(std::istream& in, int threads) {
   if (!lists_ok || e.pair_slip_.size() != e.pair_j_.size() || e.pair_roll_.size() != e.pair_j_.size() ||
       e.half_skin_.size() != e.x_at_rebuild_.size())
     throw std::runtime_error("checkpoint: inconsistent engine state (neighbour lists)");
-  for (const Bond& b : bonds) {
-    if (!(b.i < b.j && b.j < n)) throw std::runtime_error("checkpoint: inconsistent engine state (bonds)");
-  }
   e.forces_ready_ = ready != 0;
   e.max_radius_m_ = e.radius_.empty() ? 0.0 : *std::max_element(e.radius_.begin(), e.radius_.end());
   e.mass_.resize(n);

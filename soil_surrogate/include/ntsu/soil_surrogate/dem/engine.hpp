@@ -225,13 +225,21 @@ class Engine {
   struct SideOut {
     Vec3 f, t;
   };
+  /// One parallel bond, 72 bytes: its state is read and written at every step, so it holds no more
+  /// than it must. Its disc radius is bond_radius_m (made from the two radii at every use, the
+  /// same expression and so the same bits as when it was stored), and whether it has broken is
+  /// one bit of the second index.
   struct Bond {
-    std::uint32_t i = 0, j = 0;
-    double radius_m = 0.0;
+    std::uint32_t i = 0;
+    std::uint32_t j : 31 = 0;
+    std::uint32_t broken : 1 = 0;
     double fn = 0.0, mn = 0.0;
     Vec3 ft{}, mt{};
-    bool broken = false;
   };
+  static_assert(sizeof(Bond) == 72, "a bond's state is 72 bytes");
+  [[nodiscard]] double bond_radius_m(std::uint32_t i, std::uint32_t j) const {
+    return params_.bond.disc_radius_factor * std::min(radius_[i], radius_[j]);
+  }
 
   /// kinematic_ values: free, prescribed velocity (set_kinematic), fixed at rest (set_fixed).
   static constexpr std::uint8_t kFree = 0, kPrescribed = 1, kFixed = 2;
