@@ -55,6 +55,12 @@ struct StoredBond {
   bool broken;
 };
 static_assert(sizeof(StoredBond) == 88, "the checkpoint's bond record");
+/// The pair and bond passes prefetch the second particles' data from this many particles on: the
+/// positions, velocities and spins alone are then 4.7 MB, several times a core's 1 MiB second-level
+/// cache here. A small bed's data stay in that cache, where a prefetch can only cost; whether it
+/// does was not resolved (the bare engine's 15,500-particle settling, 1.1 MB, read 4.06 s without
+/// and 4.38 s with as means of 5 alternated runs, but the same code read 3.49-6.06 s that hour).
+constexpr std::size_t kPrefetchParticles = 65536;
 /// Bond::j holds 31 bits (add_particle keeps every index below 2^31).
 constexpr std::uint32_t kBondIndexMask = 0x7fffffffu;
 
@@ -792,8 +798,9 @@ void Engine::pair_forces() {
   // into the cache while this one is computed: the lists are in the order of the first particle,
   // the second's data lie scattered (measured on the running unit: the pair pass's share of a
   // step 0.36 against 0.38-0.40 without; 32 ahead gained no more). A prefetch changes no result.
+  // Only where the particles outgrow the caches (see kPrefetchParticles).
   constexpr std::size_t kPairPrefetch = 16;
-  const std::size_t listed = pair_j_.size();
+  const std::size_t listed = n >= kPrefetchParticles ? pair_j_.size() : 0;
 #pragma omp parallel num_threads(nt)
   {
 #if NTSU_DEM_PAIR_LANES
@@ -924,10 +931,11 @@ void Engine::bond_forces() {
   // fetched while this bond is computed (the bond pass's share of a step 0.32 against 0.38
   // without; 12 and 24 ahead gained less).
   constexpr std::size_t kBondPrefetch = 16;
+  const std::size_t fetched = radius_.size() >= kPrefetchParticles ? nb : 0;
   std::uint64_t broken_now = 0;
 #pragma omp parallel for num_threads(nt) schedule(static) reduction(+ : broken_now)
   for (std::size_t q = 0; q < nb; ++q) {
-    if (q + kBondPrefetch < nb) {
+    if (q + kBondPrefetch < fetched) {
       // the second particle of a bond a few ahead, and where its side goes: neither is in order
       const std::uint32_t kp = moving_bonds_[q + kBondPrefetch];
       const std::uint32_t jp = bonds_[kp].j;
